@@ -1,0 +1,40 @@
+//! Helpers shared by the integration tests: access to the shared reference data.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+/// `../shared/data/reference-indentation/NAME` relative to the crate root.
+pub fn reference(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/reference-indentation").join(name)
+}
+
+/// The three samples of seed 000, Section 4.3 (M = 20): (name, μ, γ, ε).
+pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
+    ("cap1", 0.174839, 2.68764, -0.137631),
+    ("cap2", 0.041384, 0.91093, -0.128896),
+    ("cap3", 0.019192, 1.05071, -0.051323),
+];
+
+/// Reads a `# key: value` + CSV file into (metadata, header, rows).
+pub fn read_table(path: &std::path::Path) -> (Vec<(String, String)>, Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut meta = vec![];
+    let mut header = vec![];
+    let mut rows = vec![];
+    for line in text.lines() {
+        if let Some(m) = line.strip_prefix('#') {
+            if let Some((k, v)) = m.split_once(':') {
+                meta.push((k.trim().to_string(), v.trim().to_string()));
+            }
+        } else if header.is_empty() {
+            header = line.split(',').map(|s| s.trim().to_string()).collect();
+        } else if !line.trim().is_empty() {
+            rows.push(line.split(',').map(|s| s.trim().parse::<f64>().unwrap()).collect());
+        }
+    }
+    (meta, header, rows)
+}
+
+pub fn meta_f64(meta: &[(String, String)], key: &str) -> f64 {
+    meta.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no {key}")).1.parse().unwrap()
+}

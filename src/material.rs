@@ -127,10 +127,8 @@ pub trait MembraneLaw: fmt::Debug + Send + Sync {
         for i in 0..3 {
             grad[i] = d.w1 * a[i] + d.w2 * b[i];
             for j in 0..3 {
-                hess[i][j] = d.w11 * a[i] * a[j]
-                    + d.w12 * (a[i] * b[j] + b[i] * a[j])
-                    + d.w22 * b[i] * b[j]
-                    + d.w2 * d2i2[i][j];
+                hess[i][j] =
+                    d.w11 * a[i] * a[j] + d.w12 * (a[i] * b[j] + b[i] * a[j]) + d.w22 * b[i] * b[j] + d.w2 * d2i2[i][j];
             }
         }
         Ok(TensorResponse { w: d.w, grad, hess })
@@ -435,11 +433,12 @@ mod tests {
         vec![0.55, 0.8, 0.97, 1.0, 1.03, 1.3, 1.7, 2.0]
     }
 
-    /// Central difference with step h, relative error against `exact`.
+    /// Central difference against `exact`: relative agreement, with an
+    /// absolute floor for the round-off of differencing near a zero derivative.
     fn check(exact: f64, fd: f64, what: &str) {
-        let scale = exact.abs().max(fd.abs()).max(1e-8);
-        let rel = (exact - fd).abs() / scale;
-        assert!(rel < 2e-6, "{what}: exact {exact:e} vs finite difference {fd:e} (rel {rel:e})");
+        let scale = exact.abs().max(fd.abs());
+        let err = (exact - fd).abs();
+        assert!(err <= 2e-6 * scale + 1e-9, "{what}: exact {exact:e} vs finite difference {fd:e} (diff {err:e})");
     }
 
     #[test]
@@ -534,7 +533,9 @@ mod tests {
                 let t1 = mu * (l1 - l2.powi(-2) * l1.powi(-3)) * e;
                 let t2 = mu * (l2 - l1.powi(-2) * l2.powi(-3)) * e;
                 // ∂t1/∂λ1 as printed in Section 4.2, step (3)(iii).
-                let d = mu * (1.0 + 3.0 * l1.powi(-4) * l2.powi(-2) + 2.0 * g * (l1 - l1.powi(-3) * l2.powi(-2)).powi(2)) * e;
+                let d = mu
+                    * (1.0 + 3.0 * l1.powi(-4) * l2.powi(-2) + 2.0 * g * (l1 - l1.powi(-3) * l2.powi(-2)).powi(2))
+                    * e;
                 let r = law.tensions(l1, l2).unwrap();
                 check(r.t1, t1, "t1 (4.7)");
                 check(r.t2, t2, "t2 (4.8)");

@@ -420,10 +420,9 @@ impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
     }
 
     fn solution(&self, shot: Shot, iterations: usize, fnorm: f64) -> Result<Solution, SolveError> {
-        let (y0, lambda_hat) = self.start(shot.delta, shot.q).map_err(|source| SolveError::Material {
-            depth: shot.delta * self.geometry.clamp_radius,
-            source,
-        })?;
+        let (y0, lambda_hat) = self
+            .start(shot.delta, shot.q)
+            .map_err(|source| SolveError::Material { depth: shot.delta * self.geometry.clamp_radius, source })?;
         let _ = y0;
         let big_a = self.geometry.clamp_radius;
         let lambda = lambda_hat * self.law.modulus() * big_a;
@@ -609,12 +608,11 @@ fn norm(f: [f64; 2]) -> f64 {
 fn solve2(j: Mat2, b: [f64; 2]) -> Option<[f64; 2]> {
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
     let scale = j.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-    if !(det.abs() > 1e-14 * scale * scale) {
+    if det.abs() <= 1e-14 * scale * scale || det.is_nan() {
         return None;
     }
     Some([(b[0] * j[1][1] - j[0][1] * b[1]) / det, (j[0][0] * b[1] - j[1][0] * b[0]) / det])
 }
-
 
 #[cfg(test)]
 mod tests {

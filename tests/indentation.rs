@@ -69,7 +69,14 @@ fn profiles_match_reference_profiles() {
                 let got = [p.big_r, p.r, p.z, p.lambda1, p.lambda2, p.t1, p.t2];
                 for k in 0..7 {
                     let tol = 1e-7 * scale[k];
-                    assert!((got[k] - row[k]).abs() < tol, "{name} d={d} R={} column {}: {} vs {}", row[0], header[k], got[k], row[k]);
+                    assert!(
+                        (got[k] - row[k]).abs() < tol,
+                        "{name} d={d} R={} column {}: {} vs {}",
+                        row[0],
+                        header[k],
+                        got[k],
+                        row[k]
+                    );
                 }
             }
             // Boundary conditions (4.2)-(4.3) hold at the ends.

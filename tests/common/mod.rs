@@ -16,7 +16,10 @@ pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
 ];
 
 /// Reads a `# key: value` + CSV file into (metadata, header, rows).
-pub fn read_table(path: &std::path::Path) -> (Vec<(String, String)>, Vec<String>, Vec<Vec<f64>>) {
+/// Metadata pairs, header cells and numeric rows of a table file.
+pub type Table = (Vec<(String, String)>, Vec<String>, Vec<Vec<f64>>);
+
+pub fn read_table(path: &std::path::Path) -> Table {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut meta = vec![];
     let mut header = vec![];

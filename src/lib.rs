@@ -1,0 +1,21 @@
+//! keyhole: mechanics, fitting and real-time simulation of soft tissue for
+//! laparoscopic surgical training.
+//!
+//! Rooms of the library (each module's doc says what it owns):
+//! * [`material`] — membrane constitutive laws (Fung–Demiray, Mooney–Rivlin,
+//!   neo-Hookean) in stretch and Cauchy–Green form.
+//! * [`membrane`] — the axisymmetric probe-indentation boundary value problem
+//!   and its shooting solver.
+//! * [`recording`] — the force–displacement recording format (read/write).
+//! * [`fit`] — least-squares identification of law parameters from recordings.
+//! * [`preset`] — tissue preset files written by the fitter.
+//! * [`plot`] — PNG figures of curves, profiles and fits.
+//!
+//! Nothing here depends on a window or a GPU.
+
+pub mod fit;
+pub mod material;
+pub mod membrane;
+pub mod plot;
+pub mod preset;
+pub mod recording;

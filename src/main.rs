@@ -1,0 +1,385 @@
+//! The `keyhole` command line: thin wrappers over the library.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use keyhole::fit::{self, FitResult, Subset};
+use keyhole::material::{LawKind, MembraneLaw};
+use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
+use keyhole::plot::{self, FitFigure, ProfileCurve};
+use keyhole::preset::Preset;
+use keyhole::recording::Recording;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(
+    name = "keyhole",
+    version,
+    about = "Laparoscopic surgical-training simulator: membrane mechanics, tissue fitting, soft-tissue simulation"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the axisymmetric probe-indentation problem and print a force–displacement table.
+    Indent(IndentArgs),
+    /// Fit a membrane law and force offset to a force–displacement recording.
+    Fit(FitArgs),
+}
+
+#[derive(Args)]
+struct RigArgs {
+    /// Probe radius a (mm).
+    #[arg(long, default_value_t = 2.25)]
+    probe_radius: f64,
+    /// Clamp radius A (mm).
+    #[arg(long, default_value_t = 22.35)]
+    clamp_radius: f64,
+}
+
+#[derive(Args)]
+#[command(allow_negative_numbers = true)]
+struct IndentArgs {
+    /// Membrane law.
+    #[arg(long, value_enum, default_value_t = LawKind::FungDemiray)]
+    law: LawKind,
+    /// Modulus μ (N/mm): shear modulus times thickness; μ = 2C1 for Mooney–Rivlin and neo-Hookean.
+    #[arg(long)]
+    mu: f64,
+    /// Fung–Demiray stiffening exponent γ.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Mooney–Rivlin ratio β = C2/C1.
+    #[arg(long)]
+    beta: Option<f64>,
+    /// Force offset ε (N) added to the membrane force.
+    #[arg(long, default_value_t = 0.0)]
+    offset: f64,
+    #[command(flatten)]
+    rig: RigArgs,
+    /// Largest probe depth (mm).
+    #[arg(long)]
+    max_depth: f64,
+    /// Depth step (mm).
+    #[arg(long, default_value_t = 0.5)]
+    step: f64,
+    /// Relative tolerance of the solver.
+    #[arg(long, default_value_t = 1e-10)]
+    rtol: f64,
+    /// Write the curve as a recording (shared format).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a PNG of the curve and deformed profiles.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct FitArgs {
+    /// The recording (keyhole-recording v1 CSV).
+    recording: PathBuf,
+    /// Membrane law to fit.
+    #[arg(long, value_enum, default_value_t = LawKind::FungDemiray)]
+    law: LawKind,
+    /// Use the paper's M-point subset (Section 4.3) instead of all points.
+    #[arg(long, value_name = "M")]
+    paper_subset: Option<usize>,
+    /// Smallest displacement the paper's subset rule uses (mm).
+    #[arg(long, default_value_t = 6.0)]
+    min_depth: f64,
+    /// Relative tolerance of the forward solver.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Write a PNG of data, fit and residuals.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write a tissue preset (TOML) for the simulator.
+    #[arg(long)]
+    preset_out: Option<PathBuf>,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Indent(a) => indent(a),
+        Command::Fit(a) => fit_cmd(a),
+    };
+    if let Err(e) = result {
+        eprintln!("keyhole: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn law_params(law: LawKind, mu: f64, gamma: Option<f64>, beta: Option<f64>) -> Result<Vec<f64>> {
+    Ok(match law {
+        LawKind::FungDemiray => vec![mu, gamma.context("the fung-demiray law needs --gamma")?],
+        LawKind::MooneyRivlin => vec![mu, beta.context("the mooney-rivlin law needs --beta")?],
+        LawKind::NeoHookean => vec![mu],
+    })
+}
+
+fn check_writable(path: &Option<PathBuf>, force: bool) -> Result<()> {
+    if let Some(p) = path {
+        if p.exists() && !force {
+            bail!("{} exists; pass --force to overwrite it", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn depth_grid(max_depth: f64, step: f64) -> Result<Vec<f64>> {
+    if !(max_depth > 0.0 && max_depth.is_finite()) {
+        bail!("--max-depth must be a positive number of mm, got {max_depth}");
+    }
+    if !(step > 0.0 && step.is_finite()) || max_depth / step > 1e6 {
+        bail!("--step must be positive (and not absurdly small), got {step}");
+    }
+    let n = (max_depth / step + 1e-9).floor() as usize;
+    let mut d: Vec<f64> = (1..=n).map(|i| i as f64 * step).collect();
+    if d.last().is_none_or(|&l| (l - max_depth).abs() > 1e-9 * max_depth) {
+        d.push(max_depth);
+    }
+    Ok(d)
+}
+
+fn indent(a: IndentArgs) -> Result<()> {
+    check_writable(&a.out, a.force)?;
+    check_writable(&a.plot, a.force)?;
+    let params = law_params(a.law, a.mu, a.gamma, a.beta)?;
+    let law = a.law.build(&params)?;
+    let geometry = Geometry::new(a.rig.probe_radius, a.rig.clamp_radius)?;
+    let solver = IndentationSolver::new(&law, geometry, SolverOptions::with_rtol(a.rtol))?;
+    let depths = depth_grid(a.max_depth, a.step)?;
+    let sols = solver.solve_curve(&depths)?;
+
+    println!(
+        "# {} law, params {:?}, offset {} N, a = {} mm, A = {} mm",
+        law.name(),
+        params,
+        a.offset,
+        geometry.probe_radius,
+        geometry.clamp_radius
+    );
+    println!(
+        "{:>10} {:>16} {:>16} {:>14} {:>12} {:>12} {:>6}",
+        "d_mm", "force_N", "membrane_N", "Lambda_N", "eta_probe", "lambda1", "newton"
+    );
+    for s in &sols {
+        println!(
+            "{:>10.4} {:>16.10} {:>16.10} {:>14.8} {:>12.8} {:>12.8} {:>6}",
+            s.depth,
+            s.force + a.offset,
+            s.force,
+            s.lambda,
+            s.eta_probe,
+            s.lambda1_probe,
+            s.newton_iterations
+        );
+    }
+    if let Some(out) = &a.out {
+        let mut rec = Recording::new(
+            geometry.probe_radius,
+            geometry.clamp_radius,
+            sols.iter().map(|s| s.depth).collect(),
+            sols.iter().map(|s| s.force + a.offset).collect(),
+        );
+        rec.set_meta("sample", format!("keyhole indent ({})", law.name()));
+        rec.set_meta("law", law.name());
+        for (n, v) in a.law.param_names().iter().zip(&params) {
+            rec.set_meta(if *n == "mu" { "mu_N_per_mm" } else { n }, v.to_string());
+        }
+        rec.set_meta("offset_N", a.offset.to_string());
+        rec.set_meta("source", format!("keyhole indent, axisymmetric shooting, rtol {}", a.rtol));
+        rec.write(out, a.force)?;
+        eprintln!("wrote {}", out.display());
+    }
+    if let Some(p) = &a.plot {
+        let curve: Vec<(f64, f64)> =
+            std::iter::once((0.0, a.offset)).chain(sols.iter().map(|s| (s.depth, s.force + a.offset))).collect();
+        let radii = solver.uniform_radii(201);
+        let mut profiles = vec![];
+        for frac in [0.25, 0.5, 0.75, 1.0] {
+            let target = frac * a.max_depth;
+            let s = sols
+                .iter()
+                .min_by(|x, y| (x.depth - target).abs().total_cmp(&(y.depth - target).abs()))
+                .expect("depths");
+            if profiles.iter().any(|p: &ProfileCurve| p.depth == s.depth) {
+                continue;
+            }
+            let pts = solver.profile(s, &radii)?;
+            let mut points: Vec<(f64, f64)> = vec![(0.0, s.depth)];
+            points.extend(pts.iter().map(|q| (q.r, q.z)));
+            profiles.push(ProfileCurve { depth: s.depth, points });
+        }
+        let title = format!("{} indentation, params {:?}", law.name(), params);
+        plot::indentation_figure(p, a.force, &title, &curve, &profiles, geometry.probe_radius)?;
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn fit_cmd(a: FitArgs) -> Result<()> {
+    check_writable(&a.plot, a.force)?;
+    check_writable(&a.preset_out, a.force)?;
+    let rec = Recording::read(&a.recording)?;
+    for w in &rec.warnings {
+        eprintln!("keyhole: warning: {w}");
+    }
+    let geometry = Geometry::new(rec.probe_radius_mm, rec.clamp_radius_mm)?;
+    let subset = match a.paper_subset {
+        Some(m) => Subset::Paper { m, min_depth: a.min_depth },
+        None => Subset::All,
+    };
+    let bar = progress_bar(a.json, "fitting");
+    let started = std::time::Instant::now();
+    let (res, used) = fit::fit_indentation(
+        a.law,
+        geometry,
+        &rec.displacement_mm,
+        &rec.force_n,
+        subset,
+        SolverOptions::with_rtol(a.rtol),
+        Some(&bar),
+    )
+    .with_context(|| format!("fitting {}", a.recording.display()))?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let n_law = a.law.param_names().len();
+
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&json_report(a.law, &res, &a.recording, elapsed))?);
+    } else {
+        print_report(a.law, &res, &a.recording, elapsed);
+    }
+    if let Some(p) = &a.plot {
+        let data: Vec<(f64, f64)> = rec.displacement_mm.iter().copied().zip(rec.force_n.iter().copied()).collect();
+        let pts: Vec<(f64, f64)> = used.iter().map(|&i| data[i]).collect();
+        let d_max = rec.displacement_mm.iter().copied().fold(0.0, f64::max);
+        let grid: Vec<f64> = (0..=200).map(|i| d_max * i as f64 / 200.0).collect();
+        let model = fit::indentation_curve(
+            a.law,
+            &res.values[..n_law],
+            res.values[n_law],
+            geometry,
+            &grid,
+            SolverOptions::with_rtol(a.rtol),
+        )?;
+        let model: Vec<(f64, f64)> = grid.iter().copied().zip(model).collect();
+        let residuals: Vec<(f64, f64)> = pts.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
+        let title = format!(
+            "{}: {} fit, {}, rms {:.3e} N",
+            rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
+            a.law,
+            res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
+            res.rms
+        );
+        plot::fit_figure(
+            p,
+            a.force,
+            &FitFigure { title, data: &data, used: &pts, model: &model, residuals: &residuals },
+        )?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if let Some(p) = &a.preset_out {
+        let name = rec
+            .sample
+            .clone()
+            .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+        let mut preset = Preset::new(&name, a.law, &res.values[..n_law], res.values[n_law]);
+        preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
+            mu: res.stderr[0],
+            gamma: (a.law == LawKind::FungDemiray).then(|| res.stderr[1]),
+            beta: (a.law == LawKind::MooneyRivlin).then(|| res.stderr[1]),
+            offset: res.stderr[n_law],
+        });
+        preset.source = Some(keyhole::preset::Source {
+            recording: a.recording.display().to_string(),
+            sample: rec.sample.clone(),
+            n_points: Some(res.n_points),
+            rms: Some(res.rms),
+            probe_radius_mm: Some(geometry.probe_radius),
+            clamp_radius_mm: Some(geometry.clamp_radius),
+        });
+        preset.validate(p)?;
+        preset.save(p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn progress_bar(quiet: bool, msg: &str) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} {msg} ({pos} model evaluations, {elapsed})")
+            .expect("template"),
+    );
+    bar.set_message(msg.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    bar
+}
+
+fn json_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) -> serde_json::Value {
+    let obj = |vals: &[f64]| {
+        serde_json::Value::Object(
+            res.names.iter().cloned().zip(vals.iter().map(|&v| serde_json::json!(finite_or_null(v)))).collect(),
+        )
+    };
+    let ci: serde_json::Map<String, serde_json::Value> = res
+        .names
+        .iter()
+        .cloned()
+        .zip(res.ci95.iter().map(|(a, b)| serde_json::json!([finite_or_null(*a), finite_or_null(*b)])))
+        .collect();
+    serde_json::json!({
+        "recording": recording.display().to_string(),
+        "law": law.id(),
+        "params": obj(&res.values),
+        "stderr": obj(&res.stderr),
+        "ci95": ci,
+        "correlation": {"names": res.names, "matrix": res.correlation.iter().map(|r| r.iter().map(|v| finite_or_null(*v)).collect::<Vec<_>>()).collect::<Vec<_>>()},
+        "rms_N": res.rms,
+        "n_points": res.n_points,
+        "model_evaluations": res.evaluations,
+        "seconds": elapsed,
+    })
+}
+
+fn finite_or_null(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
+    println!("{}: {} law fitted to {} points in {:.2} s", recording.display(), law, res.n_points, elapsed);
+    println!("{:>10} {:>14} {:>12} {:>28}", "parameter", "value", "std. error", "95% interval");
+    for i in 0..res.names.len() {
+        println!(
+            "{:>10} {:>14.6} {:>12.2e} [{:>12.6}, {:>12.6}]",
+            res.names[i], res.values[i], res.stderr[i], res.ci95[i].0, res.ci95[i].1
+        );
+    }
+    println!("correlation:");
+    for (i, row) in res.correlation.iter().enumerate() {
+        println!("{:>10} {}", res.names[i], row.iter().map(|v| format!("{v:>8.4}")).collect::<Vec<_>>().join(" "));
+    }
+    println!("rms residual {:.4e} N", res.rms);
+}

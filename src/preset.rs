@@ -1,0 +1,279 @@
+//! Tissue presets: the TOML files `keyhole fit` writes and the real-time
+//! engine and simulator load.
+//!
+//! This module owns the preset schema, its validation (ranges that a
+//! physically meaningful capsule can have) and safe writing (never
+//! overwriting a user's file unless asked).
+//!
+//! ```toml
+//! format = "keyhole-preset"
+//! version = 1
+//! name = "cap1"
+//! created = "2026-12-14T21:35:05Z"
+//!
+//! [capsule]
+//! law = "fung-demiray"
+//! mu_N_per_mm = 0.174839
+//! gamma = 2.68764
+//! offset_N = -0.137631
+//!
+//! [capsule.stderr]        # optional: from the fit
+//! mu_N_per_mm = 0.0012
+//! gamma = 0.02
+//! offset_N = 0.004
+//!
+//! [source]                # optional: provenance
+//! recording = "cap1.csv"
+//! ```
+
+use crate::material::{Law, LawKind, MaterialError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+pub const FORMAT: &str = "keyhole-preset";
+pub const VERSION: u32 = 1;
+
+/// Ranges a preset is checked against on load (μ in N/mm).
+pub const MU_RANGE: (f64, f64) = (1e-6, 100.0);
+pub const GAMMA_RANGE: (f64, f64) = (0.0, 50.0);
+pub const BETA_RANGE: (f64, f64) = (0.0, 10.0);
+pub const OFFSET_RANGE_N: (f64, f64) = (-100.0, 100.0);
+
+#[derive(Debug, thiserror::Error)]
+pub enum PresetError {
+    #[error("{path}: cannot read: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not a valid preset: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("{path}: `format` is `{found}`, expected `{FORMAT}`")]
+    WrongFormat { path: PathBuf, found: String },
+    #[error("{path}: preset version {found} is not supported (this keyhole reads version {VERSION})")]
+    UnsupportedVersion { path: PathBuf, found: u32 },
+    #[error("{path}: capsule.{field} = {value} is out of range [{lo}, {hi}]")]
+    OutOfRange { path: PathBuf, field: &'static str, value: f64, lo: f64, hi: f64 },
+    #[error("{path}: the {law} law needs capsule.{field}")]
+    MissingParameter { path: PathBuf, law: LawKind, field: &'static str },
+    #[error("{path}: {source}")]
+    Material { path: PathBuf, source: MaterialError },
+    #[error("{path} exists; pass --force to overwrite it")]
+    WouldOverwrite { path: PathBuf },
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Preset {
+    pub format: String,
+    pub version: u32,
+    pub name: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub created: Option<String>,
+    pub capsule: Capsule,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<Source>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Capsule {
+    pub law: LawKind,
+    #[serde(rename = "mu_N_per_mm")]
+    pub mu: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    #[serde(rename = "offset_N", default)]
+    pub offset: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stderr: Option<Uncertainty>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Uncertainty {
+    #[serde(rename = "mu_N_per_mm")]
+    pub mu: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    #[serde(rename = "offset_N")]
+    pub offset: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Source {
+    pub recording: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_points: Option<usize>,
+    #[serde(rename = "rms_N", default, skip_serializing_if = "Option::is_none")]
+    pub rms: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_radius_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clamp_radius_mm: Option<f64>,
+}
+
+impl Preset {
+    /// A preset for law parameters in [`LawKind::param_names`] order.
+    pub fn new(name: &str, law: LawKind, params: &[f64], offset: f64) -> Preset {
+        let shape = params.get(1).copied();
+        Preset {
+            format: FORMAT.into(),
+            version: VERSION,
+            name: name.into(),
+            created: Some(humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()),
+            capsule: Capsule {
+                law,
+                mu: params[0],
+                gamma: if law == LawKind::FungDemiray { shape } else { None },
+                beta: if law == LawKind::MooneyRivlin { shape } else { None },
+                offset,
+                stderr: None,
+            },
+            source: None,
+        }
+    }
+
+    /// The capsule law this preset describes.
+    pub fn law(&self) -> Result<Law, MaterialError> {
+        self.capsule.law.build(&self.law_params_unchecked())
+    }
+
+    fn law_params_unchecked(&self) -> Vec<f64> {
+        let c = &self.capsule;
+        match c.law {
+            LawKind::FungDemiray => vec![c.mu, c.gamma.unwrap_or(f64::NAN)],
+            LawKind::MooneyRivlin => vec![c.mu, c.beta.unwrap_or(f64::NAN)],
+            LawKind::NeoHookean => vec![c.mu],
+        }
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Preset, PresetError> {
+        let p: Preset =
+            toml::from_str(text).map_err(|e| PresetError::Parse { path: path.into(), message: e.to_string() })?;
+        p.validate(path)?;
+        Ok(p)
+    }
+
+    pub fn load(path: &Path) -> Result<Preset, PresetError> {
+        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Io { path: path.into(), source })?;
+        Preset::parse(&text, path)
+    }
+
+    /// Checks format, version, required parameters and ranges.
+    pub fn validate(&self, path: &Path) -> Result<(), PresetError> {
+        let path_buf = || path.to_path_buf();
+        if self.format != FORMAT {
+            return Err(PresetError::WrongFormat { path: path_buf(), found: self.format.clone() });
+        }
+        if self.version != VERSION {
+            return Err(PresetError::UnsupportedVersion { path: path_buf(), found: self.version });
+        }
+        let c = &self.capsule;
+        let range = |field: &'static str, value: f64, (lo, hi): (f64, f64)| {
+            if value.is_finite() && value >= lo && value <= hi {
+                Ok(())
+            } else {
+                Err(PresetError::OutOfRange { path: path_buf(), field, value, lo, hi })
+            }
+        };
+        range("mu_N_per_mm", c.mu, MU_RANGE)?;
+        range("offset_N", c.offset, OFFSET_RANGE_N)?;
+        match c.law {
+            LawKind::FungDemiray => {
+                let g =
+                    c.gamma.ok_or(PresetError::MissingParameter { path: path_buf(), law: c.law, field: "gamma" })?;
+                range("gamma", g, GAMMA_RANGE)?;
+            }
+            LawKind::MooneyRivlin => {
+                let b = c.beta.ok_or(PresetError::MissingParameter { path: path_buf(), law: c.law, field: "beta" })?;
+                range("beta", b, BETA_RANGE)?;
+            }
+            LawKind::NeoHookean => {}
+        }
+        self.law().map_err(|source| PresetError::Material { path: path_buf(), source })?;
+        Ok(())
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("preset serialises")
+    }
+
+    /// Writes the preset; refuses to replace an existing file unless `overwrite`.
+    pub fn save(&self, path: &Path, overwrite: bool) -> Result<(), PresetError> {
+        write_new_file(path, self.to_toml().as_bytes(), overwrite).map_err(|e| match e {
+            WriteError::Exists => PresetError::WouldOverwrite { path: path.into() },
+            WriteError::Io(source) => PresetError::Io { path: path.into(), source },
+        })
+    }
+}
+
+/// Failure of [`write_new_file`].
+#[derive(Debug)]
+pub enum WriteError {
+    Exists,
+    Io(std::io::Error),
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so that a
+/// failure never leaves a half-written file, and refuses to replace an
+/// existing file unless `overwrite`.
+pub fn write_new_file(path: &Path, bytes: &[u8], overwrite: bool) -> Result<(), WriteError> {
+    if path.exists() && !overwrite {
+        return Err(WriteError::Exists);
+    }
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.keyhole-tmp-{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(WriteError::Io)?;
+    if !overwrite && path.exists() {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(WriteError::Exists);
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        WriteError::Io(e)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_and_validation() {
+        let mut p = Preset::new("cap1", LawKind::FungDemiray, &[0.174839, 2.68764], -0.137631);
+        p.capsule.stderr = Some(Uncertainty { mu: 0.001, gamma: Some(0.01), beta: None, offset: 0.002 });
+        let text = p.to_toml();
+        let q = Preset::parse(&text, Path::new("x.toml")).unwrap();
+        assert_eq!(p, q);
+        assert!(text.contains("mu_N_per_mm = 0.174839"), "{text}");
+        assert_eq!(q.law().unwrap().params(), vec![0.174839, 2.68764]);
+
+        let bad = text.replace("gamma = 2.68764", "gamma = 99.0");
+        let e = Preset::parse(&bad, Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("capsule.gamma = 99 is out of range"), "{e}");
+        let bad = text.replace("mu_N_per_mm = 0.174839", "mu_N_per_mm = -1.0");
+        assert!(matches!(
+            Preset::parse(&bad, Path::new("x.toml")),
+            Err(PresetError::OutOfRange { field: "mu_N_per_mm", .. })
+        ));
+        let bad = text.replace("gamma = 2.68764\n", "");
+        assert!(matches!(Preset::parse(&bad, Path::new("x.toml")), Err(PresetError::MissingParameter { .. })));
+        let bad = text.replace("keyhole-preset", "other");
+        assert!(matches!(Preset::parse(&bad, Path::new("x.toml")), Err(PresetError::WrongFormat { .. })));
+        assert!(matches!(Preset::parse("not toml [", Path::new("x.toml")), Err(PresetError::Parse { .. })));
+    }
+
+    #[test]
+    fn never_overwrites_without_asking() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.toml");
+        std::fs::write(&path, "user's own file").unwrap();
+        let p = Preset::new("x", LawKind::NeoHookean, &[0.05], 0.0);
+        assert!(matches!(p.save(&path, false), Err(PresetError::WouldOverwrite { .. })));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "user's own file");
+        p.save(&path, true).unwrap();
+        assert!(Preset::load(&path).is_ok());
+    }
+}

@@ -1,0 +1,160 @@
+//! The `keyhole` command line, end to end, on the shared reference recordings.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn keyhole(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG")).unwrap_or(false)
+}
+
+#[test]
+fn indent_prints_table_and_writes_recording_and_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("curve.csv");
+    let png = dir.path().join("curve.png");
+    let o = keyhole(&[
+        "indent",
+        "--mu",
+        "0.174839",
+        "--gamma",
+        "2.68764",
+        "--offset",
+        "-0.137631",
+        "--probe-radius",
+        "2.25",
+        "--clamp-radius",
+        "22.35",
+        "--max-depth",
+        "16",
+        "--step",
+        "0.5",
+        "--out",
+        csv.to_str().unwrap(),
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = stdout(&o);
+    let row10 = table.lines().find(|l| l.trim_start().starts_with("10.0000")).expect("row at 10 mm");
+    let force: f64 = row10.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!((force - (2.216104756 - 0.137631)).abs() < 1e-8, "{row10}");
+    assert!(is_png(&png));
+    // The written recording is the reference curve again, and `fit` reads it.
+    let rec = keyhole::recording::Recording::read(&csv).unwrap();
+    let (_, _, reference) = read_table(&reference("cap1.csv"));
+    assert_eq!(rec.len(), reference.len());
+    for (i, row) in reference.iter().enumerate() {
+        assert!((rec.displacement_mm[i] - row[0]).abs() < 1e-12);
+        assert!((rec.force_n[i] - row[1]).abs() < 1e-8 * row[1].abs().max(1.0), "d = {}", row[0]);
+    }
+    // Nothing is overwritten without asking.
+    let before = std::fs::read(&csv).unwrap();
+    let o = keyhole(&["indent", "--mu", "0.1", "--gamma", "1", "--max-depth", "5", "--out", csv.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("exists; pass --force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&csv).unwrap(), before);
+}
+
+#[test]
+fn indent_other_laws_and_bad_flags() {
+    let o = keyhole(&[
+        "indent",
+        "--law",
+        "mooney-rivlin",
+        "--mu",
+        "0.04",
+        "--beta",
+        "0.2",
+        "--max-depth",
+        "14",
+        "--step",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let row = stdout(&o).lines().find(|l| l.trim_start().starts_with("14.0000")).unwrap().to_string();
+    let f: f64 = row.split_whitespace().nth(2).unwrap().parse().unwrap();
+    assert!((f - 1.039949628074).abs() < 1e-8, "{row}");
+    let o = keyhole(&["indent", "--law", "mooney-rivlin", "--mu", "0.04", "--max-depth", "14"]);
+    assert!(!o.status.success() && stderr(&o).contains("--beta"));
+    let o = keyhole(&["indent", "--mu", "-1", "--gamma", "1", "--max-depth", "14"]);
+    assert!(!o.status.success() && stderr(&o).contains("mu"), "{}", stderr(&o));
+    let o = keyhole(&["indent", "--mu", "0.1", "--gamma", "1", "--max-depth", "14", "--probe-radius", "30"]);
+    assert!(!o.status.success() && stderr(&o).contains("probe radius"), "{}", stderr(&o));
+}
+
+#[test]
+fn fit_json_plot_and_preset_on_reference_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, mu, gamma, offset) in SAMPLES {
+        let png = dir.path().join(format!("{name}.png"));
+        let toml = dir.path().join(format!("{name}.toml"));
+        let path = reference(&format!("{name}.csv"));
+        let o = keyhole(&[
+            "fit",
+            path.to_str().unwrap(),
+            "--json",
+            "--plot",
+            png.to_str().unwrap(),
+            "--preset-out",
+            toml.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON on stdout");
+        assert_eq!(v["law"], "fung-demiray");
+        assert_eq!(v["n_points"], 32);
+        let p = &v["params"];
+        assert!(((p["mu"].as_f64().unwrap() - mu) / mu).abs() < 1e-4);
+        assert!(((p["gamma"].as_f64().unwrap() - gamma) / gamma).abs() < 1e-4);
+        assert!((p["offset_N"].as_f64().unwrap() - offset).abs() < 1e-5);
+        for k in ["mu", "gamma", "offset_N"] {
+            assert!(v["stderr"][k].as_f64().unwrap() >= 0.0);
+        }
+        assert!(v["rms_N"].as_f64().unwrap() < 1e-6);
+        assert!(is_png(&png));
+        let preset = keyhole::preset::Preset::load(&toml).unwrap();
+        assert!(((preset.capsule.mu - mu) / mu).abs() < 1e-4);
+        assert_eq!(preset.source.unwrap().sample.as_deref(), Some(name));
+    }
+}
+
+#[test]
+fn fit_paper_subset_and_text_report() {
+    let path = reference("cap3.csv");
+    let o = keyhole(&["fit", path.to_str().unwrap(), "--paper-subset", "10"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("fitted to 10 points") && out.contains("95% interval") && out.contains("correlation"),
+        "{out}"
+    );
+}
+
+#[test]
+fn fit_rejects_bad_recordings_with_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "# keyhole-recording: 1\n# probe_radius_mm: 2.25\n# clamp_radius_mm: 22.35\ndisplacement_mm,force_N\n1,0.1\n2,abc\n3,0.3\n").unwrap();
+    let o = keyhole(&["fit", bad.to_str().unwrap()]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(e.contains("bad.csv") && e.contains(":6") && e.contains("force_N"), "{e}");
+    assert!(!e.contains("panicked"));
+    let o = keyhole(&["fit", reference("cap1-profile-d6.csv").to_str().unwrap()]);
+    assert!(!o.status.success() && stderr(&o).contains("profile"), "{}", stderr(&o));
+    let o = keyhole(&["fit", "/nonexistent/x.csv"]);
+    assert!(!o.status.success() && stderr(&o).contains("/nonexistent/x.csv"));
+}

@@ -10,6 +10,9 @@
 //! * [`fit`] — least-squares identification of law parameters from recordings.
 //! * [`preset`] — tissue preset files written by the fitter.
 //! * [`plot`] — PNG figures of curves, profiles and fits.
+//! * [`tissue`] — finite elements of soft tissue (capsule membrane elements,
+//!   meshes, the implicit equilibrium solver).
+//! * [`scene`] — assembled headless scenarios on the tissue engine.
 //!
 //! Nothing here depends on a window or a GPU.
 
@@ -19,3 +22,5 @@ pub mod membrane;
 pub mod plot;
 pub mod preset;
 pub mod recording;
+pub mod scene;
+pub mod tissue;

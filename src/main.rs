@@ -40,15 +40,43 @@ struct RigArgs {
     clamp_radius: f64,
 }
 
+/// Which solver computes the indentation.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Engine {
+    /// The axisymmetric boundary value problem (shooting, reference accuracy).
+    Axisymmetric,
+    /// The finite-element tissue engine on a meshed clamped patch.
+    Mesh,
+}
+
+/// Probe–membrane contact in the mesh engine.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Contact {
+    /// The membrane sticks to the probe face (the paper's boundary condition (4.2)).
+    Stuck,
+}
+
 #[derive(Args)]
 #[command(allow_negative_numbers = true)]
 struct IndentArgs {
-    /// Membrane law.
+    /// Membrane law (ignored with --preset, which names its own).
     #[arg(long, value_enum, default_value_t = LawKind::FungDemiray)]
     law: LawKind,
     /// Modulus μ (N/mm): shear modulus times thickness; μ = 2C1 for Mooney–Rivlin and neo-Hookean.
-    #[arg(long)]
-    mu: f64,
+    #[arg(long, required_unless_present = "preset")]
+    mu: Option<f64>,
+    /// Take the law and its parameters from a tissue preset written by `keyhole fit`.
+    #[arg(long, conflicts_with_all = ["mu", "gamma", "beta"])]
+    preset: Option<PathBuf>,
+    /// Solver: the axisymmetric reference or the finite-element engine.
+    #[arg(long, value_enum, default_value_t = Engine::Axisymmetric)]
+    engine: Engine,
+    /// Mesh engine: nodes around each ring of the patch mesh.
+    #[arg(long, default_value_t = keyhole::scene::patch::DEFAULT_RESOLUTION)]
+    resolution: usize,
+    /// Mesh engine: probe–membrane contact.
+    #[arg(long, value_enum, default_value_t = Contact::Stuck)]
+    contact: Contact,
     /// Fung–Demiray stiffening exponent γ.
     #[arg(long)]
     gamma: Option<f64>,
@@ -157,11 +185,20 @@ fn depth_grid(max_depth: f64, step: f64) -> Result<Vec<f64>> {
 fn indent(a: IndentArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     check_writable(&a.plot, a.force)?;
-    let params = law_params(a.law, a.mu, a.gamma, a.beta)?;
-    let law = a.law.build(&params)?;
+    let (kind, params) = match &a.preset {
+        Some(p) => {
+            let preset = Preset::load(p)?;
+            (preset.capsule.law, preset.law()?.params())
+        }
+        None => (a.law, law_params(a.law, a.mu.context("--mu is required without --preset")?, a.gamma, a.beta)?),
+    };
+    let law = kind.build(&params)?;
     let geometry = Geometry::new(a.rig.probe_radius, a.rig.clamp_radius)?;
     let solver = IndentationSolver::new(&law, geometry, SolverOptions::with_rtol(a.rtol))?;
     let depths = depth_grid(a.max_depth, a.step)?;
+    if a.engine == Engine::Mesh {
+        return indent_mesh(&a, kind, &params, geometry, &depths);
+    }
     let sols = solver.solve_curve(&depths)?;
 
     println!(
@@ -195,13 +232,13 @@ fn indent(a: IndentArgs) -> Result<()> {
             sols.iter().map(|s| s.depth).collect(),
             sols.iter().map(|s| s.force + a.offset).collect(),
         );
-        rec.set_meta("sample", format!("keyhole indent ({})", law.name()));
-        rec.set_meta("law", law.name());
-        for (n, v) in a.law.param_names().iter().zip(&params) {
-            rec.set_meta(if *n == "mu" { "mu_N_per_mm" } else { n }, v.to_string());
-        }
-        rec.set_meta("offset_N", a.offset.to_string());
-        rec.set_meta("source", format!("keyhole indent, axisymmetric shooting, rtol {}", a.rtol));
+        describe_recording(
+            &mut rec,
+            kind,
+            &params,
+            a.offset,
+            format!("keyhole indent, axisymmetric shooting, rtol {}", a.rtol),
+        );
         rec.write(out, a.force)?;
         eprintln!("wrote {}", out.display());
     }
@@ -224,7 +261,93 @@ fn indent(a: IndentArgs) -> Result<()> {
             points.extend(pts.iter().map(|q| (q.r, q.z)));
             profiles.push(ProfileCurve { depth: s.depth, points });
         }
-        let title = format!("{} indentation, params {:?}", law.name(), params);
+        let title = format!("{} indentation, {}", law.name(), fmt_params(kind, &params));
+        plot::indentation_figure(p, a.force, &title, &curve, &profiles, geometry.probe_radius)?;
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn fmt_params(kind: LawKind, params: &[f64]) -> String {
+    kind.param_names().iter().zip(params).map(|(n, v)| format!("{n} = {v:.6}")).collect::<Vec<_>>().join(", ")
+}
+
+fn describe_recording(rec: &mut Recording, kind: LawKind, params: &[f64], offset: f64, source: String) {
+    rec.set_meta("sample", format!("keyhole indent ({kind})"));
+    rec.set_meta("law", kind.id());
+    for (n, v) in kind.param_names().iter().zip(params) {
+        rec.set_meta(if *n == "mu" { "mu_N_per_mm" } else { n }, v.to_string());
+    }
+    rec.set_meta("offset_N", offset.to_string());
+    rec.set_meta("source", source);
+}
+
+/// `keyhole indent --engine mesh`: the clamped patch on the finite-element
+/// engine, printed beside the axisymmetric reference.
+fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry, depths: &[f64]) -> Result<()> {
+    let Contact::Stuck = a.contact;
+    let law = kind.build(params)?;
+    let quarter: Vec<f64> = [0.25, 0.5, 0.75, 1.0]
+        .iter()
+        .map(|f| {
+            let t = f * a.max_depth;
+            *depths.iter().min_by(|x, y| (*x - t).abs().total_cmp(&(*y - t).abs())).expect("depths")
+        })
+        .collect();
+    let run = keyhole::scene::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?;
+    let reference = IndentationSolver::new(&law, geometry, SolverOptions::default())?.solve_curve(depths)?;
+    println!(
+        "# mesh engine ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N",
+        run.mesh.vertices.len(),
+        run.mesh.triangles.len(),
+        kind,
+        params,
+        a.offset
+    );
+    println!(
+        "{:>10} {:>16} {:>16} {:>16} {:>12} {:>6}",
+        "d_mm", "force_N", "membrane_N", "axisym_N", "rel_error", "newton"
+    );
+    for (p, r) in run.points.iter().zip(&reference) {
+        println!(
+            "{:>10.4} {:>16.10} {:>16.10} {:>16.10} {:>12.3e} {:>6}",
+            p.depth,
+            p.force + a.offset,
+            p.force,
+            r.force,
+            (p.force - r.force) / r.force,
+            p.newton_iterations
+        );
+    }
+    if let Some(out) = &a.out {
+        let mut rec = Recording::new(
+            geometry.probe_radius,
+            geometry.clamp_radius,
+            run.points.iter().map(|p| p.depth).collect(),
+            run.points.iter().map(|p| p.force + a.offset).collect(),
+        );
+        describe_recording(
+            &mut rec,
+            kind,
+            params,
+            a.offset,
+            format!("keyhole indent --engine mesh --resolution {} (stuck contact)", a.resolution),
+        );
+        rec.write(out, a.force)?;
+        eprintln!("wrote {}", out.display());
+    }
+    if let Some(p) = &a.plot {
+        let curve: Vec<(f64, f64)> =
+            std::iter::once((0.0, a.offset)).chain(run.points.iter().map(|s| (s.depth, s.force + a.offset))).collect();
+        let profiles: Vec<ProfileCurve> = run
+            .profiles
+            .iter()
+            .map(|(d, pts)| ProfileCurve {
+                depth: *d,
+                points: std::iter::once((0.0, *d)).chain(pts.iter().copied()).collect(),
+            })
+            .collect();
+        let title = format!("mesh engine, {} law, {}, resolution {}", kind, fmt_params(kind, params), a.resolution);
         plot::indentation_figure(p, a.force, &title, &curve, &profiles, geometry.probe_radius)?;
         eprintln!("wrote {}", p.display());
     }

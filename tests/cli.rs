@@ -158,3 +158,52 @@ fn fit_rejects_bad_recordings_with_file_and_line() {
     let o = keyhole(&["fit", "/nonexistent/x.csv"]);
     assert!(!o.status.success() && stderr(&o).contains("/nonexistent/x.csv"));
 }
+
+#[test]
+fn mesh_engine_recording_fits_back_to_the_preset() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = dir.path().join("cap2.toml");
+    let csv = dir.path().join("mesh.csv");
+    let o = keyhole(&["fit", reference("cap2.csv").to_str().unwrap(), "--preset-out", toml.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = keyhole(&[
+        "indent",
+        "--engine",
+        "mesh",
+        "--preset",
+        toml.to_str().unwrap(),
+        "--contact",
+        "stuck",
+        "--resolution",
+        "64",
+        "--max-depth",
+        "16",
+        "--step",
+        "0.5",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("mesh engine"));
+    let o = keyhole(&["fit", csv.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let (mu, gamma) = (v["params"]["mu"].as_f64().unwrap(), v["params"]["gamma"].as_f64().unwrap());
+    assert!(((mu - 0.041384) / 0.041384).abs() < 0.05, "mu {mu}");
+    assert!(((gamma - 0.91093) / 0.91093).abs() < 0.05, "gamma {gamma}");
+    // A contact model the engine does not have is refused by name.
+    let o = keyhole(&[
+        "indent",
+        "--engine",
+        "mesh",
+        "--mu",
+        "0.1",
+        "--gamma",
+        "1",
+        "--contact",
+        "glued",
+        "--max-depth",
+        "3",
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("possible values"));
+}

@@ -1,0 +1,5 @@
+//! Scenarios: assembled experiments on the tissue engine that run headless,
+//! such as the clamped-patch probe indentation that reproduces the seed
+//! paper's rig and is checked against the axisymmetric solver.
+
+pub mod patch;

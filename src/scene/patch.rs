@@ -1,0 +1,96 @@
+//! The seed's rig on the finite-element engine: a flat circular capsule patch
+//! clamped at radius `A`, indented quasi-statically by a flat probe of radius
+//! `a` to which the membrane sticks (boundary conditions (4.2)–(4.3) of seed
+//! 000). The probe force is the reaction `dE/dd` on the stuck nodes. With
+//! stuck contact only the annulus `a ≤ R ≤ A` deforms (the disc under the
+//! probe moves rigidly and stores no energy), so only the annulus is meshed.
+
+use crate::material::MembraneLaw;
+use crate::membrane::Geometry;
+use crate::tissue::mesh::{annulus, TriMesh};
+use crate::tissue::solver::{EquilibriumError, MembraneSystem, NewtonOptions};
+
+/// Default mesh resolution: nodes around each ring (64 → 25 rings, 1,600 nodes).
+pub const DEFAULT_RESOLUTION: usize = 64;
+
+/// One quasi-static state of the patch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatchPoint {
+    pub depth: f64,
+    /// Probe force (N): the z-reaction summed over the stuck nodes.
+    pub force: f64,
+    pub newton_iterations: usize,
+    pub residual: f64,
+}
+
+/// Result of [`indent_stuck`].
+#[derive(Debug, Clone)]
+pub struct PatchRun {
+    pub points: Vec<PatchPoint>,
+    /// Reference mesh of the annulus.
+    pub mesh: TriMesh,
+    /// Deformed meridian `(r, z)` along θ = 0 at each depth listed in
+    /// `profile_depths`, as `(depth, points)`.
+    pub profiles: Vec<(f64, Vec<(f64, f64)>)>,
+}
+
+/// Indents the patch through `depths` (ascending, > 0) and returns the force
+/// at each. The first state starts from the logarithmic profile of a
+/// tensioned membrane; each later one from the previous solution rescaled
+/// (`z ∝ d`, in-plane displacement `∝ d²`, as in the Föppl regime).
+pub fn indent_stuck<L: MembraneLaw + ?Sized>(
+    law: &L,
+    geometry: Geometry,
+    resolution: usize,
+    depths: &[f64],
+    profile_depths: &[f64],
+) -> Result<PatchRun, EquilibriumError> {
+    let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
+    let (mesh, ring) = annulus(a, big_a, resolution);
+    let last_ring = *ring.iter().max().unwrap_or(&0);
+    let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last_ring).collect();
+    let probe: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] == 0).collect();
+    let mut system = MembraneSystem::new(law, &mesh, &fixed)?;
+    // Force tolerance relative to the law's natural force scale μ·A.
+    let opts = NewtonOptions { force_tol: 1e-10 * law.modulus() * big_a, max_iterations: 80 };
+    let reference = mesh.vertices.clone();
+    let mut x = reference.clone();
+    let mut grad = vec![[0.0; 3]; x.len()];
+    let mut out = Vec::with_capacity(depths.len());
+    let mut profiles = vec![];
+    // Nodes on the ray θ = 0, ordered outward.
+    let meridian: Vec<usize> = (0..ring.len()).filter(|&n| reference[n][1] == 0.0 && reference[n][0] > 0.0).collect();
+    let mut prev_depth: Option<f64> = None;
+    for &d in depths {
+        match prev_depth {
+            None => {
+                let log_span = (big_a / a).ln();
+                for (n, p) in x.iter_mut().enumerate() {
+                    let r = (reference[n][0].hypot(reference[n][1])).max(a);
+                    p[2] = d * (big_a / r).ln().max(0.0) / log_span;
+                }
+            }
+            Some(d0) => {
+                let s = d / d0;
+                for (n, p) in x.iter_mut().enumerate() {
+                    for i in 0..2 {
+                        p[i] = reference[n][i] + s * s * (p[i] - reference[n][i]);
+                    }
+                    p[2] *= s;
+                }
+            }
+        }
+        for &n in &probe {
+            x[n] = [reference[n][0], reference[n][1], d];
+        }
+        let report = system.equilibrate(&mut x, opts)?;
+        system.energy_and_forces(&x, &mut grad)?;
+        let force: f64 = probe.iter().map(|&n| grad[n][2]).sum();
+        out.push(PatchPoint { depth: d, force, newton_iterations: report.iterations, residual: report.residual });
+        if profile_depths.contains(&d) {
+            profiles.push((d, meridian.iter().map(|&n| (x[n][0].hypot(x[n][1]), x[n][2])).collect()));
+        }
+        prev_depth = Some(d);
+    }
+    Ok(PatchRun { points: out, mesh, profiles })
+}

@@ -1,0 +1,68 @@
+//! Surface meshes of membrane patches.
+
+/// A triangle surface mesh in millimetres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TriMesh {
+    pub vertices: Vec<[f64; 3]>,
+    pub triangles: Vec<[usize; 3]>,
+}
+
+/// A flat annulus `a ≤ R ≤ A` in the plane `z = 0`, meshed on rings equally
+/// spaced in `ln R` with `n_theta` nodes each, so that every triangle is close
+/// to right-isosceles at every radius (the indentation solution varies like
+/// `ln R` near the probe, so this grading puts the nodes where the strain is).
+/// Diagonals alternate so the mesh has no preferred twist. Returns the mesh
+/// and each vertex's ring index (0 at the probe edge, last at the clamp).
+pub fn annulus(inner: f64, outer: f64, n_theta: usize) -> (TriMesh, Vec<usize>) {
+    let n_theta = n_theta.max(6);
+    let dtheta = 2.0 * std::f64::consts::PI / n_theta as f64;
+    let log_span = (outer / inner).ln();
+    let n_rings = ((log_span / dtheta).ceil() as usize).max(1);
+    let mut vertices = Vec::with_capacity((n_rings + 1) * n_theta);
+    let mut ring = Vec::with_capacity(vertices.capacity());
+    for i in 0..=n_rings {
+        let r = if i == n_rings { outer } else { inner * (log_span * i as f64 / n_rings as f64).exp() };
+        for j in 0..n_theta {
+            let t = dtheta * j as f64;
+            vertices.push([r * t.cos(), r * t.sin(), 0.0]);
+            ring.push(i);
+        }
+    }
+    let id = |i: usize, j: usize| i * n_theta + j % n_theta;
+    let mut triangles = Vec::with_capacity(2 * n_rings * n_theta);
+    for i in 0..n_rings {
+        for j in 0..n_theta {
+            let (a, b, c, d) = (id(i, j), id(i, j + 1), id(i + 1, j), id(i + 1, j + 1));
+            if (i + j) % 2 == 0 {
+                triangles.push([a, c, d]);
+                triangles.push([a, d, b]);
+            } else {
+                triangles.push([a, c, b]);
+                triangles.push([b, c, d]);
+            }
+        }
+    }
+    (TriMesh { vertices, triangles }, ring)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn annulus_covers_the_ring_area_with_ccw_triangles() {
+        let (m, ring) = annulus(2.25, 22.35, 64);
+        let n_rings = *ring.iter().max().unwrap();
+        assert_eq!(m.vertices.len(), (n_rings + 1) * 64);
+        let mut area = 0.0;
+        for t in &m.triangles {
+            let (p, q, r) = (m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+            let z = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+            assert!(z > 0.0, "clockwise triangle {t:?}");
+            area += 0.5 * z;
+        }
+        // Polygon rings: area of the annulus of inscribed 64-gons.
+        let poly = |r: f64| 0.5 * 64.0 * r * r * (2.0 * std::f64::consts::PI / 64.0).sin();
+        assert!((area - (poly(22.35) - poly(2.25))).abs() < 1e-9 * area);
+    }
+}

@@ -1,0 +1,45 @@
+//! The finite-element engine against the mechanics core: the clamped-patch
+//! probe indentation (stuck contact) reproduces the axisymmetric solver's
+//! force, and the error shrinks under mesh refinement.
+
+use keyhole::material::FungDemiray;
+use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
+use keyhole::scene::patch::{indent_stuck, DEFAULT_RESOLUTION};
+
+fn depths() -> Vec<f64> {
+    (1..=32).map(|i| 0.5 * i as f64).collect()
+}
+
+/// Worst relative force error over d in [6, 16] mm at a resolution.
+fn worst_error(law: &FungDemiray, resolution: usize) -> f64 {
+    let d = depths();
+    let reference =
+        IndentationSolver::new(law, Geometry::SEED_RIG, SolverOptions::default()).unwrap().solve_curve(&d).unwrap();
+    let run = indent_stuck(law, Geometry::SEED_RIG, resolution, &d, &[]).unwrap();
+    let mut worst: f64 = 0.0;
+    for (m, r) in run.points.iter().zip(&reference) {
+        assert!(m.force.is_finite());
+        if m.depth >= 6.0 {
+            worst = worst.max(((m.force - r.force) / r.force).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn stuck_patch_matches_axisymmetric_solver_and_converges_under_refinement() {
+    for (mu, gamma) in [(0.041384, 0.91093), (0.174839, 2.68764)] {
+        let law = FungDemiray::new(mu, gamma).unwrap();
+        let errors: Vec<(usize, f64)> =
+            [24, 40, DEFAULT_RESOLUTION].iter().map(|&n| (n, worst_error(&law, n))).collect();
+        for (n, e) in &errors {
+            eprintln!("mu {mu} gamma {gamma}: resolution {n}: worst relative force error on [6, 16] mm = {e:.3e}");
+        }
+        assert!(errors[2].1 < 0.03, "default resolution error {:?}", errors);
+        assert!(errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1, "no convergence: {errors:?}");
+        // Linear triangles: the force error falls like h² (observed order ≈ 2).
+        let order = (errors[1].1 / errors[2].1).ln() / (DEFAULT_RESOLUTION as f64 / 40.0).ln();
+        eprintln!("observed order {order:.2}");
+        assert!((1.5..2.6).contains(&order), "observed order {order}");
+    }
+}

@@ -12,11 +12,14 @@
 //! * [`plot`] — PNG figures of curves, profiles and fits.
 //! * [`tissue`] — finite elements of soft tissue (capsule membrane elements,
 //!   meshes, the implicit equilibrium solver).
+//! * [`instrument`] — laparoscopic instruments through trocar ports and their
+//!   contact with tissue (parry3d queries, penalties inside the implicit solve).
 //! * [`scene`] — assembled headless scenarios on the tissue engine.
 //!
 //! Nothing here depends on a window or a GPU.
 
 pub mod fit;
+pub mod instrument;
 pub mod material;
 pub mod membrane;
 pub mod plot;

@@ -54,6 +54,8 @@ enum Engine {
 enum Contact {
     /// The membrane sticks to the probe face (the paper's boundary condition (4.2)).
     Stuck,
+    /// Frictionless sliding contact with the probe (parry3d queries, penalty in the implicit solve).
+    Sliding,
 }
 
 #[derive(Args)]
@@ -285,7 +287,6 @@ fn describe_recording(rec: &mut Recording, kind: LawKind, params: &[f64], offset
 /// `keyhole indent --engine mesh`: the clamped patch on the finite-element
 /// engine, printed beside the axisymmetric reference.
 fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry, depths: &[f64]) -> Result<()> {
-    let Contact::Stuck = a.contact;
     let law = kind.build(params)?;
     let quarter: Vec<f64> = [0.25, 0.5, 0.75, 1.0]
         .iter()
@@ -294,10 +295,17 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
             *depths.iter().min_by(|x, y| (*x - t).abs().total_cmp(&(*y - t).abs())).expect("depths")
         })
         .collect();
-    let run = keyhole::scene::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?;
+    let run = match a.contact {
+        Contact::Stuck => keyhole::scene::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?,
+        Contact::Sliding => keyhole::scene::patch::indent_sliding(&law, geometry, a.resolution, depths)?,
+    };
+    let contact = match a.contact {
+        Contact::Stuck => "stuck",
+        Contact::Sliding => "sliding",
+    };
     let reference = IndentationSolver::new(&law, geometry, SolverOptions::default())?.solve_curve(depths)?;
     println!(
-        "# mesh engine ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N",
+        "# mesh engine ({} nodes, {} triangles, {contact} contact), {} law, params {:?}, offset {} N",
         run.mesh.vertices.len(),
         run.mesh.triangles.len(),
         kind,
@@ -331,7 +339,7 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
             kind,
             params,
             a.offset,
-            format!("keyhole indent --engine mesh --resolution {} (stuck contact)", a.resolution),
+            format!("keyhole indent --engine mesh --resolution {} ({contact} contact)", a.resolution),
         );
         rec.write(out, a.force)?;
         eprintln!("wrote {}", out.display());

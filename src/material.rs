@@ -33,7 +33,7 @@ pub enum MaterialError {
     #[error("Cauchy–Green invariants out of range (I1 = {i1}, I2 = {i2}): need I2 > 0, both finite")]
     InvalidInvariants { i1: f64, i2: f64 },
     #[error(
-        "{law} energy overflows f64 at I1 = {i1:.4}, I2 = {i2:.4}: exponent γ(I1 + 1/I2 − 3) = {exponent:.1} exceeds {MAX_EXPONENT}; the stretch is far outside the law's physical range"
+        "{law} energy overflows f64 at I1 = {i1:.4}, I2 = {i2:.4}: the exponent of the exponential law is {exponent:.1}, above {MAX_EXPONENT}; the stretch is far outside the law's physical range"
     )]
     EnergyOverflow { law: &'static str, i1: f64, i2: f64, exponent: f64 },
     #[error("invalid parameter {name} = {value} for the {law} law: {why}")]

@@ -43,3 +43,25 @@ fn stuck_patch_matches_axisymmetric_solver_and_converges_under_refinement() {
         assert!((1.5..2.6).contains(&order), "observed order {order}");
     }
 }
+
+/// Frictionless sliding contact through parry3d against the stuck boundary
+/// condition of the paper: the documented difference a mismatch analysis
+/// needs (printed, and bounded here).
+#[test]
+fn sliding_contact_differs_from_stuck_by_a_documented_amount() {
+    use keyhole::scene::patch::indent_sliding;
+    let law = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let d: Vec<f64> = (1..=16).map(|i| i as f64).collect();
+    let stuck = indent_stuck(&law, Geometry::SEED_RIG, 48, &d, &[]).unwrap();
+    let sliding = indent_sliding(&law, Geometry::SEED_RIG, 48, &d).unwrap();
+    for (s, l) in stuck.points.iter().zip(&sliding.points) {
+        let rel = (l.force - s.force) / s.force;
+        eprintln!(
+            "d = {:4.1} mm: stuck {:.5} N, sliding {:.5} N, sliding/stuck - 1 = {rel:+.4}",
+            s.depth, s.force, l.force
+        );
+        assert!(l.force.is_finite() && l.force > 0.0);
+        // Sliding is softer: the membrane under the face is free to stretch.
+        assert!((-0.20..-0.05).contains(&rel), "d = {}: sliding/stuck - 1 = {rel}", s.depth);
+    }
+}

@@ -5,10 +5,13 @@
 //! stuck contact only the annulus `a ≤ R ≤ A` deforms (the disc under the
 //! probe moves rigidly and stores no energy), so only the annulus is meshed.
 
+use crate::instrument::{Contact, Instrument, TipShape, TrocarPose};
 use crate::material::MembraneLaw;
 use crate::membrane::Geometry;
-use crate::tissue::mesh::{annulus, TriMesh};
-use crate::tissue::solver::{EquilibriumError, MembraneSystem, NewtonOptions};
+use crate::tissue::capsule::Capsule;
+use crate::tissue::mesh::{annulus, disc, TriMesh};
+use crate::tissue::solver::{EngineError, NewtonOptions, System};
+use glam::DVec3;
 
 /// Default mesh resolution: nodes around each ring (64 → 25 rings, 1,600 nodes).
 pub const DEFAULT_RESOLUTION: usize = 64;
@@ -44,13 +47,14 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     resolution: usize,
     depths: &[f64],
     profile_depths: &[f64],
-) -> Result<PatchRun, EquilibriumError> {
+) -> Result<PatchRun, EngineError> {
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
     let (mesh, ring) = annulus(a, big_a, resolution);
     let last_ring = *ring.iter().max().unwrap_or(&0);
     let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last_ring).collect();
     let probe: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] == 0).collect();
-    let mut system = MembraneSystem::new(law, &mesh, &fixed)?;
+    let capsule = Capsule::new(law, &mesh)?;
+    let mut system = System::new(&fixed, vec![Box::new(capsule)])?;
     // Force tolerance relative to the law's natural force scale μ·A.
     let opts = NewtonOptions { force_tol: 1e-10 * law.modulus() * big_a, max_iterations: 80 };
     let reference = mesh.vertices.clone();
@@ -93,4 +97,71 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
         prev_depth = Some(d);
     }
     Ok(PatchRun { points: out, mesh, profiles })
+}
+
+/// The same rig with frictionless sliding contact: the whole disc is meshed
+/// and the flat probe (a parry3d cylinder through a trocar on the axis) only
+/// pushes; the membrane may slide over its face and wrap its edge. The probe
+/// force is the contact reaction along the shaft.
+pub fn indent_sliding<L: MembraneLaw + ?Sized>(
+    law: &L,
+    geometry: Geometry,
+    resolution: usize,
+    depths: &[f64],
+) -> Result<PatchRun, EngineError> {
+    let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
+    let (mesh, ring, probe_ring) = disc(a, big_a, resolution);
+    let rim = *ring.iter().max().unwrap_or(&0);
+    let fixed: Vec<bool> = ring.iter().map(|&r| r == rim).collect();
+    let reference = mesh.vertices.clone();
+    // Stiff enough that the penetration (force / stiffness) stays ~1e-4 of the depth.
+    let stiffness = 2e3 * law.modulus();
+    let probe_at = |d: f64| Instrument {
+        shape: TipShape::FlatProbe { radius: a },
+        pose: TrocarPose {
+            pivot: DVec3::new(0.0, 0.0, -100.0),
+            direction: DVec3::Z,
+            insertion: 100.0 + d,
+            roll: 0.0,
+            jaw: 0.0,
+        },
+    };
+    let nodes: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] != rim).collect();
+    // The active contact set makes the energy piecewise smooth: Newton stalls
+    // near round-off sooner than for the stuck case, so the tolerance is looser
+    // (still ~1e-7 of the probe force).
+    let opts = NewtonOptions { force_tol: 1e-7 * law.modulus() * big_a, max_iterations: 100 };
+    let mut x = reference.clone();
+    let mut out = Vec::with_capacity(depths.len());
+    let mut prev_depth: Option<f64> = None;
+    for &d in depths {
+        match prev_depth {
+            None => {
+                let log_span = (big_a / a).ln();
+                for (n, p) in x.iter_mut().enumerate() {
+                    let r = reference[n][0].hypot(reference[n][1]).max(a);
+                    p[2] = d * (big_a / r).ln().max(0.0) / log_span;
+                }
+            }
+            Some(d0) => {
+                let s = d / d0;
+                for (n, p) in x.iter_mut().enumerate() {
+                    for i in 0..2 {
+                        p[i] = reference[n][i] + s * s * (p[i] - reference[n][i]);
+                    }
+                    p[2] *= s;
+                }
+            }
+        }
+        let capsule = Capsule::new(law, &mesh)?;
+        let contact = Contact { instruments: vec![probe_at(d)], nodes: nodes.clone(), stiffness };
+        let mut system = System::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;
+        let report = system.equilibrate(&mut x, opts)?;
+        let contact = Contact { instruments: vec![probe_at(d)], nodes: nodes.clone(), stiffness };
+        let force = -contact.reactions(&x)[0].force.z;
+        out.push(PatchPoint { depth: d, force, newton_iterations: report.iterations, residual: report.residual });
+        prev_depth = Some(d);
+    }
+    let _ = probe_ring;
+    Ok(PatchRun { points: out, mesh, profiles: vec![] })
 }

@@ -13,6 +13,8 @@
 //! `b2 = (F1, F0)` and `S = [[2g0, g2], [g2, 2g1]]` is the second
 //! Piola–Kirchhoff tension. Both are checked against finite differences.
 
+use super::mesh::TriMesh;
+use super::solver::{EngineError, ForceField, HessianSink, V3 as Node};
 use crate::material::{MaterialError, MembraneLaw};
 
 /// Precomputed reference data of one membrane triangle.
@@ -161,6 +163,70 @@ impl MembraneElement {
             }
         }
         Ok(self.area * r.w)
+    }
+}
+
+/// The capsule as a force field: every surface triangle a membrane element.
+pub struct Capsule<'l, L: MembraneLaw + ?Sized> {
+    pub law: &'l L,
+    pub elements: Vec<MembraneElement>,
+}
+
+impl<'l, L: MembraneLaw + ?Sized> Capsule<'l, L> {
+    /// Elements on `mesh`, whose vertices are the stress-free reference state.
+    pub fn new(law: &'l L, mesh: &TriMesh) -> Result<Self, ElementError> {
+        let elements = mesh
+            .triangles
+            .iter()
+            .enumerate()
+            .map(|(i, t)| MembraneElement::new(i, *t, [mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]]))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { law, elements })
+    }
+}
+
+impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.elements.iter().map(|e| e.nodes.to_vec()).collect()
+    }
+
+    fn energy(&self, x: &[Node]) -> Result<f64, EngineError> {
+        Ok(self.elements.iter().map(|e| e.energy(self.law, x)).sum::<Result<f64, _>>()?)
+    }
+
+    fn accumulate(
+        &self,
+        x: &[Node],
+        grad: &mut [Node],
+        mut hess: Option<&mut HessianSink>,
+    ) -> Result<f64, EngineError> {
+        let mut e_total = 0.0;
+        let mut g = [[0.0; 3]; 3];
+        let mut h = [[0.0; 9]; 9];
+        for e in &self.elements {
+            e_total += e.evaluate(self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
+            for (k, &n) in e.nodes.iter().enumerate() {
+                for i in 0..3 {
+                    grad[n][i] += g[k][i];
+                }
+            }
+            if let Some(sink) = hess.as_deref_mut() {
+                for (ka, &a) in e.nodes.iter().enumerate() {
+                    for (kb, &b) in e.nodes.iter().enumerate() {
+                        let block: [[f64; 3]; 3] =
+                            std::array::from_fn(|i| std::array::from_fn(|j| h[3 * ka + i][3 * kb + j]));
+                        sink.add_block(a, b, &block);
+                    }
+                }
+            }
+        }
+        Ok(e_total)
+    }
+}
+
+impl From<ElementError> for EngineError {
+    fn from(e: ElementError) -> Self {
+        EngineError::Element(e.to_string())
     }
 }
 

@@ -45,6 +45,52 @@ pub fn annulus(inner: f64, outer: f64, n_theta: usize) -> (TriMesh, Vec<usize>) 
     (TriMesh { vertices, triangles }, ring)
 }
 
+/// A flat disc of radius `outer` whose rings are equally spaced in `ln R`
+/// outward from `probe_radius` (as [`annulus`]) and continue inward at the
+/// same log spacing down to `probe_radius / 8`, closed by a fan around a
+/// centre node. For contact problems where the membrane under the probe
+/// matters. Returns the mesh and each vertex's ring index counted from the
+/// centre (0 = centre node); `probe_ring` is the ring at `probe_radius`.
+pub fn disc(probe_radius: f64, outer: f64, n_theta: usize) -> (TriMesh, Vec<usize>, usize) {
+    let (ann, ann_ring) = annulus(probe_radius, outer, n_theta);
+    let n_theta = ann.vertices.len() / (ann_ring.iter().max().unwrap() + 1);
+    let n_outer = *ann_ring.iter().max().unwrap();
+    let step = (outer / probe_radius).ln() / n_outer as f64;
+    let n_inner = ((8.0f64).ln() / step).ceil() as usize;
+    let mut vertices = vec![[0.0, 0.0, 0.0]];
+    let mut ring = vec![0];
+    let dtheta = 2.0 * std::f64::consts::PI / n_theta as f64;
+    for k in (1..=n_inner).rev() {
+        let r = probe_radius * (-(k as f64) * step).exp();
+        for j in 0..n_theta {
+            let t = dtheta * j as f64;
+            vertices.push([r * t.cos(), r * t.sin(), 0.0]);
+            ring.push(n_inner + 1 - k);
+        }
+    }
+    let offset = vertices.len();
+    vertices.extend(ann.vertices.iter().copied());
+    ring.extend(ann_ring.iter().map(|r| r + n_inner + 1));
+    let id = |i: usize, j: usize| 1 + (i - 1) * n_theta + j % n_theta;
+    let mut triangles = vec![];
+    for j in 0..n_theta {
+        triangles.push([0, id(1, j), id(1, j + 1)]);
+    }
+    for i in 1..=n_inner {
+        for j in 0..n_theta {
+            let (a, b, c, d) = (id(i, j), id(i, j + 1), id(i + 1, j), id(i + 1, j + 1));
+            if (i + j) % 2 == 0 {
+                triangles.extend([[a, c, d], [a, d, b]]);
+            } else {
+                triangles.extend([[a, c, b], [b, c, d]]);
+            }
+        }
+    }
+    debug_assert_eq!(id(n_inner + 1, 0), offset);
+    triangles.extend(ann.triangles.iter().map(|t| [t[0] + offset, t[1] + offset, t[2] + offset]));
+    (TriMesh { vertices, triangles }, ring, n_inner + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -64,5 +110,34 @@ mod tests {
         // Polygon rings: area of the annulus of inscribed 64-gons.
         let poly = |r: f64| 0.5 * 64.0 * r * r * (2.0 * std::f64::consts::PI / 64.0).sin();
         assert!((area - (poly(22.35) - poly(2.25))).abs() < 1e-9 * area);
+    }
+
+    #[test]
+    fn disc_is_a_conforming_ccw_mesh_of_the_whole_polygon() {
+        let (m, ring, probe) = disc(2.25, 22.35, 32);
+        let mut area = 0.0;
+        for t in &m.triangles {
+            let (p, q, r) = (m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+            let z = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
+            assert!(z > 0.0);
+            area += 0.5 * z;
+        }
+        let poly = |r: f64| 0.5 * 32.0 * r * r * (2.0 * std::f64::consts::PI / 32.0).sin();
+        assert!((area - poly(22.35)).abs() < 1e-9 * area);
+        let r_probe = m.vertices[ring.iter().position(|&r| r == probe).unwrap()][0];
+        assert!((r_probe - 2.25).abs() < 1e-12);
+        // Every edge is shared by two triangles except on the outer rim.
+        let mut edges = std::collections::HashMap::new();
+        for t in &m.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
+                *edges.entry((a, b)).or_insert(0) += 1;
+            }
+        }
+        let rim = *ring.iter().max().unwrap();
+        for ((a, b), n) in edges {
+            let on_rim = ring[a] == rim && ring[b] == rim;
+            assert_eq!(n, if on_rim { 1 } else { 2 }, "edge {a}-{b}");
+        }
     }
 }

@@ -13,5 +13,7 @@
 //! dynamic (backward-Euler) stepper and organ meshes are still to come.
 
 pub mod capsule;
+pub mod interior;
 pub mod mesh;
+pub mod organ;
 pub mod solver;

@@ -1,34 +1,93 @@
-//! Nonlinear equilibrium of membrane meshes: Newton's method on the total
-//! energy with a sparse Cholesky factorisation (`faer`, approximate-minimum-
-//! degree ordering, symbolic analysis reused across iterations), a
-//! Levenberg shift when the stiffness is not positive definite, and an
-//! Armijo backtracking line search on the energy. Nodes are either free or
-//! prescribed (Dirichlet: clamps, stuck probe faces); the reaction on the
-//! prescribed nodes is what an instrument or a clamp feels.
+//! The implicit nonlinear solver of the tissue engine.
+//!
+//! A [`System`] is a set of nodes (positions in mm, lumped masses in kg, each
+//! node free or prescribed) and a list of force fields ([`ForceField`]: the
+//! capsule membrane, interior tetrahedra, attachment springs, contact
+//! penalties …). It does two things with them:
+//! * [`System::equilibrate`] — quasi-static equilibrium, `min E(x)`;
+//! * [`System::step`] — one backward-Euler time step posed as the
+//!   minimisation of the incremental potential
+//!   `Φ(x) = Σ m_i/(2h²)|x_i − x̃_i|² + Σ c m_i/(2h)|x_i − x_i⁰|² + E(x)`, with
+//!   `x̃ = x⁰ + h v⁰ + h² g` (inertia with gravity `g`) and mass-proportional
+//!   damping `c` (1/s). Its minimiser is exactly the backward-Euler update, it
+//!   is unconditionally stable for the stiff exponential laws, and the inertia
+//!   term makes the Hessian positive definite for any realistic step.
+//!
+//! Both use Newton's method with a sparse Cholesky factorisation (`faer`,
+//! approximate-minimum-degree ordering, symbolic analysis done once and
+//! reused), a Levenberg shift when the Hessian is not positive definite, and
+//! Armijo backtracking on the potential (a step that inverts an element or
+//! overflows a law is rejected, never taken). Prescribed nodes keep the
+//! positions given to them; the gradient there is the reaction the
+//! constraint (a clamp, a stuck probe face) exerts.
+//!
+//! Units: mm, N, kg, s, so energy is in N·mm. An inertia energy
+//! `m|Δx|²/h²` comes out in kg·mm²/s² = 1e-3 N·mm; [`System::step`] applies
+//! that factor.
 
-use super::capsule::{ElementError, MembraneElement};
-use super::mesh::TriMesh;
-use crate::material::{MaterialError, MembraneLaw};
+use crate::material::MaterialError;
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, Mat, Side};
 
-type V3 = [f64; 3];
+pub type V3 = [f64; 3];
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EquilibriumError {
-    #[error(transparent)]
-    Element(#[from] ElementError),
-    #[error("material law failed during the solve: {0}")]
+pub enum EngineError {
+    #[error("{0}")]
+    Element(String),
+    #[error("material law failed: {0}")]
     Material(#[from] MaterialError),
     #[error("sparse factorisation failed: {0}")]
     Factorisation(String),
-    #[error("Newton did not reach equilibrium in {iterations} iterations (force residual {residual:.3e} N, tolerance {tolerance:.3e} N)")]
+    #[error("Newton did not converge in {iterations} iterations (force residual {residual:.3e} N, tolerance {tolerance:.3e} N)")]
     NoConvergence { iterations: usize, residual: f64, tolerance: f64 },
+    #[error("invalid system: {0}")]
+    Invalid(String),
 }
 
-/// Accuracy and effort limits of [`MembraneSystem::equilibrate`].
+/// Receives element Hessian blocks during assembly.
+pub struct HessianSink<'s> {
+    dof: &'s [Option<usize>],
+    col_ptr: &'s [usize],
+    row_idx: &'s [usize],
+    values: &'s mut [f64],
+}
+
+impl HessianSink<'_> {
+    /// Adds the 3×3 block `∂²E/∂x_a∂x_b` (row-major) for nodes `a`, `b`.
+    /// Blocks touching prescribed nodes are dropped; only the lower triangle
+    /// of the free-dof matrix is stored.
+    #[inline]
+    pub fn add_block(&mut self, a: usize, b: usize, block: &[[f64; 3]; 3]) {
+        let (Some(ra), Some(cb)) = (self.dof[a], self.dof[b]) else { return };
+        for (i, row) in block.iter().enumerate() {
+            for (j, &v) in row.iter().enumerate() {
+                let (r, c) = (ra + i, cb + j);
+                if r >= c {
+                    let range = self.col_ptr[c]..self.col_ptr[c + 1];
+                    let k = range.start + self.row_idx[range].binary_search(&r).expect("entry in pattern");
+                    self.values[k] += v;
+                }
+            }
+        }
+    }
+}
+
+/// An energy term over the nodes of a [`System`].
+pub trait ForceField {
+    /// Node sets that couple in the Hessian (one per element), for the
+    /// sparsity pattern.
+    fn stencils(&self) -> Vec<Vec<usize>>;
+    /// Energy only (used by the line search).
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError>;
+    /// Adds the gradient into `grad` and, if given, the Hessian into `hess`;
+    /// returns the energy.
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError>;
+}
+
+/// Accuracy and effort limits of a Newton solve.
 #[derive(Debug, Clone, Copy)]
 pub struct NewtonOptions {
     /// Converged when the largest free nodal force is below this (N).
@@ -42,39 +101,43 @@ impl Default for NewtonOptions {
     }
 }
 
-/// What one equilibrium solve did.
+/// What one solve did (the engine reports this every step).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EquilibriumReport {
+pub struct SolveReport {
     pub iterations: usize,
+    /// Largest free nodal force imbalance at the end (N).
     pub residual: f64,
+    /// Elastic energy at the end (N·mm).
     pub energy: f64,
 }
 
-/// A membrane mesh with its law, constraints and a reusable sparse pattern.
-pub struct MembraneSystem<'l, L: MembraneLaw + ?Sized> {
-    law: &'l L,
-    elements: Vec<MembraneElement>,
+/// Nodes, constraints and force fields, with a reusable sparse pattern.
+pub struct System<'f> {
+    fields: Vec<Box<dyn ForceField + 'f>>,
     n_nodes: usize,
     /// First free dof of each node, `None` for prescribed nodes.
     dof: Vec<Option<usize>>,
     n_dof: usize,
-    /// Lower-triangular CSC pattern of the free-dof stiffness.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
+    diag_slots: Vec<usize>,
     symbolic: Option<SymbolicLlt<usize>>,
 }
 
-impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
-    /// `fixed[n]` marks prescribed nodes. The mesh's vertices are the
-    /// stress-free reference configuration.
-    pub fn new(law: &'l L, mesh: &TriMesh, fixed: &[bool]) -> Result<Self, EquilibriumError> {
-        let elements = mesh
-            .triangles
-            .iter()
-            .enumerate()
-            .map(|(i, t)| MembraneElement::new(i, *t, [mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]]))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut dof = vec![None; mesh.vertices.len()];
+/// The inertia and damping part of the incremental potential.
+struct Inertia<'a> {
+    /// `m_i/h²` and `c m_i/h`, already in N/mm.
+    k_inertia: &'a [f64],
+    k_damping: &'a [f64],
+    target: &'a [V3],
+    previous: &'a [V3],
+}
+
+impl<'f> System<'f> {
+    /// `fixed[n]` marks prescribed nodes.
+    pub fn new(fixed: &[bool], fields: Vec<Box<dyn ForceField + 'f>>) -> Result<Self, EngineError> {
+        let n_nodes = fixed.len();
+        let mut dof = vec![None; n_nodes];
         let mut n_dof = 0;
         for (n, d) in dof.iter_mut().enumerate() {
             if !fixed[n] {
@@ -83,15 +146,23 @@ impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
             }
         }
         let mut cols: Vec<Vec<usize>> = vec![vec![]; n_dof];
-        for e in &elements {
-            for &a in &e.nodes {
-                for &b in &e.nodes {
-                    if let (Some(ra), Some(cb)) = (dof[a], dof[b]) {
-                        for i in 0..3 {
-                            for j in 0..3 {
-                                let (r, c) = (ra + i, cb + j);
-                                if r >= c {
-                                    cols[c].push(r);
+        for (c, col) in cols.iter_mut().enumerate() {
+            // The (lower) 3×3 node block is always present: contact and springs fill it.
+            col.extend(c..(c - c % 3 + 3));
+        }
+        for field in &fields {
+            for st in field.stencils() {
+                for &a in &st {
+                    if a >= n_nodes {
+                        return Err(EngineError::Invalid(format!("force field refers to node {a} of {n_nodes}")));
+                    }
+                    for &b in &st {
+                        if let (Some(ra), Some(cb)) = (dof[a], dof[b]) {
+                            for i in 0..3 {
+                                for j in 0..3 {
+                                    if ra + i >= cb + j {
+                                        cols[cb + j].push(ra + i);
+                                    }
                                 }
                             }
                         }
@@ -101,87 +172,110 @@ impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
         }
         let mut col_ptr = Vec::with_capacity(n_dof + 1);
         let mut row_idx = vec![];
+        let mut diag_slots = Vec::with_capacity(n_dof);
         col_ptr.push(0);
-        for mut c in cols {
-            c.sort_unstable();
-            c.dedup();
-            row_idx.extend(c);
+        for (c, mut rows) in cols.into_iter().enumerate() {
+            rows.sort_unstable();
+            rows.dedup();
+            diag_slots.push(row_idx.len() + rows.binary_search(&c).expect("diagonal present"));
+            row_idx.extend(rows);
             col_ptr.push(row_idx.len());
         }
-        Ok(Self { law, elements, n_nodes: mesh.vertices.len(), dof, n_dof, col_ptr, row_idx, symbolic: None })
+        Ok(Self { fields, n_nodes, dof, n_dof, col_ptr, row_idx, diag_slots, symbolic: None })
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.n_nodes
     }
 
     pub fn n_free_dofs(&self) -> usize {
         self.n_dof
     }
 
-    fn slot(&self, row: usize, col: usize) -> usize {
-        let range = self.col_ptr[col]..self.col_ptr[col + 1];
-        range.start + self.row_idx[range].binary_search(&row).expect("entry in pattern")
+    pub fn is_free(&self, node: usize) -> bool {
+        self.dof[node].is_some()
     }
 
-    /// Total energy and the gradient at every node (prescribed ones too: there
-    /// it is the reaction force the constraint exerts, with opposite sign).
-    pub fn energy_and_forces(&self, x: &[V3], grad: &mut [V3]) -> Result<f64, EquilibriumError> {
+    /// Elastic energy and the gradient at every node (prescribed ones too).
+    pub fn energy_and_forces(&self, x: &[V3], grad: &mut [V3]) -> Result<f64, EngineError> {
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
-        let mut e_total = 0.0;
-        let mut g = [[0.0; 3]; 3];
-        for e in &self.elements {
-            e_total += e.evaluate(self.law, x, &mut g, None)?;
-            for (k, &n) in e.nodes.iter().enumerate() {
-                for i in 0..3 {
-                    grad[n][i] += g[k][i];
+        let mut e = 0.0;
+        for f in &self.fields {
+            e += f.accumulate(x, grad, None)?;
+        }
+        Ok(e)
+    }
+
+    fn potential(&self, x: &[V3], inertia: Option<&Inertia>) -> Result<f64, EngineError> {
+        let mut e = 0.0;
+        for f in &self.fields {
+            e += f.energy(x)?;
+        }
+        if let Some(m) = inertia {
+            e += self.inertia_terms(x, m, None, None);
+        }
+        Ok(e)
+    }
+
+    /// Adds the inertia/damping potential, its gradient and its (diagonal) Hessian.
+    fn inertia_terms(&self, x: &[V3], m: &Inertia, grad: Option<&mut [V3]>, diag: Option<&mut [f64]>) -> f64 {
+        let mut e = 0.0;
+        let mut grad = grad;
+        let mut diag = diag;
+        for n in 0..self.n_nodes {
+            let Some(d) = self.dof[n] else { continue };
+            let (ki, kd) = (m.k_inertia[n], m.k_damping[n]);
+            for i in 0..3 {
+                let a = x[n][i] - m.target[n][i];
+                let b = x[n][i] - m.previous[n][i];
+                e += 0.5 * (ki * a * a + kd * b * b);
+                if let Some(g) = grad.as_deref_mut() {
+                    g[n][i] += ki * a + kd * b;
+                }
+                if let Some(v) = diag.as_deref_mut() {
+                    v[d + i] += ki + kd;
                 }
             }
         }
-        Ok(e_total)
+        e
     }
 
-    fn energy(&self, x: &[V3]) -> Result<f64, MaterialError> {
-        self.elements.iter().map(|e| e.energy(self.law, x)).sum()
-    }
-
-    fn assemble(&self, x: &[V3], values: &mut [f64], grad: &mut [V3]) -> Result<f64, EquilibriumError> {
+    fn assemble(
+        &self,
+        x: &[V3],
+        values: &mut [f64],
+        grad: &mut [V3],
+        inertia: Option<&Inertia>,
+    ) -> Result<f64, EngineError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
-        let mut e_total = 0.0;
-        let mut g = [[0.0; 3]; 3];
-        let mut h = [[0.0; 9]; 9];
-        for e in &self.elements {
-            e_total += e.evaluate(self.law, x, &mut g, Some(&mut h))?;
-            for (ka, &a) in e.nodes.iter().enumerate() {
-                for i in 0..3 {
-                    grad[a][i] += g[ka][i];
-                }
-                let Some(ra) = self.dof[a] else { continue };
-                for (kb, &b) in e.nodes.iter().enumerate() {
-                    let Some(cb) = self.dof[b] else { continue };
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            let (r, c) = (ra + i, cb + j);
-                            if r >= c {
-                                values[self.slot(r, c)] += h[3 * ka + i][3 * kb + j];
-                            }
-                        }
-                    }
-                }
+        let mut e = 0.0;
+        {
+            let mut sink = HessianSink { dof: &self.dof, col_ptr: &self.col_ptr, row_idx: &self.row_idx, values };
+            for f in &self.fields {
+                e += f.accumulate(x, grad, Some(&mut sink))?;
             }
         }
-        Ok(e_total)
+        if let Some(m) = inertia {
+            let mut diag = vec![0.0; self.n_dof];
+            e += self.inertia_terms(x, m, Some(grad), Some(&mut diag));
+            for (c, v) in diag.iter().enumerate() {
+                values[self.diag_slots[c]] += v;
+            }
+        }
+        Ok(e)
     }
 
     fn free_residual(&self, grad: &[V3]) -> f64 {
-        (0..self.n_nodes).filter(|&n| self.dof[n].is_some()).flat_map(|n| grad[n]).fold(0.0, |m, v| m.max(v.abs()))
+        grad.iter().zip(&self.dof).filter(|(_, d)| d.is_some()).flat_map(|(g, _)| *g).fold(0.0, |m, v| m.max(v.abs()))
     }
 
-    /// Factorises `K + shift·I` (lower triangle in `values`).
-    fn factorise(&mut self, values: &[f64], shift: f64) -> Result<Option<Llt<usize, f64>>, EquilibriumError> {
+    /// Factorises `H + shift·I` (lower triangle in `values`); `None` if not
+    /// positive definite.
+    fn factorise(&mut self, values: &[f64], shift: f64) -> Result<Option<Llt<usize, f64>>, EngineError> {
         let mut v = values.to_vec();
-        if shift > 0.0 {
-            for c in 0..self.n_dof {
-                let s = self.slot(c, c);
-                v[s] += shift;
-            }
+        for &s in &self.diag_slots {
+            v[s] += shift;
         }
         let sym =
             SymbolicSparseColMat::new_checked(self.n_dof, self.n_dof, self.col_ptr.clone(), None, self.row_idx.clone());
@@ -189,27 +283,88 @@ impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
         if self.symbolic.is_none() {
             self.symbolic = Some(
                 SymbolicLlt::try_new(mat.symbolic(), Side::Lower)
-                    .map_err(|e| EquilibriumError::Factorisation(format!("{e:?}")))?,
+                    .map_err(|e| EngineError::Factorisation(format!("{e:?}")))?,
             );
         }
         let symbolic = self.symbolic.clone().expect("set above");
         Ok(Llt::try_new_with_symbolic(symbolic, mat.as_ref(), Side::Lower).ok())
     }
 
-    /// Moves the free nodes of `x` to equilibrium (prescribed nodes keep their
-    /// given positions). `x` must be a reasonable starting guess: a flat
-    /// membrane has no out-of-plane stiffness at all.
-    pub fn equilibrate(&mut self, x: &mut [V3], opts: NewtonOptions) -> Result<EquilibriumReport, EquilibriumError> {
+    /// Quasi-static equilibrium: moves the free nodes of `x` to a minimum of
+    /// the elastic energy. `x` must be a reasonable start (a flat membrane has
+    /// no out-of-plane stiffness at all).
+    pub fn equilibrate(&mut self, x: &mut [V3], opts: NewtonOptions) -> Result<SolveReport, EngineError> {
+        self.newton(x, None, opts)
+    }
+
+    /// One backward-Euler step of length `h` (s). `x` holds the positions at
+    /// the start of the step (prescribed nodes already moved to their
+    /// positions at the end of it) and `v` the velocities (mm/s); both are
+    /// updated. `mass` is per node (kg), `gravity` in mm/s², `damping` in 1/s.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        x: &mut [V3],
+        v: &mut [V3],
+        mass: &[f64],
+        h: f64,
+        gravity: V3,
+        damping: f64,
+        opts: NewtonOptions,
+    ) -> Result<SolveReport, EngineError> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(EngineError::Invalid(format!("time step {h} s must be positive")));
+        }
+        // kg·mm/s² = 1e-3 N: the inertia stiffness m/h² in N/mm is 1e-3·m/h².
+        let k_inertia: Vec<f64> = mass.iter().map(|m| 1e-3 * m / (h * h)).collect();
+        let k_damping: Vec<f64> = mass.iter().map(|m| 1e-3 * damping * m / h).collect();
+        let previous: Vec<V3> = x.to_vec();
+        let target: Vec<V3> = (0..self.n_nodes)
+            .map(|n| std::array::from_fn(|i| previous[n][i] + h * v[n][i] + h * h * gravity[i]))
+            .collect();
+        // Warm start: the inertial prediction without damping.
+        for n in 0..self.n_nodes {
+            if self.dof[n].is_some() {
+                x[n] = target[n];
+            }
+        }
+        let inertia = Inertia { k_inertia: &k_inertia, k_damping: &k_damping, target: &target, previous: &previous };
+        let report = match self.newton(x, Some(&inertia), opts) {
+            Ok(r) => r,
+            Err(e) => {
+                // The warm start may be unreachable (e.g. it inverts an element): retry from rest.
+                x.copy_from_slice(&previous);
+                self.newton(x, Some(&inertia), opts).map_err(|_| e)?
+            }
+        };
+        for n in 0..self.n_nodes {
+            for i in 0..3 {
+                v[n][i] = (x[n][i] - previous[n][i]) / h;
+            }
+        }
+        Ok(report)
+    }
+
+    fn newton(
+        &mut self,
+        x: &mut [V3],
+        inertia: Option<&Inertia>,
+        opts: NewtonOptions,
+    ) -> Result<SolveReport, EngineError> {
         let mut values = vec![0.0; self.row_idx.len()];
         let mut grad = vec![[0.0; 3]; self.n_nodes];
         let mut residual = f64::INFINITY;
-        for it in 0..opts.max_iterations {
-            let energy = self.assemble(x, &mut values, &mut grad)?;
+        for it in 0..=opts.max_iterations {
+            let phi = self.assemble(x, &mut values, &mut grad, inertia)?;
             residual = self.free_residual(&grad);
-            if residual <= opts.force_tol {
-                return Ok(EquilibriumReport { iterations: it, residual, energy });
+            if residual <= opts.force_tol || self.n_dof == 0 {
+                let energy = self.fields.iter().map(|f| f.energy(x)).sum::<Result<f64, _>>()?;
+                return Ok(SolveReport { iterations: it, residual, energy });
             }
-            let diag_max = (0..self.n_dof).map(|c| values[self.slot(c, c)].abs()).fold(0.0, f64::max);
+            if it == opts.max_iterations {
+                break;
+            }
+            let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
             let mut shift = 0.0;
             let llt = loop {
                 if let Some(l) = self.factorise(&values, shift)? {
@@ -217,32 +372,32 @@ impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
                 }
                 shift = if shift == 0.0 { 1e-8 * diag_max } else { shift * 10.0 };
                 if shift > diag_max {
-                    return Err(EquilibriumError::Factorisation(
-                        "stiffness not positive definite even with a large shift".into(),
+                    return Err(EngineError::Factorisation(
+                        "Hessian not positive definite even with a large shift".into(),
                     ));
                 }
             };
-            let mut rhs = Mat::<f64>::from_fn(self.n_dof, 1, |_, _| 0.0);
-            for (g, dof) in grad.iter().zip(&self.dof) {
-                if let Some(d) = *dof {
+            let mut dir = Mat::<f64>::zeros(self.n_dof, 1);
+            for (g, d) in grad.iter().zip(&self.dof) {
+                if let Some(d) = *d {
                     for i in 0..3 {
-                        rhs[(d + i, 0)] = -g[i];
+                        dir[(d + i, 0)] = -g[i];
                     }
                 }
             }
-            llt.solve_in_place_with_conj(Conj::No, rhs.as_mut());
-            let slope: f64 = (0..self.n_nodes)
-                .filter_map(|n| self.dof[n].map(|d| (n, d)))
-                .map(|(n, d)| (0..3).map(|i| grad[n][i] * rhs[(d + i, 0)]).sum::<f64>())
+            llt.solve_in_place_with_conj(Conj::No, dir.as_mut());
+            let slope: f64 = grad
+                .iter()
+                .zip(&self.dof)
+                .filter_map(|(g, d)| d.map(|d| (0..3).map(|i| g[i] * dir[(d + i, 0)]).sum::<f64>()))
                 .sum();
-            // Armijo backtracking on the energy along the Newton direction.
             let x0: Vec<V3> = x.to_vec();
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
-                self.step(&x0, x, &rhs, alpha);
-                match self.energy(x) {
-                    Ok(e) if e <= energy + 1e-4 * alpha * slope || (e - energy).abs() <= 1e-14 * energy.abs() => {
+                self.apply(&x0, x, &dir, alpha);
+                match self.potential(x, inertia) {
+                    Ok(p) if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) => {
                         accepted = true;
                         break;
                     }
@@ -251,19 +406,138 @@ impl<'l, L: MembraneLaw + ?Sized> MembraneSystem<'l, L> {
             }
             if !accepted {
                 x.copy_from_slice(&x0);
-                return Err(EquilibriumError::NoConvergence { iterations: it, residual, tolerance: opts.force_tol });
+                return Err(EngineError::NoConvergence { iterations: it, residual, tolerance: opts.force_tol });
             }
         }
-        Err(EquilibriumError::NoConvergence { iterations: opts.max_iterations, residual, tolerance: opts.force_tol })
+        Err(EngineError::NoConvergence { iterations: opts.max_iterations, residual, tolerance: opts.force_tol })
     }
 
-    fn step(&self, x0: &[V3], x: &mut [V3], dir: &Mat<f64>, alpha: f64) {
-        for n in 0..self.n_nodes {
-            if let Some(d) = self.dof[n] {
+    fn apply(&self, x0: &[V3], x: &mut [V3], dir: &Mat<f64>, alpha: f64) {
+        for (n, d) in self.dof.iter().enumerate() {
+            if let Some(d) = *d {
                 for i in 0..3 {
                     x[n][i] = x0[n][i] + alpha * dir[(d + i, 0)];
                 }
             }
+        }
+    }
+}
+
+/// Zero-length springs tying nodes to anchor points (attachment of an organ
+/// to its surroundings: hilum, ligaments). Energy `k/2 |x_n − p|²`.
+pub struct Anchors {
+    pub nodes: Vec<usize>,
+    pub points: Vec<V3>,
+    /// Stiffness per spring (N/mm).
+    pub stiffness: f64,
+}
+
+impl ForceField for Anchors {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.nodes.iter().map(|&n| vec![n]).collect()
+    }
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+        Ok(self
+            .nodes
+            .iter()
+            .zip(&self.points)
+            .map(|(&n, p)| 0.5 * self.stiffness * (0..3).map(|i| (x[n][i] - p[i]).powi(2)).sum::<f64>())
+            .sum())
+    }
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        let k = self.stiffness;
+        for (&n, p) in self.nodes.iter().zip(&self.points) {
+            for i in 0..3 {
+                grad[n][i] += k * (x[n][i] - p[i]);
+            }
+        }
+        if let Some(h) = hess {
+            let block = [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]];
+            for &n in &self.nodes {
+                h.add_block(n, n, &block);
+            }
+        }
+        self.energy(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::FungDemiray;
+    use crate::tissue::capsule::Capsule;
+    use crate::tissue::mesh::annulus;
+
+    #[test]
+    fn free_fall_is_exact_backward_euler() {
+        // One free node tied by nothing: x1 = x0 + h v0 + h² g, v1 = v0 + h g.
+        let mut sys = System::new(&[false], vec![]).unwrap();
+        let (mut x, mut v) = (vec![[0.0, 0.0, 10.0]], vec![[1.0, 0.0, 0.0]]);
+        let g = [0.0, 0.0, -9810.0];
+        let h = 0.002;
+        sys.step(&mut x, &mut v, &[1e-3], h, g, 0.0, NewtonOptions::default()).unwrap();
+        assert!((x[0][2] - (10.0 + h * h * g[2])).abs() < 1e-9);
+        assert!((v[0][2] - h * g[2]).abs() < 1e-6 && (v[0][0] - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn anchored_node_settles_to_static_sag() {
+        // A node on a spring under gravity settles at m g / k below its anchor.
+        let anchors = Anchors { nodes: vec![0], points: vec![[0.0; 3]], stiffness: 0.05 };
+        let mut sys = System::new(&[false], vec![Box::new(anchors)]).unwrap();
+        let (mut x, mut v) = (vec![[0.0; 3]], vec![[0.0; 3]]);
+        let m = 2e-3;
+        for _ in 0..2000 {
+            sys.step(&mut x, &mut v, &[m], 0.002, [0.0, 0.0, -9810.0], 20.0, NewtonOptions::default()).unwrap();
+        }
+        let sag = 1e-3 * m * 9810.0 / 0.05;
+        assert!((x[0][2] + sag).abs() < 1e-6 * sag.max(1.0), "{} vs {}", x[0][2], -sag);
+    }
+
+    /// The clamped patch pushed by a stuck probe and stepped in time with
+    /// damping reaches the quasi-static equilibrium, with large and small
+    /// steps alike (no instability with the stiff exponential law).
+    #[test]
+    fn damped_dynamics_reaches_the_static_equilibrium_at_any_step() {
+        let law = FungDemiray::new(0.174839, 10.0).unwrap();
+        let (mesh, ring) = annulus(2.25, 22.35, 24);
+        let last = *ring.iter().max().unwrap();
+        let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last).collect();
+        let d = 8.0;
+        let start: Vec<V3> = mesh
+            .vertices
+            .iter()
+            .zip(&ring)
+            .map(|(p, &r)| {
+                let rr = p[0].hypot(p[1]);
+                [p[0], p[1], if r == 0 { d } else { d * (22.35 / rr).ln() / (22.35f64 / 2.25).ln() }]
+            })
+            .collect();
+        let mut statics = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+        let mut xs = start.clone();
+        statics.equilibrate(&mut xs, NewtonOptions { force_tol: 1e-9, max_iterations: 80 }).unwrap();
+        let mass = vec![1e-4; mesh.vertices.len()];
+        for h in [0.001, 0.016, 0.1] {
+            let mut sys = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+            let (mut x, mut v) = (start.clone(), vec![[0.0; 3]; start.len()]);
+            let mut last = None;
+            for _ in 0..(2.0 / h) as usize {
+                let r = sys
+                    .step(
+                        &mut x,
+                        &mut v,
+                        &mass,
+                        h,
+                        [0.0; 3],
+                        30.0,
+                        NewtonOptions { force_tol: 1e-9, max_iterations: 40 },
+                    )
+                    .unwrap();
+                assert!(r.energy.is_finite() && r.iterations <= 40);
+                last = Some(r);
+            }
+            let dev = x.iter().zip(&xs).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+            assert!(dev < 1e-4, "h = {h}: max deviation from equilibrium {dev:e} mm ({last:?})");
         }
     }
 }

@@ -1,0 +1,253 @@
+//! Laparoscopic instruments: trocar kinematics, tip shapes, and their
+//! contact with tissue.
+//!
+//! An instrument enters the body through a trocar port, which acts as a
+//! fulcrum: its pose is *pivot + direction + insertion depth + roll (+ jaw
+//! angle)*, so a handle moved one way moves the tip the other way
+//! ([`TrocarPose::from_handle`]). Tip shapes are parry3d colliders; tissue
+//! contact is a penalty force field resolved *inside* the implicit solve
+//! (never by moving nodes after the fact): every candidate tissue node found
+//! inside a tip shape by parry's point query is pulled back to the shape's
+//! surface by a stiff spring, energy `k/2 |x − proj(x)|²`. Its gradient is
+//! exact (`k (x − proj)`, the projection moves orthogonally to first order
+//! on a convex shape) and its Hessian is the Gauss–Newton `k n nᵀ`.
+
+use crate::tissue::solver::{EngineError, ForceField, HessianSink, V3};
+use glam::DVec3;
+use parry3d_f64::math::{Pose, Rotation};
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{Ball, Cylinder};
+
+/// Pose of an instrument through its port.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrocarPose {
+    /// The port (fulcrum) in world coordinates (mm).
+    pub pivot: DVec3,
+    /// Unit shaft direction, from the port into the body.
+    pub direction: DVec3,
+    /// Distance from the port to the tip (mm).
+    pub insertion: f64,
+    /// Rotation about the shaft (rad).
+    pub roll: f64,
+    /// Grasper jaw opening angle (rad), 0 = closed.
+    pub jaw: f64,
+}
+
+impl TrocarPose {
+    /// The tip point.
+    pub fn tip(&self) -> DVec3 {
+        self.pivot + self.direction * self.insertion
+    }
+
+    /// The pose a handle at `handle` (outside the body) gives through the
+    /// port: the shaft runs from the handle through the pivot, so the tip
+    /// moves opposite to the handle (the fulcrum effect).
+    pub fn from_handle(pivot: DVec3, handle: DVec3, insertion: f64, roll: f64, jaw: f64) -> Option<Self> {
+        let direction = (pivot - handle).try_normalize()?;
+        Some(Self { pivot, direction, insertion, roll, jaw })
+    }
+
+    /// Rotation taking parry's local +y axis to the shaft direction, then
+    /// rolled about it.
+    fn rotation(&self) -> Rotation {
+        let align = Rotation::from_rotation_arc(DVec3::Y, self.direction);
+        Rotation::from_axis_angle(self.direction, self.roll) * align
+    }
+}
+
+/// What the tip looks like.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TipShape {
+    /// Flat-ended cylinder (the seed's rig: radius 2.25 mm).
+    FlatProbe { radius: f64 },
+    /// Blunt ball tip.
+    BallProbe { radius: f64 },
+}
+
+/// Length of shaft modelled behind the tip (mm): enough to cover any tissue
+/// the shaft can touch, short enough to stay a bounded collider.
+const SHAFT_LENGTH: f64 = 200.0;
+
+/// An instrument: a tip shape on a trocar pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Instrument {
+    pub shape: TipShape,
+    pub pose: TrocarPose,
+}
+
+impl Instrument {
+    /// Projection of `p` onto the tip's surface if `p` is inside the tip.
+    pub fn penetration(&self, p: DVec3) -> Option<DVec3> {
+        let rot = self.pose.rotation();
+        let (proj, inside) = match self.shape {
+            TipShape::FlatProbe { radius } => {
+                // Cylinder centred half a shaft behind the tip face.
+                let centre = self.pose.tip() - self.pose.direction * (0.5 * SHAFT_LENGTH);
+                let pose = Pose::from_parts(centre, rot);
+                let pr = Cylinder::new(0.5 * SHAFT_LENGTH, radius).project_point(&pose, p, false);
+                (pr.point, pr.is_inside)
+            }
+            TipShape::BallProbe { radius } => {
+                let centre = self.pose.tip() - self.pose.direction * radius;
+                let pose = Pose::from_parts(centre, rot);
+                let pr = Ball::new(radius).project_point(&pose, p, false);
+                (pr.point, pr.is_inside)
+            }
+        };
+        inside.then_some(proj)
+    }
+}
+
+/// Penalty contact between tissue nodes and instruments.
+pub struct Contact {
+    pub instruments: Vec<Instrument>,
+    /// Tissue nodes that may touch an instrument (e.g. the capsule's nodes).
+    pub nodes: Vec<usize>,
+    /// Penalty stiffness per node (N/mm).
+    pub stiffness: f64,
+}
+
+/// Force and torque (about the tip) the tissue exerts on one instrument.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reaction {
+    pub force: DVec3,
+    pub torque: DVec3,
+    /// Number of tissue nodes in contact.
+    pub contacts: usize,
+}
+
+fn dv(p: V3) -> DVec3 {
+    DVec3::new(p[0], p[1], p[2])
+}
+
+impl Contact {
+    /// The deepest penetration of node position `p` over all instruments.
+    fn closest(&self, p: DVec3) -> Option<(usize, DVec3)> {
+        self.instruments
+            .iter()
+            .enumerate()
+            .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
+            .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()))
+    }
+
+    /// What each instrument feels at node positions `x`.
+    pub fn reactions(&self, x: &[V3]) -> Vec<Reaction> {
+        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; self.instruments.len()];
+        for &n in &self.nodes {
+            let p = dv(x[n]);
+            if let Some((k, q)) = self.closest(p) {
+                // The node is pushed towards q; the instrument is pushed back.
+                let f_tool = (p - q) * self.stiffness;
+                let r = &mut out[k];
+                r.force += f_tool;
+                r.torque += (q - self.instruments[k].pose.tip()).cross(f_tool);
+                r.contacts += 1;
+            }
+        }
+        out
+    }
+}
+
+impl ForceField for Contact {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.nodes.iter().map(|&n| vec![n]).collect()
+    }
+
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+        Ok(self
+            .nodes
+            .iter()
+            .filter_map(|&n| {
+                self.closest(dv(x[n])).map(|(_, q)| 0.5 * self.stiffness * (dv(x[n]) - q).length_squared())
+            })
+            .sum())
+    }
+
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        let k = self.stiffness;
+        let mut e = 0.0;
+        for &n in &self.nodes {
+            let p = dv(x[n]);
+            let Some((_, q)) = self.closest(p) else { continue };
+            let d = p - q;
+            e += 0.5 * k * d.length_squared();
+            for i in 0..3 {
+                grad[n][i] += k * d[i];
+            }
+            if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
+                let block: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| k * nrm[i] * nrm[j]));
+                h.add_block(n, n, &block);
+            }
+        }
+        Ok(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fulcrum_inverts_handle_motion() {
+        let pivot = DVec3::new(0.0, 0.0, 100.0);
+        let a = TrocarPose::from_handle(pivot, DVec3::new(-50.0, 0.0, 200.0), 120.0, 0.0, 0.0).unwrap();
+        let b = TrocarPose::from_handle(pivot, DVec3::new(-40.0, 0.0, 200.0), 120.0, 0.0, 0.0).unwrap();
+        // Handle moved +x: tip moves −x.
+        assert!(b.tip().x < a.tip().x);
+        assert!(((a.tip() - pivot).length() - 120.0).abs() < 1e-12);
+        assert!(TrocarPose::from_handle(pivot, pivot, 1.0, 0.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn flat_probe_pushes_points_out_through_its_face() {
+        let probe = Instrument {
+            shape: TipShape::FlatProbe { radius: 2.25 },
+            pose: TrocarPose {
+                pivot: DVec3::new(0.0, 0.0, -100.0),
+                direction: DVec3::Z,
+                insertion: 105.0,
+                roll: 0.3,
+                jaw: 0.0,
+            },
+        };
+        // Tip face at z = 5; a point just behind it on the axis is inside.
+        let q = probe.penetration(DVec3::new(0.5, 0.0, 4.9)).unwrap();
+        assert!((q - DVec3::new(0.5, 0.0, 5.0)).length() < 1e-12);
+        assert!(probe.penetration(DVec3::new(0.5, 0.0, 5.1)).is_none());
+        assert!(probe.penetration(DVec3::new(3.0, 0.0, 4.0)).is_none());
+        let ball = Instrument { shape: TipShape::BallProbe { radius: 2.0 }, ..probe };
+        let q = ball.penetration(DVec3::new(0.0, 0.0, 4.5)).unwrap();
+        assert!((q.z - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn contact_gradient_matches_finite_differences_and_reaction() {
+        let probe = Instrument {
+            shape: TipShape::BallProbe { radius: 3.0 },
+            pose: TrocarPose {
+                pivot: DVec3::new(0.0, 0.0, -50.0),
+                direction: DVec3::Z,
+                insertion: 50.0,
+                roll: 0.0,
+                jaw: 0.0,
+            },
+        };
+        let c = Contact { instruments: vec![probe], nodes: vec![0, 1], stiffness: 10.0 };
+        let x = vec![[0.4, 0.3, -0.5], [5.0, 0.0, 0.0]];
+        let mut g = vec![[0.0; 3]; 2];
+        c.accumulate(&x, &mut g, None).unwrap();
+        for i in 0..3 {
+            let h = 1e-7;
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[0][i] += h;
+            xm[0][i] -= h;
+            let fd = (c.energy(&xp).unwrap() - c.energy(&xm).unwrap()) / (2.0 * h);
+            assert!((fd - g[0][i]).abs() < 1e-5, "{i}: {fd} vs {}", g[0][i]);
+        }
+        assert_eq!(g[1], [0.0; 3]);
+        let r = c.reactions(&x);
+        assert_eq!(r[0].contacts, 1);
+        // Newton's third law: the tool feels minus the force on the nodes.
+        assert!((r[0].force - DVec3::new(g[0][0], g[0][1], g[0][2])).length() < 1e-12);
+    }
+}

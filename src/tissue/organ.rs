@@ -1,0 +1,1749 @@
+//! Organ meshes: loading, checking, normalising and tetrahedralising closed
+//! organ surfaces, and the project's own bundled default organ (a spleen).
+//!
+//! The pipeline from a file to a volumetric mesh is:
+//! 1. [`load_surface`] reads OBJ, STL or glTF/GLB into a [`TriMesh`] and welds
+//!    bit-identical vertices, because all three formats routinely store one
+//!    surface as separate pieces (OBJ groups, STL facets, glTF primitives);
+//! 2. [`check_surface`] proves the triangles bound a solid — closed,
+//!    edge- and vertex-manifold, consistently and outwardly wound, without
+//!    degenerate triangles — and measures volume, area, box and genus; every
+//!    later step relies on these properties instead of re-checking them;
+//! 3. [`normalise`] centres the organ and brings it to a chosen size (files
+//!    come in metres, millimetres or arbitrary atlas frames);
+//! 4. [`tetrahedralize`] fills it with a body-fitted lattice of tetrahedra
+//!    for the interior force field, with the boundary fitted to the surface.
+//!
+//! [`generate_spleen`] builds the bundled default organ procedurally so that
+//! the project ships no third-party anatomy. Units are millimetres wherever a
+//! name says `_mm`; the loader keeps the file's units (the caller scales).
+
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+use super::mesh::TriMesh;
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn add(a: V3, b: V3) -> V3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+fn scale(a: V3, s: f64) -> V3 {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+fn norm(a: V3) -> f64 {
+    dot(a, a).sqrt()
+}
+fn lerp(a: V3, b: V3, t: f64) -> V3 {
+    add(a, scale(sub(b, a), t))
+}
+
+/// Signed volume of the tetrahedron `(a, b, c, d)`: positive when `d` lies on
+/// the side of triangle `(a, b, c)` that its counter-clockwise normal faces.
+fn tet_volume(a: V3, b: V3, c: V3, d: V3) -> f64 {
+    dot(sub(b, a), cross(sub(c, a), sub(d, a))) / 6.0
+}
+
+/// Why an organ surface could not be loaded, accepted or tetrahedralised.
+/// File-level variants name the file; mesh-level variants name the
+/// offending vertices, edges or triangles (wrapped in [`OrganError::InFile`]
+/// by [`load_checked_surface`]).
+#[derive(Debug, thiserror::Error)]
+pub enum OrganError {
+    #[error("{}: cannot read the file: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: unsupported mesh format {extension:?} (expected obj, stl, glb or gltf)", .path.display())]
+    UnsupportedFormat { path: PathBuf, extension: String },
+    #[error("{}: cannot parse the mesh: {message}", .path.display())]
+    Parse { path: PathBuf, message: String },
+    #[error("{}: the file holds no triangles", .path.display())]
+    NoTriangles { path: PathBuf },
+    #[error("{}: {source}", .path.display())]
+    InFile {
+        path: PathBuf,
+        #[source]
+        source: Box<OrganError>,
+    },
+    #[error("the mesh is empty ({vertices} vertices, {triangles} triangles)")]
+    Empty { vertices: usize, triangles: usize },
+    #[error("triangle {triangle} refers to vertex {index} but the mesh has {vertices} vertices")]
+    IndexOutOfRange { triangle: usize, index: usize, vertices: usize },
+    #[error("vertex {vertex} has a non-finite position {position:?}")]
+    NonFinite { vertex: usize, position: [f64; 3] },
+    #[error(
+        "{count} degenerate triangles (repeated vertex or zero area), e.g. triangle {example_triangle} {nodes:?}"
+    )]
+    Degenerate { count: usize, example_triangle: usize, nodes: [usize; 3] },
+    #[error("the surface is not closed: {boundary_edges} edges belong to one triangle only, e.g. edge {example_edge:?}")]
+    NotClosed { boundary_edges: usize, example_edge: [usize; 2] },
+    #[error("the surface is not manifold: edge {edge:?} is shared by {faces} triangles")]
+    NonManifold { edge: [usize; 2], faces: usize },
+    #[error("the surface is not manifold at vertex {vertex}: its triangles form {fans} separate fans")]
+    NonManifoldVertex { vertex: usize, fans: usize },
+    #[error(
+        "inconsistent orientation: {edges} edges are traversed twice in the same direction, e.g. edge {example_edge:?}"
+    )]
+    InconsistentOrientation { edges: usize, example_edge: [usize; 2] },
+    #[error(
+        "the surface is inside out: signed volume {volume:e} is not positive (triangles wound clockwise seen \
+         from outside; reverse_orientation fixes that)"
+    )]
+    InsideOut { volume: f64 },
+    #[error("tetrahedralisation: spacing {spacing_mm} mm is not a positive finite length")]
+    InvalidSpacing { spacing_mm: f64 },
+    #[error("tetrahedralisation: spacing {spacing_mm} mm needs {cells:.3e} lattice cells (limit {limit})")]
+    LatticeTooLarge { spacing_mm: f64, cells: f64, limit: usize },
+    #[error(
+        "tetrahedralisation: no lattice tetrahedron of spacing {spacing_mm} mm has its centroid inside the \
+         surface (longest extent {extent_mm} mm; use a finer spacing)"
+    )]
+    NoTetsInside { spacing_mm: f64, extent_mm: f64 },
+}
+
+// ---------------------------------------------------------------------------
+// Loading
+// ---------------------------------------------------------------------------
+
+/// The reader a file extension selects.
+#[derive(Debug, Clone, Copy)]
+enum Format {
+    Obj,
+    Stl,
+    Gltf,
+}
+
+fn format_of(path: &Path) -> Result<Format, OrganError> {
+    let extension = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match extension.as_str() {
+        "obj" => Ok(Format::Obj),
+        "stl" => Ok(Format::Stl),
+        "glb" | "gltf" => Ok(Format::Gltf),
+        _ => Err(OrganError::UnsupportedFormat { path: path.to_path_buf(), extension }),
+    }
+}
+
+/// Triangles as a reader produced them: vertices not yet welded.
+#[derive(Debug, Default)]
+struct Soup {
+    vertices: Vec<V3>,
+    triangles: Vec<[usize; 3]>,
+}
+
+impl Soup {
+    /// Appends triangles of a piece whose `n` vertices were just pushed at
+    /// `base`, refusing indices that point outside the piece.
+    fn push_piece(&mut self, base: usize, n: usize, triangles: &[[usize; 3]], piece: &str) -> Result<(), String> {
+        for t in triangles {
+            if let Some(bad) = t.iter().find(|&&i| i >= n) {
+                return Err(format!("{piece}: a face refers to vertex {bad} of {n}"));
+            }
+            self.triangles.push(t.map(|i| base + i));
+        }
+        Ok(())
+    }
+}
+
+/// Reads a surface mesh, in the file's own units, from an OBJ (all objects
+/// and groups, polygons fan-triangulated), STL (ASCII or binary) or glTF
+/// file (`.glb`, or `.gltf` with its buffers in files beside it or in base64
+/// `data:` URIs; all triangle, strip and fan primitives of the default
+/// scene's nodes with their transforms applied, or of all meshes if the file
+/// has no scene). Vertices with bit-identical positions are welded, which
+/// rejoins pieces that the formats store separately; nothing is moved.
+/// The result is not checked: see [`check_surface`] / [`load_checked_surface`].
+pub fn load_surface(path: &Path) -> Result<TriMesh, OrganError> {
+    let format = format_of(path)?;
+    let bytes = std::fs::read(path).map_err(|source| OrganError::Io { path: path.to_path_buf(), source })?;
+    let parse = |message: String| OrganError::Parse { path: path.to_path_buf(), message };
+    let soup = match format {
+        Format::Obj => read_obj(&bytes).map_err(parse)?,
+        Format::Stl => read_stl(&bytes).map_err(parse)?,
+        Format::Gltf => read_gltf(&bytes, path.parent().unwrap_or(Path::new(""))).map_err(parse)?,
+    };
+    if soup.triangles.is_empty() {
+        return Err(OrganError::NoTriangles { path: path.to_path_buf() });
+    }
+    Ok(weld(soup))
+}
+
+/// [`load_surface`] followed by [`check_surface`], with a failed check
+/// wrapped in [`OrganError::InFile`] so that the message names the file.
+pub fn load_checked_surface(path: &Path) -> Result<(TriMesh, SurfaceReport), OrganError> {
+    let mesh = load_surface(path)?;
+    match check_surface(&mesh) {
+        Ok(report) => Ok((mesh, report)),
+        Err(e) => Err(OrganError::InFile { path: path.to_path_buf(), source: Box::new(e) }),
+    }
+}
+
+fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
+    let options = tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    // Materials are irrelevant to mechanics: a missing .mtl is not an error.
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |_: &Path| Err(tobj::LoadError::OpenFileFailed))
+            .map_err(|e| e.to_string())?;
+    let mut soup = Soup::default();
+    for model in &models {
+        let base = soup.vertices.len();
+        let positions = &model.mesh.positions;
+        soup.vertices.extend(positions.chunks_exact(3).map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]));
+        let triangles: Vec<[usize; 3]> =
+            model.mesh.indices.chunks_exact(3).map(|t| [t[0] as usize, t[1] as usize, t[2] as usize]).collect();
+        soup.push_piece(base, positions.len() / 3, &triangles, &format!("object {:?}", model.name))?;
+    }
+    Ok(soup)
+}
+
+fn read_stl(bytes: &[u8]) -> Result<Soup, String> {
+    let mesh = stl_io::read_stl(&mut Cursor::new(bytes)).map_err(|e| e.to_string())?;
+    let mut soup = Soup { vertices: mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect(), triangles: Vec::new() };
+    let triangles: Vec<[usize; 3]> = mesh.faces.iter().map(|f| f.vertices).collect();
+    soup.push_piece(0, mesh.vertices.len(), &triangles, "STL")?;
+    Ok(soup)
+}
+
+/// Column-major 4×4 matrix, as glTF stores node transforms.
+type M4 = [[f64; 4]; 4];
+
+const IDENTITY: M4 = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+
+fn mat_mul(a: &M4, b: &M4) -> M4 {
+    let mut m = [[0.0; 4]; 4];
+    for (c, col) in m.iter_mut().enumerate() {
+        for (r, v) in col.iter_mut().enumerate() {
+            *v = (0..4).map(|k| a[k][r] * b[c][k]).sum();
+        }
+    }
+    m
+}
+
+fn mat_apply(m: &M4, p: V3) -> V3 {
+    let mut q = [m[3][0], m[3][1], m[3][2]];
+    for (c, pc) in p.iter().enumerate() {
+        for (r, qr) in q.iter_mut().enumerate() {
+            *qr += m[c][r] * pc;
+        }
+    }
+    q
+}
+
+/// Whether the transform mirrors space, which reverses triangle winding.
+fn mat_mirrors(m: &M4) -> bool {
+    let col = |c: usize| [m[c][0], m[c][1], m[c][2]];
+    dot(col(0), cross(col(1), col(2))) < 0.0
+}
+
+/// Deepest node hierarchy accepted; deeper usually means a cyclic file.
+const MAX_NODE_DEPTH: usize = 64;
+
+fn read_gltf(bytes: &[u8], dir: &Path) -> Result<Soup, String> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| e.to_string())?;
+    let external = external_buffers(&gltf, dir)?;
+    let external: Vec<Option<&[u8]>> = external.iter().map(|b| b.as_deref()).collect();
+    let external = external.as_slice();
+    let blob: Option<&[u8]> = gltf.blob.as_deref();
+    let get = move |buffer: gltf::Buffer<'_>| match buffer.source() {
+        gltf::buffer::Source::Bin => blob,
+        gltf::buffer::Source::Uri(_) => external.get(buffer.index()).copied().flatten(),
+    };
+
+    // (mesh, world transform) pairs: the default scene's node tree, or every
+    // mesh untransformed when the file has no scene.
+    let mut instances: Vec<(gltf::Mesh<'_>, M4)> = Vec::new();
+    match gltf.default_scene().or_else(|| gltf.scenes().next()) {
+        Some(scene) => {
+            let mut stack: Vec<(gltf::Node<'_>, M4, usize)> = scene.nodes().map(|n| (n, IDENTITY, 0)).collect();
+            while let Some((node, parent, depth)) = stack.pop() {
+                if depth > MAX_NODE_DEPTH {
+                    return Err(format!("node hierarchy deeper than {MAX_NODE_DEPTH} (cyclic?)"));
+                }
+                let local = node.transform().matrix().map(|c| c.map(f64::from));
+                let world = mat_mul(&parent, &local);
+                if let Some(mesh) = node.mesh() {
+                    instances.push((mesh, world));
+                }
+                stack.extend(node.children().map(|c| (c, world, depth + 1)));
+            }
+        }
+        None => instances.extend(gltf.meshes().map(|m| (m, IDENTITY))),
+    }
+
+    let mut soup = Soup::default();
+    for (mesh, world) in &instances {
+        let mirrors = mat_mirrors(world);
+        for primitive in mesh.primitives() {
+            let mode = primitive.mode();
+            let reader = primitive.reader(get);
+            let Some(positions) = reader.read_positions() else { continue };
+            let base = soup.vertices.len();
+            soup.vertices.extend(positions.map(|p| mat_apply(world, p.map(f64::from))));
+            let n = soup.vertices.len() - base;
+            let indices: Vec<usize> = match reader.read_indices() {
+                Some(indices) => indices.into_u32().map(|i| i as usize).collect(),
+                None => (0..n).collect(),
+            };
+            let Some(mut triangles) = assemble_triangles(mode, &indices) else { continue };
+            if mirrors {
+                triangles.iter_mut().for_each(|t| t.swap(1, 2));
+            }
+            let piece = format!("mesh {:?} primitive {}", mesh.name().unwrap_or(""), primitive.index());
+            soup.push_piece(base, n, &triangles, &piece)?;
+        }
+    }
+    Ok(soup)
+}
+
+/// Triangles of a glTF primitive in the winding the specification defines
+/// for each topology; `None` for points and lines.
+fn assemble_triangles(mode: gltf::mesh::Mode, idx: &[usize]) -> Option<Vec<[usize; 3]>> {
+    use gltf::mesh::Mode;
+    let n = idx.len();
+    Some(match mode {
+        Mode::Triangles => idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+        Mode::TriangleStrip => (0..n.saturating_sub(2))
+            .map(|i| if i % 2 == 0 { [idx[i], idx[i + 1], idx[i + 2]] } else { [idx[i], idx[i + 2], idx[i + 1]] })
+            .collect(),
+        Mode::TriangleFan => (1..n.saturating_sub(1)).map(|i| [idx[0], idx[i], idx[i + 1]]).collect(),
+        _ => return None,
+    })
+}
+
+/// Contents of the buffers that live outside the GLB blob, by buffer index.
+fn external_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Option<Vec<u8>>>, String> {
+    gltf.buffers()
+        .map(|buffer| match buffer.source() {
+            gltf::buffer::Source::Bin => Ok(None),
+            gltf::buffer::Source::Uri(uri) => {
+                let data = if let Some(rest) = uri.strip_prefix("data:") {
+                    let (_, payload) = rest
+                        .split_once(";base64,")
+                        .ok_or_else(|| format!("buffer {}: only base64 data URIs are supported", buffer.index()))?;
+                    decode_base64(payload).ok_or_else(|| format!("buffer {}: invalid base64", buffer.index()))?
+                } else {
+                    let file = dir.join(uri);
+                    std::fs::read(&file).map_err(|e| format!("buffer {}: {}: {e}", buffer.index(), file.display()))?
+                };
+                if data.len() < buffer.length() {
+                    return Err(format!("buffer {}: {} bytes, expected {}", buffer.index(), data.len(), buffer.length()));
+                }
+                Ok(Some(data))
+            }
+        })
+        .collect()
+}
+
+/// Standard base64 (RFC 4648, padding optional), enough for glTF data URIs.
+fn decode_base64(text: &str) -> Option<Vec<u8>> {
+    let value = |c: u8| -> Option<u32> {
+        Some(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            _ => return None,
+        } as u32)
+    };
+    let digits = text.trim_end_matches('=').as_bytes();
+    let mut out = Vec::with_capacity(digits.len() * 3 / 4);
+    for chunk in digits.chunks(4) {
+        if chunk.len() == 1 {
+            return None;
+        }
+        let mut acc = 0u32;
+        for (k, &c) in chunk.iter().enumerate() {
+            acc |= value(c)? << (18 - 6 * k);
+        }
+        let bytes = acc.to_be_bytes();
+        out.extend_from_slice(&bytes[1..chunk.len()]);
+    }
+    Some(out)
+}
+
+/// Merges vertices with bit-identical coordinates (−0 counts as +0). Exact
+/// equality is deliberate: pieces of one surface share their seam vertices
+/// exactly, and a tolerance would silently fuse genuinely distinct vertices
+/// of fine meshes. Unreferenced input vertices are dropped.
+fn weld(soup: Soup) -> TriMesh {
+    let mut index: HashMap<[u64; 3], usize> = HashMap::with_capacity(soup.vertices.len());
+    let mut vertices = Vec::new();
+    let mut remap = vec![usize::MAX; soup.vertices.len()];
+    let mut weld_one = |i: usize| -> usize {
+        if remap[i] == usize::MAX {
+            let p = soup.vertices[i];
+            let key = p.map(|c| (c + 0.0).to_bits());
+            remap[i] = *index.entry(key).or_insert_with(|| {
+                vertices.push(p);
+                vertices.len() - 1
+            });
+        }
+        remap[i]
+    };
+    let triangles = soup.triangles.iter().map(|t| t.map(&mut weld_one)).collect();
+    TriMesh { vertices, triangles }
+}
+
+/// Reverses the winding of every triangle (turns an inside-out surface,
+/// [`OrganError::InsideOut`], the right way round).
+pub fn reverse_orientation(mesh: &mut TriMesh) {
+    mesh.triangles.iter_mut().for_each(|t| t.swap(1, 2));
+}
+
+// ---------------------------------------------------------------------------
+// Checking and measuring
+// ---------------------------------------------------------------------------
+
+/// What [`check_surface`] measured on an accepted surface (units of the mesh;
+/// millimetres for the project's meshes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceReport {
+    /// Vertices used by at least one triangle.
+    pub vertices: usize,
+    pub triangles: usize,
+    pub edges: usize,
+    /// Connected pieces (an organ is one).
+    pub components: usize,
+    pub volume_mm3: f64,
+    pub area_mm2: f64,
+    pub bbox_min: [f64; 3],
+    pub bbox_max: [f64; 3],
+    /// Total genus (number of handles) from the Euler characteristic
+    /// `V − E + F = 2 (components − genus)`; 0 for a sphere-like organ.
+    pub genus: i64,
+}
+
+/// Checks that `mesh` bounds a solid and measures it. The checks, in the
+/// order they are reported: not empty; indices in range; finite positions;
+/// no degenerate triangle (repeated vertex, or area below 1e-12 of its
+/// longest edge squared); every edge shared by at most two triangles
+/// (manifold) and by at least two (closed); each edge traversed once in
+/// each direction (consistent winding); the triangles round every vertex
+/// forming a single fan (vertex-manifold, so the Euler characteristic gives
+/// the genus); positive signed volume (outward winding). Self-intersections
+/// are not detected. Unreferenced vertices are allowed and ignored.
+pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
+    if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
+        return Err(OrganError::Empty { vertices: mesh.vertices.len(), triangles: mesh.triangles.len() });
+    }
+    check_indices(mesh)?;
+    let used = referenced_vertices(mesh);
+    check_finite(mesh, &used)?;
+    check_degenerate(mesh)?;
+    let edges = edge_uses(&mesh.triangles);
+    check_edges(&edges)?;
+    check_vertex_fans(&mesh.triangles)?;
+
+    let (bbox_min, bbox_max) = bounding_box(used.iter().map(|&v| mesh.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
+    let centre = scale(add(bbox_min, bbox_max), 0.5);
+    let (volume, area) = volume_and_area(mesh, centre);
+    if !(volume > 0.0) {
+        return Err(OrganError::InsideOut { volume });
+    }
+    let components = count_components(mesh, &used);
+    let euler = used.len() as i64 - edges.len() as i64 + mesh.triangles.len() as i64;
+    Ok(SurfaceReport {
+        vertices: used.len(),
+        triangles: mesh.triangles.len(),
+        edges: edges.len(),
+        components,
+        volume_mm3: volume,
+        area_mm2: area,
+        bbox_min,
+        bbox_max,
+        genus: (2 * components as i64 - euler) / 2,
+    })
+}
+
+fn check_indices(mesh: &TriMesh) -> Result<(), OrganError> {
+    let n = mesh.vertices.len();
+    for (triangle, t) in mesh.triangles.iter().enumerate() {
+        if let Some(&index) = t.iter().find(|&&i| i >= n) {
+            return Err(OrganError::IndexOutOfRange { triangle, index, vertices: n });
+        }
+    }
+    Ok(())
+}
+
+/// Sorted indices of the vertices that some triangle uses.
+fn referenced_vertices(mesh: &TriMesh) -> Vec<usize> {
+    let mut used = vec![false; mesh.vertices.len()];
+    mesh.triangles.iter().flatten().for_each(|&v| used[v] = true);
+    (0..used.len()).filter(|&v| used[v]).collect()
+}
+
+fn check_finite(mesh: &TriMesh, used: &[usize]) -> Result<(), OrganError> {
+    match used.iter().find(|&&v| !mesh.vertices[v].iter().all(|c| c.is_finite())) {
+        Some(&vertex) => Err(OrganError::NonFinite { vertex, position: mesh.vertices[vertex] }),
+        None => Ok(()),
+    }
+}
+
+/// Zero area relative to the triangle's own size, so that the test means the
+/// same in metres and in millimetres.
+fn is_degenerate(mesh: &TriMesh, t: [usize; 3]) -> bool {
+    if t[0] == t[1] || t[1] == t[2] || t[2] == t[0] {
+        return true;
+    }
+    let p = t.map(|i| mesh.vertices[i]);
+    let e = [sub(p[1], p[0]), sub(p[2], p[1]), sub(p[0], p[2])];
+    let longest2 = e.iter().map(|&v| dot(v, v)).fold(0.0, f64::max);
+    let twice_area = norm(cross(e[0], e[1]));
+    !(twice_area > 1e-12 * longest2)
+}
+
+fn check_degenerate(mesh: &TriMesh) -> Result<(), OrganError> {
+    let mut bad = mesh.triangles.iter().enumerate().filter(|&(_, &t)| is_degenerate(mesh, t));
+    if let Some((example_triangle, &nodes)) = bad.next() {
+        return Err(OrganError::Degenerate { count: 1 + bad.count(), example_triangle, nodes });
+    }
+    Ok(())
+}
+
+/// One undirected edge: how many triangles use it and how many of those
+/// traverse it from its lower to its higher vertex index.
+#[derive(Debug, Clone, Copy)]
+struct EdgeUse {
+    edge: [usize; 2],
+    faces: usize,
+    forward: usize,
+}
+
+fn edge_uses(triangles: &[[usize; 3]]) -> Vec<EdgeUse> {
+    let mut half: Vec<(usize, usize, bool)> = Vec::with_capacity(3 * triangles.len());
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            half.push((a.min(b), a.max(b), a < b));
+        }
+    }
+    half.sort_unstable();
+    half.chunk_by(|x, y| (x.0, x.1) == (y.0, y.1))
+        .map(|g| EdgeUse { edge: [g[0].0, g[0].1], faces: g.len(), forward: g.iter().filter(|h| h.2).count() })
+        .collect()
+}
+
+fn check_edges(edges: &[EdgeUse]) -> Result<(), OrganError> {
+    if let Some(e) = edges.iter().find(|e| e.faces > 2) {
+        return Err(OrganError::NonManifold { edge: e.edge, faces: e.faces });
+    }
+    let mut open = edges.iter().filter(|e| e.faces == 1);
+    if let Some(e) = open.next() {
+        return Err(OrganError::NotClosed { boundary_edges: 1 + open.count(), example_edge: e.edge });
+    }
+    let mut flipped = edges.iter().filter(|e| e.forward != 1);
+    if let Some(e) = flipped.next() {
+        return Err(OrganError::InconsistentOrientation { edges: 1 + flipped.count(), example_edge: e.edge });
+    }
+    Ok(())
+}
+
+/// Around each vertex, every triangle `(v, a, b)` links `a → b`; on a closed,
+/// consistently wound surface these links form cycles, and the vertex is
+/// manifold exactly when there is one cycle (two cones touching at a tip
+/// give two).
+fn check_vertex_fans(triangles: &[[usize; 3]]) -> Result<(), OrganError> {
+    let mut corners: Vec<[usize; 3]> = Vec::with_capacity(3 * triangles.len());
+    for t in triangles {
+        corners.extend([[t[0], t[1], t[2]], [t[1], t[2], t[0]], [t[2], t[0], t[1]]]);
+    }
+    corners.sort_unstable();
+    for fan in corners.chunk_by(|a, b| a[0] == b[0]) {
+        let fans = count_link_cycles(fan);
+        if fans > 1 {
+            return Err(OrganError::NonManifoldVertex { vertex: fan[0][0], fans });
+        }
+    }
+    Ok(())
+}
+
+/// Cycles of the `from → to` links of one vertex's corners (sorted by `from`).
+fn count_link_cycles(corners: &[[usize; 3]]) -> usize {
+    let mut seen = vec![false; corners.len()];
+    let mut cycles = 0;
+    for start in 0..corners.len() {
+        if seen[start] {
+            continue;
+        }
+        cycles += 1;
+        let mut i = start;
+        while !seen[i] {
+            seen[i] = true;
+            match corners.binary_search_by_key(&corners[i][2], |c| c[1]) {
+                Ok(j) => i = j,
+                Err(_) => break,
+            }
+        }
+    }
+    cycles
+}
+
+fn bounding_box(points: impl IntoIterator<Item = V3>) -> Option<(V3, V3)> {
+    let mut points = points.into_iter();
+    let first = points.next()?;
+    Some(points.fold((first, first), |(lo, hi), p| {
+        (std::array::from_fn(|i| lo[i].min(p[i])), std::array::from_fn(|i| hi[i].max(p[i])))
+    }))
+}
+
+/// Signed volume (divergence theorem, relative to `centre` to keep the sum
+/// well conditioned far from the origin) and area.
+fn volume_and_area(mesh: &TriMesh, centre: V3) -> (f64, f64) {
+    let mut volume = 0.0;
+    let mut area = 0.0;
+    for t in &mesh.triangles {
+        let [a, b, c] = t.map(|i| sub(mesh.vertices[i], centre));
+        volume += dot(a, cross(b, c)) / 6.0;
+        area += 0.5 * norm(cross(sub(b, a), sub(c, a)));
+    }
+    (volume, area)
+}
+
+fn count_components(mesh: &TriMesh, used: &[usize]) -> usize {
+    let mut parent: Vec<usize> = (0..mesh.vertices.len()).collect();
+    fn root(parent: &mut [usize], mut v: usize) -> usize {
+        while parent[v] != v {
+            parent[v] = parent[parent[v]];
+            v = parent[v];
+        }
+        v
+    }
+    for t in &mesh.triangles {
+        for k in 1..3 {
+            let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[k]));
+            parent[a] = b;
+        }
+    }
+    used.iter().filter(|&&v| root(&mut parent, v) == v).count()
+}
+
+/// Moves the centre of the mesh's bounding box to the origin and, if
+/// `longest_extent_mm` is a positive finite length, scales uniformly so the
+/// longest box side equals it (for a file in metres, `Some(110.0)` gives an
+/// organ 110 mm long). The box, not the volume centroid, is centred because
+/// it is defined for any mesh, even an open or inside-out one.
+pub fn normalise(mesh: &mut TriMesh, longest_extent_mm: Option<f64>) {
+    let Some((lo, hi)) = bounding_box(mesh.vertices.iter().copied()) else { return };
+    let centre = scale(add(lo, hi), 0.5);
+    let extent = (0..3).map(|i| hi[i] - lo[i]).fold(0.0, f64::max);
+    let factor = match longest_extent_mm {
+        Some(l) if l.is_finite() && l > 0.0 && extent > 0.0 => l / extent,
+        _ => 1.0,
+    };
+    for v in &mut mesh.vertices {
+        *v = scale(sub(*v, centre), factor);
+    }
+}
+
+// ---------------------------------------------------------------------------
+// The bundled spleen
+// ---------------------------------------------------------------------------
+
+/// Half-length along x before bending (mm): the organ is 110 mm long.
+const SPLEEN_HALF_LENGTH: f64 = 55.0;
+/// Half-width along y at mid-length (mm).
+const SPLEEN_HALF_WIDTH: f64 = 34.0;
+/// Width grows linearly by this fraction towards the +x pole, which makes
+/// the poles unequal as in the real organ (one broad, one narrow).
+const SPLEEN_WIDTH_TAPER: f64 = 0.15;
+/// Half-thickness along z before bending (mm).
+const SPLEEN_HALF_THICKNESS: f64 = 18.0;
+/// Rise of the mid-length over the poles along z (mm): the crescent that
+/// makes the diaphragmatic (+z) face convex and the visceral (−z) face
+/// concave, as the organ wraps round the stomach under the diaphragm.
+const SPLEEN_ARCH: f64 = 14.0;
+/// Bow of the mid-length along y (mm): the bean outline in plan, with the
+/// notched border on the −y side.
+const SPLEEN_BEAN: f64 = 10.0;
+/// Depth of the hilum groove in the visceral face at its centre (mm).
+const HILUM_DEPTH: f64 = 9.0;
+/// Gaussian half-width of the hilum groove across the organ (mm).
+const HILUM_HALF_WIDTH: f64 = 9.0;
+/// Length scale of the groove's `exp(−(x/L)⁴)` window along the organ (mm).
+const HILUM_HALF_LENGTH: f64 = 30.0;
+
+/// The project's bundled default organ: a spleen about 110 mm long (x),
+/// 70 mm wide (y) and 40 mm thick (z), with its bounding box centred at the
+/// origin, in millimetres, closed, manifold, genus 0 and outward wound.
+///
+/// Construction: an icosphere of subdivision level `resolution` (clamped to
+/// 1..=7; level `L` has `20·4^L` triangles, level 4 = 5,120 is a good
+/// default) — chosen over a UV sphere for its even triangles without polar
+/// fans — mapped point by point through a sequence of smooth maps, each a
+/// bijection of space, so that the surface can neither fold nor
+/// self-intersect:
+/// 1. the ellipsoid `(55 s, 34 (1 + 0.15 s) u_y, 18 u_z)` with `s = u_x`,
+///    slightly broader towards the +x pole;
+/// 2. the hilum: each vertical column near the mid-line `y = 0` is squeezed
+///    upwards by `9 g (1 − z/18)/2` mm, `g = exp(−(y/9)²) exp(−(x/30)⁴)`,
+///    which raises the visceral (−z) face by up to 9 mm along a groove about
+///    60 mm long and leaves the diaphragmatic (+z) face untouched (the
+///    column map stays monotonic because the squeeze is under 2·18 mm);
+/// 3. the crescent: `z += 14 (1 − s²)`, arching the organ so its visceral
+///    face is concave along its length;
+/// 4. the bean outline: `y += 10 (1 − s²)`, bowing it in plan.
+///
+/// The groove and the crescent are applied before the plan bend so that they
+/// follow the curved body. The hilum is the concave groove along the middle
+/// of the lower (−z) face.
+pub fn generate_spleen(resolution: usize) -> TriMesh {
+    let mut mesh = icosphere(resolution.clamp(1, 7));
+    for v in &mut mesh.vertices {
+        *v = spleen_point(*v);
+    }
+    normalise(&mut mesh, None);
+    mesh
+}
+
+/// Image of the unit-sphere point `u` on the spleen (see [`generate_spleen`]).
+fn spleen_point(u: V3) -> V3 {
+    let s = u[0];
+    let x = SPLEEN_HALF_LENGTH * s;
+    let y = SPLEEN_HALF_WIDTH * (1.0 + SPLEEN_WIDTH_TAPER * s) * u[1];
+    let mut z = SPLEEN_HALF_THICKNESS * u[2];
+    let groove = (-(y / HILUM_HALF_WIDTH).powi(2)).exp() * (-(x / HILUM_HALF_LENGTH).powi(4)).exp();
+    z += HILUM_DEPTH * groove * (1.0 - z / SPLEEN_HALF_THICKNESS) / 2.0;
+    let bend = 1.0 - s * s;
+    [x, y + SPLEEN_BEAN * bend, z + SPLEEN_ARCH * bend]
+}
+
+/// Unit icosphere: the icosahedron with each triangle split into four
+/// `level` times, new vertices pushed onto the sphere. Wound outwards.
+fn icosphere(level: usize) -> TriMesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let corners: [V3; 12] = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let mut vertices: Vec<V3> = corners.iter().map(|&p| scale(p, 1.0 / norm(p))).collect();
+    let mut triangles: Vec<[usize; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let mut midpoints: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut mid = |a: usize, b: usize, vertices: &mut Vec<V3>| -> usize {
+            *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let m = add(vertices[a], vertices[b]);
+                vertices.push(scale(m, 1.0 / norm(m)));
+                vertices.len() - 1
+            })
+        };
+        let mut next = Vec::with_capacity(4 * triangles.len());
+        for &[a, b, c] in &triangles {
+            let (ab, bc, ca) = (mid(a, b, &mut vertices), mid(b, c, &mut vertices), mid(c, a, &mut vertices));
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        triangles = next;
+    }
+    TriMesh { vertices, triangles }
+}
+
+// ---------------------------------------------------------------------------
+// Spatial queries on a surface
+// ---------------------------------------------------------------------------
+
+/// Crossings of rays parallel to +x with a closed surface, the triangles
+/// binned on a uniform (y, z) grid so a ray tests only its own cell.
+///
+/// Robustness: a ray through an edge or vertex must cross the surface
+/// exactly once there, not zero or two times. Point-in-projected-triangle
+/// tests therefore use simulation of simplicity: the ray's (y, z) is treated
+/// as displaced by an infinitesimal `(ε, ε²)`, which decides every exact tie
+/// the same way for both triangles of a shared edge (each edge's side test is
+/// evaluated once, in a canonical vertex order). Crossings carry the sign of
+/// the triangle's x-normal, so their sum beyond a point is its winding
+/// number: 1 inside an outward-wound surface, 0 outside.
+struct RayCaster<'a> {
+    mesh: &'a TriMesh,
+    lo: [f64; 2],
+    cell: [f64; 2],
+    dims: [usize; 2],
+    start: Vec<usize>,
+    items: Vec<usize>,
+}
+
+/// A surface crossing on a +x ray: its x and +1 (leaving) or −1 (entering).
+type Crossing = (f64, i32);
+
+impl<'a> RayCaster<'a> {
+    fn new(mesh: &'a TriMesh) -> Self {
+        let (lo3, hi3) = bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v]))
+            .unwrap_or(([0.0; 3], [0.0; 3]));
+        let lo = [lo3[1], lo3[2]];
+        let extent = [(hi3[1] - lo3[1]).max(f64::MIN_POSITIVE), (hi3[2] - lo3[2]).max(f64::MIN_POSITIVE)];
+        let side = (extent[0] * extent[1] / mesh.triangles.len().max(1) as f64).sqrt();
+        let dims = extent.map(|e| ((e / side).ceil() as usize).clamp(1, 2048));
+        let cell = [extent[0] / dims[0] as f64, extent[1] / dims[1] as f64];
+        let mut caster = RayCaster { mesh, lo, cell, dims, start: Vec::new(), items: Vec::new() };
+        let ranges: Vec<[[usize; 2]; 2]> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let p = t.map(|i| mesh.vertices[i]);
+                std::array::from_fn(|a| {
+                    let (c0, c1) = (p.iter().map(|q| q[a + 1]).fold(f64::INFINITY, f64::min), p.iter().map(|q| q[a + 1]).fold(f64::NEG_INFINITY, f64::max));
+                    [caster.cell_index(a, c0), caster.cell_index(a, c1)]
+                })
+            })
+            .collect();
+        let mut count = vec![0usize; dims[0] * dims[1] + 1];
+        for r in &ranges {
+            for i in r[0][0]..=r[0][1] {
+                for j in r[1][0]..=r[1][1] {
+                    count[i * dims[1] + j + 1] += 1;
+                }
+            }
+        }
+        for k in 1..count.len() {
+            count[k] += count[k - 1];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0; count[count.len() - 1]];
+        for (t, r) in ranges.iter().enumerate() {
+            for i in r[0][0]..=r[0][1] {
+                for j in r[1][0]..=r[1][1] {
+                    let c = i * dims[1] + j;
+                    items[fill[c]] = t;
+                    fill[c] += 1;
+                }
+            }
+        }
+        caster.start = count;
+        caster.items = items;
+        caster
+    }
+
+    /// Grid cell of coordinate `v` along `axis` (0 = y, 1 = z), clamped.
+    fn cell_index(&self, axis: usize, v: f64) -> usize {
+        let k = ((v - self.lo[axis]) / self.cell[axis]).floor();
+        if k.is_nan() || k < 0.0 {
+            0
+        } else {
+            (k as usize).min(self.dims[axis] - 1)
+        }
+    }
+
+    /// All crossings of the line through `(·, y, z)`, sorted by x.
+    fn crossings(&self, y: f64, z: f64) -> Vec<Crossing> {
+        let c = self.cell_index(0, y) * self.dims[1] + self.cell_index(1, z);
+        let mut out: Vec<Crossing> = self.items[self.start[c]..self.start[c + 1]]
+            .iter()
+            .filter_map(|&t| self.crossing(self.mesh.triangles[t], y, z))
+            .collect();
+        out.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+
+    fn crossing(&self, t: [usize; 3], y: f64, z: f64) -> Option<Crossing> {
+        let p = t.map(|i| self.mesh.vertices[i]);
+        let side = |k: usize| {
+            let (i, j) = (t[k], t[(k + 1) % 3]);
+            if i < j {
+                perturbed_side(p[k], p[(k + 1) % 3], y, z)
+            } else {
+                -perturbed_side(p[(k + 1) % 3], p[k], y, z)
+            }
+        };
+        let s = side(0);
+        if s == 0 || side(1) != s || side(2) != s {
+            return None;
+        }
+        let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+        if n[0] == 0.0 {
+            return None;
+        }
+        Some((p[0][0] - (n[1] * (y - p[0][1]) + n[2] * (z - p[0][2])) / n[0], s))
+    }
+
+    /// Winding number of `p` from its own ray.
+    fn winding(&self, p: V3) -> i32 {
+        winding_beyond(&self.crossings(p[1], p[2]), p[0])
+    }
+}
+
+/// Sum of the signs of the crossings beyond `x` on a sorted crossing list.
+fn winding_beyond(crossings: &[Crossing], x: f64) -> i32 {
+    let first = crossings.partition_point(|c| c.0 <= x);
+    crossings[first..].iter().map(|c| c.1).sum()
+}
+
+/// Side (+1 left, −1 right) of the point `(y, z) + (ε, ε²)` relative to the
+/// directed (y, z) projection of `a → b`; 0 only for a zero-length edge.
+fn perturbed_side(a: V3, b: V3, y: f64, z: f64) -> i32 {
+    let (du, dv) = (b[1] - a[1], b[2] - a[2]);
+    let det = du * (z - a[2]) - dv * (y - a[1]);
+    // det(ε) = det − dv ε + du ε².
+    let decisive = if det != 0.0 {
+        det
+    } else if dv != 0.0 {
+        -dv
+    } else {
+        du
+    };
+    if decisive > 0.0 {
+        1
+    } else if decisive < 0.0 {
+        -1
+    } else {
+        0
+    }
+}
+
+/// Closest points on a triangle surface, triangles binned on a uniform 3-D
+/// grid searched in growing shells round the query.
+struct SurfaceGrid<'a> {
+    mesh: &'a TriMesh,
+    lo: V3,
+    cell: f64,
+    dims: [usize; 3],
+    start: Vec<usize>,
+    items: Vec<usize>,
+}
+
+impl<'a> SurfaceGrid<'a> {
+    fn new(mesh: &'a TriMesh) -> Self {
+        let (lo, hi) = bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v]))
+            .unwrap_or(([0.0; 3], [0.0; 3]));
+        let extent = sub(hi, lo);
+        let longest = extent.iter().copied().fold(f64::MIN_POSITIVE, f64::max);
+        // About two triangles per occupied cell for a surface: cells of the
+        // mean triangle size, never more than 256 per side.
+        let area: f64 =
+            mesh.triangles.iter().map(|t| norm(cross(sub(mesh.vertices[t[1]], mesh.vertices[t[0]]), sub(mesh.vertices[t[2]], mesh.vertices[t[0]])))).sum::<f64>() / 2.0;
+        let cell = (2.0 * area / mesh.triangles.len().max(1) as f64).sqrt().max(longest / 256.0);
+        let dims = extent.map(|e| ((e / cell).floor() as usize + 1).min(257));
+        let mut grid = SurfaceGrid { mesh, lo, cell, dims, start: Vec::new(), items: Vec::new() };
+        let ranges: Vec<[[usize; 2]; 3]> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let (tlo, thi) = bounding_box(t.map(|i| mesh.vertices[i])).unwrap_or((lo, lo));
+                std::array::from_fn(|a| [grid.clamped(a, tlo[a]), grid.clamped(a, thi[a])])
+            })
+            .collect();
+        let n_cells = dims[0] * dims[1] * dims[2];
+        let mut count = vec![0usize; n_cells + 1];
+        let each_cell = |r: &[[usize; 2]; 3], f: &mut dyn FnMut(usize)| {
+            for i in r[0][0]..=r[0][1] {
+                for j in r[1][0]..=r[1][1] {
+                    for k in r[2][0]..=r[2][1] {
+                        f((i * dims[1] + j) * dims[2] + k);
+                    }
+                }
+            }
+        };
+        for r in &ranges {
+            each_cell(r, &mut |c| count[c + 1] += 1);
+        }
+        for k in 1..count.len() {
+            count[k] += count[k - 1];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0; count[n_cells]];
+        for (t, r) in ranges.iter().enumerate() {
+            each_cell(r, &mut |c| {
+                items[fill[c]] = t;
+                fill[c] += 1;
+            });
+        }
+        grid.start = count;
+        grid.items = items;
+        grid
+    }
+
+    /// Cell index along `axis` without clamping (may lie outside the grid).
+    fn raw(&self, axis: usize, v: f64) -> i64 {
+        let k = ((v - self.lo[axis]) / self.cell).floor();
+        if k.is_nan() {
+            0
+        } else {
+            k.clamp(-1e9, 1e9) as i64
+        }
+    }
+
+    fn clamped(&self, axis: usize, v: f64) -> usize {
+        self.raw(axis, v).clamp(0, self.dims[axis] as i64 - 1) as usize
+    }
+
+    /// The closest surface point to `p` and its distance.
+    fn closest(&self, p: V3) -> (V3, f64) {
+        let home: [i64; 3] = std::array::from_fn(|a| self.raw(a, p[a]));
+        let dims = self.dims.map(|d| d as i64);
+        // Rings beyond this contain no grid cell.
+        let last_ring = (0..3).map(|a| home[a].abs().max((dims[a] - 1 - home[a]).abs())).max().unwrap_or(0);
+        let mut best = (p, f64::INFINITY);
+        for r in 0..=last_ring {
+            for i in (home[0] - r).max(0)..=(home[0] + r).min(dims[0] - 1) {
+                for j in (home[1] - r).max(0)..=(home[1] + r).min(dims[1] - 1) {
+                    let on_shell_ij = (i - home[0]).abs() == r || (j - home[1]).abs() == r;
+                    for k in (home[2] - r).max(0)..=(home[2] + r).min(dims[2] - 1) {
+                        if !on_shell_ij && (k - home[2]).abs() != r {
+                            continue;
+                        }
+                        let c = ((i * dims[1] + j) * dims[2] + k) as usize;
+                        for &t in &self.items[self.start[c]..self.start[c + 1]] {
+                            let tri = self.mesh.triangles[t].map(|v| self.mesh.vertices[v]);
+                            let q = closest_on_triangle(p, tri);
+                            let d = norm(sub(p, q));
+                            if d < best.1 {
+                                best = (q, d);
+                            }
+                        }
+                    }
+                }
+            }
+            // Every cell of a later ring is at least r cells away.
+            if best.1 <= r as f64 * self.cell {
+                break;
+            }
+        }
+        best
+    }
+}
+
+/// Closest point to `p` on triangle `[a, b, c]` (Ericson, Real-Time
+/// Collision Detection, §5.1.5: Voronoi regions of vertices, edges, face).
+fn closest_on_triangle(p: V3, [a, b, c]: [V3; 3]) -> V3 {
+    let (ab, ac, ap) = (sub(b, a), sub(c, a), sub(p, a));
+    let (d1, d2) = (dot(ab, ap), dot(ac, ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = sub(p, b);
+    let (d3, d4) = (dot(ab, bp), dot(ac, bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return lerp(a, b, d1 / (d1 - d3));
+    }
+    let cp = sub(p, c);
+    let (d5, d6) = (dot(ab, cp), dot(ac, cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return lerp(a, c, d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return lerp(b, c, (d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = va + vb + vc;
+    if !(denom > 0.0) {
+        return a;
+    }
+    add(a, add(scale(ab, vb / denom), scale(ac, vc / denom)))
+}
+
+// ---------------------------------------------------------------------------
+// Tetrahedralisation
+// ---------------------------------------------------------------------------
+
+/// A tetrahedral mesh of an organ's interior (units of the surface).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TetMesh {
+    pub vertices: Vec<[f64; 3]>,
+    /// Tetrahedra `[a, b, c, d]` with positive signed volume
+    /// `(b − a) · ((c − a) × (d − a)) / 6`.
+    pub tets: Vec<[usize; 4]>,
+    /// Faces used by exactly one tetrahedron, wound counter-clockwise seen
+    /// from outside.
+    pub boundary: Vec<[usize; 3]>,
+}
+
+/// Total (signed) volume of the tetrahedra.
+pub fn volume_of(tets: &TetMesh) -> f64 {
+    tets.tets.iter().map(|t| tet_volume_in(&tets.vertices, *t)).sum()
+}
+
+fn tet_volume_in(vertices: &[V3], t: [usize; 4]) -> f64 {
+    tet_volume(vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]])
+}
+
+/// Largest lattice accepted (cells of the bounding box), so that a spacing
+/// typed in the wrong unit fails fast instead of exhausting memory.
+const MAX_LATTICE_CELLS: usize = 50_000_000;
+
+/// A boundary vertex may move towards the surface only while every incident
+/// tetrahedron keeps at least this fraction of its lattice volume.
+const MIN_VOLUME_FRACTION: f64 = 0.1;
+
+/// Fractions of the way to the surface tried in turn for each boundary
+/// vertex; the first that keeps all incident tetrahedra valid is taken.
+const FIT_STEPS: [f64; 8] = [1.0, 0.85, 0.7, 0.6, 0.5, 0.35, 0.2, 0.1];
+
+/// Sweeps over the boundary vertices; later sweeps let vertices blocked by a
+/// neighbour's old position finish their move.
+const FIT_SWEEPS: usize = 4;
+
+/// Fills the closed surface with tetrahedra of a regular lattice of cubes of
+/// edge `spacing_mm` and fits the boundary to the surface.
+///
+/// 1. The surface must pass [`check_surface`] (its error is returned as is).
+/// 2. The bounding box, padded by a cell, is covered with cubes, each split
+///    into the six Kuhn (Freudenthal) tetrahedra round its main diagonal —
+///    a split that is identical in every cube, so neighbouring cubes share
+///    their face diagonals and the mesh is conforming without alternation.
+/// 3. A tetrahedron is kept when its centroid has winding number > 0 with
+///    respect to the surface ([`RayCaster`]: exact-tie-free ray parity along
+///    +x on a (y, z) triangle grid; the six centroid rows of each lattice row
+///    share one ray each, so this is fast for any triangle count).
+///    Unreferenced lattice vertices are dropped.
+/// 4. Each vertex on the boundary of the kept set is moved towards its
+///    closest point on the surface, the whole way if possible, otherwise the
+///    largest of [`FIT_STEPS`] that leaves every incident tetrahedron with at
+///    least 10 % of its lattice volume, in several sweeps. Interior vertices
+///    stay on the lattice, so all elements keep positive volume.
+/// 5. The boundary faces (used by one tetrahedron) are extracted, wound
+///    outwards.
+///
+/// The boundary is not guaranteed to be a manifold surface where the organ
+/// is thinner than about a spacing (two tetrahedra may touch along an edge).
+pub fn tetrahedralize(surface: &TriMesh, spacing_mm: f64) -> Result<TetMesh, OrganError> {
+    check_surface(surface)?;
+    if !(spacing_mm.is_finite() && spacing_mm > 0.0) {
+        return Err(OrganError::InvalidSpacing { spacing_mm });
+    }
+    let (lo, hi) = bounding_box(surface.triangles.iter().flatten().map(|&v| surface.vertices[v]))
+        .unwrap_or(([0.0; 3], [0.0; 3]));
+    let lattice = Lattice::covering(lo, hi, spacing_mm)?;
+    let caster = RayCaster::new(surface);
+    let (vertices, tets) = lattice.inside_tets(&caster);
+    if tets.is_empty() {
+        let extent_mm = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+        return Err(OrganError::NoTetsInside { spacing_mm, extent_mm });
+    }
+    let boundary = boundary_faces(&tets);
+    let mut mesh = TetMesh { vertices, tets, boundary };
+    let rest_volume = spacing_mm.powi(3) / 6.0;
+    fit_boundary(&mut mesh, &SurfaceGrid::new(surface), rest_volume);
+    Ok(mesh)
+}
+
+/// A cubic lattice: `cells[a]` cubes of edge `h` along each axis from `origin`.
+struct Lattice {
+    origin: V3,
+    h: f64,
+    cells: [usize; 3],
+}
+
+impl Lattice {
+    /// The lattice centred on the box `[lo, hi]` with one spare cell beyond
+    /// each side.
+    fn covering(lo: V3, hi: V3, h: f64) -> Result<Self, OrganError> {
+        let n: [f64; 3] = std::array::from_fn(|a| ((hi[a] - lo[a]) / h).ceil() + 2.0);
+        let cells_total = n[0] * n[1] * n[2];
+        if !(cells_total <= MAX_LATTICE_CELLS as f64) {
+            return Err(OrganError::LatticeTooLarge { spacing_mm: h, cells: cells_total, limit: MAX_LATTICE_CELLS });
+        }
+        let origin = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]) - 0.5 * n[a] * h);
+        Ok(Lattice { origin, h, cells: n.map(|c| c as usize) })
+    }
+
+    fn node_position(&self, node: [usize; 3]) -> V3 {
+        std::array::from_fn(|a| self.origin[a] + self.h * node[a] as f64)
+    }
+
+    /// The lattice tetrahedra whose centroids lie inside the surface, over
+    /// compacted vertices.
+    fn inside_tets(&self, caster: &RayCaster<'_>) -> (Vec<V3>, Vec<[usize; 4]>) {
+        let kuhn = kuhn_tets();
+        // Centroid of each Kuhn tetrahedron in cell units.
+        let centroids: [V3; 6] = kuhn.map(|t| scale(t.iter().fold([0.0; 3], |s, &c| add(s, corner_offset(c))), 0.25));
+        let [nx, ny, nz] = self.cells;
+        let mut ids: HashMap<[usize; 3], usize> = HashMap::new();
+        let mut vertices = Vec::new();
+        let mut tets = Vec::new();
+        for k in 0..nz {
+            for j in 0..ny {
+                let rays: [Vec<Crossing>; 6] = std::array::from_fn(|t| {
+                    let y = self.origin[1] + self.h * (j as f64 + centroids[t][1]);
+                    let z = self.origin[2] + self.h * (k as f64 + centroids[t][2]);
+                    caster.crossings(y, z)
+                });
+                if rays.iter().all(|r| r.is_empty()) {
+                    continue;
+                }
+                for i in 0..nx {
+                    for (t, local) in kuhn.iter().enumerate() {
+                        let x = self.origin[0] + self.h * (i as f64 + centroids[t][0]);
+                        if winding_beyond(&rays[t], x) <= 0 {
+                            continue;
+                        }
+                        let tet = local.map(|c| {
+                            let o = corner_offset(c);
+                            let node = [i + o[0] as usize, j + o[1] as usize, k + o[2] as usize];
+                            *ids.entry(node).or_insert_with(|| {
+                                vertices.push(self.node_position(node));
+                                vertices.len() - 1
+                            })
+                        });
+                        tets.push(tet);
+                    }
+                }
+            }
+        }
+        (vertices, tets)
+    }
+}
+
+/// Offset of cube corner `c` (bits x, y, z) in cell units.
+fn corner_offset(c: usize) -> V3 {
+    [(c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64]
+}
+
+/// The six Kuhn tetrahedra of the unit cube as corner codes: for each
+/// permutation of the axes, the path from corner 0 to corner 7 stepping one
+/// axis at a time. Each is ordered to have positive volume.
+fn kuhn_tets() -> [[usize; 4]; 6] {
+    const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    PERMS.map(|p| {
+        let mut tet = [0, 1 << p[0], (1 << p[0]) | (1 << p[1]), 7];
+        let [a, b, c, d] = tet.map(corner_offset);
+        if tet_volume(a, b, c, d) < 0.0 {
+            tet.swap(2, 3);
+        }
+        tet
+    })
+}
+
+/// Faces used by exactly one tetrahedron, wound outwards. For a positive
+/// tetrahedron `[a, b, c, d]` the outward faces are `acb`, `abd`, `adc`, `bcd`.
+fn boundary_faces(tets: &[[usize; 4]]) -> Vec<[usize; 3]> {
+    let mut faces: Vec<([usize; 3], [usize; 3])> = Vec::with_capacity(4 * tets.len());
+    for &[a, b, c, d] in tets {
+        for f in [[a, c, b], [a, b, d], [a, d, c], [b, c, d]] {
+            let mut key = f;
+            key.sort_unstable();
+            faces.push((key, f));
+        }
+    }
+    faces.sort_unstable_by_key(|f| f.0);
+    faces.chunk_by(|x, y| x.0 == y.0).filter(|g| g.len() == 1).map(|g| g[0].1).collect()
+}
+
+/// Moves the boundary vertices towards the surface without letting any
+/// tetrahedron fall below [`MIN_VOLUME_FRACTION`] of `rest_volume`.
+fn fit_boundary(mesh: &mut TetMesh, grid: &SurfaceGrid<'_>, rest_volume: f64) {
+    let incident = incident_tets(mesh.vertices.len(), &mesh.tets);
+    let mut on_boundary: Vec<usize> = mesh.boundary.iter().flatten().copied().collect();
+    on_boundary.sort_unstable();
+    on_boundary.dedup();
+    let floor = MIN_VOLUME_FRACTION * rest_volume;
+    for _ in 0..FIT_SWEEPS {
+        let mut moved = false;
+        for &v in &on_boundary {
+            let p = mesh.vertices[v];
+            let (target, distance) = grid.closest(p);
+            if !(distance > 1e-9 * rest_volume.cbrt()) {
+                continue;
+            }
+            let tets = &incident[v];
+            let keeps_volume = |q: V3| {
+                tets.iter().all(|&t| {
+                    let corners = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
+                    tet_volume(corners[0], corners[1], corners[2], corners[3]) >= floor
+                })
+            };
+            if let Some(q) = FIT_STEPS.iter().map(|&s| lerp(p, target, s)).find(|&q| keeps_volume(q)) {
+                mesh.vertices[v] = q;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+}
+
+/// For each vertex, the tetrahedra that use it.
+fn incident_tets(n_vertices: usize, tets: &[[usize; 4]]) -> Vec<Vec<usize>> {
+    let mut incident = vec![Vec::new(); n_vertices];
+    for (t, tet) in tets.iter().enumerate() {
+        tet.iter().for_each(|&v| incident[v].push(t));
+    }
+    incident
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Instant;
+
+    /// Axis-aligned box from `origin` with sides `size`, 12 outward triangles.
+    fn box_mesh(origin: V3, size: V3) -> TriMesh {
+        let vertices = (0..8).map(|c| add(origin, std::array::from_fn(|a| size[a] * corner_offset(c)[a]))).collect();
+        let triangles = vec![
+            [0, 2, 3],
+            [0, 3, 1],
+            [4, 5, 7],
+            [4, 7, 6],
+            [0, 1, 5],
+            [0, 5, 4],
+            [2, 6, 7],
+            [2, 7, 3],
+            [0, 4, 6],
+            [0, 6, 2],
+            [1, 3, 7],
+            [1, 7, 5],
+        ];
+        TriMesh { vertices, triangles }
+    }
+
+    /// Torus of radii `big`, `small` on an `n × m` grid, wound outwards.
+    fn torus(big: f64, small: f64, n: usize, m: usize) -> TriMesh {
+        let tau = std::f64::consts::TAU;
+        let mut vertices = Vec::new();
+        for i in 0..n {
+            for j in 0..m {
+                let (th, ph) = (tau * i as f64 / n as f64, tau * j as f64 / m as f64);
+                let r = big + small * ph.cos();
+                vertices.push([r * th.cos(), r * th.sin(), small * ph.sin()]);
+            }
+        }
+        let id = |i: usize, j: usize| (i % n) * m + j % m;
+        let mut triangles = Vec::new();
+        for i in 0..n {
+            for j in 0..m {
+                triangles.push([id(i, j), id(i + 1, j), id(i + 1, j + 1)]);
+                triangles.push([id(i, j), id(i + 1, j + 1), id(i, j + 1)]);
+            }
+        }
+        TriMesh { vertices, triangles }
+    }
+
+    fn extents(mesh: &TriMesh) -> V3 {
+        let (lo, hi) = bounding_box(mesh.vertices.iter().copied()).unwrap();
+        sub(hi, lo)
+    }
+
+    /// z of the lowest crossing of the vertical line through `(x, y)`.
+    fn lowest_hit(mesh: &TriMesh, x: f64, y: f64) -> Option<f64> {
+        let mut lowest: Option<f64> = None;
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| mesh.vertices[i]);
+            let d = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+            if d == 0.0 {
+                continue;
+            }
+            let u = ((x - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (y - a[1])) / d;
+            let v = ((b[0] - a[0]) * (y - a[1]) - (x - a[0]) * (b[1] - a[1])) / d;
+            if u >= 0.0 && v >= 0.0 && u + v <= 1.0 {
+                let z = a[2] + u * (b[2] - a[2]) + v * (c[2] - a[2]);
+                lowest = Some(lowest.map_or(z, |l: f64| l.min(z)));
+            }
+        }
+        lowest
+    }
+
+    #[test]
+    fn box_passes_with_exact_volume_and_area() {
+        let m = box_mesh([1.0, -2.0, 0.5], [2.0, 3.0, 4.0]);
+        let r = check_surface(&m).unwrap();
+        assert_eq!((r.vertices, r.triangles, r.edges, r.components, r.genus), (8, 12, 18, 1, 0));
+        assert!((r.volume_mm3 - 24.0).abs() < 1e-12, "volume {}", r.volume_mm3);
+        assert!((r.area_mm2 - 52.0).abs() < 1e-12, "area {}", r.area_mm2);
+        assert_eq!((r.bbox_min, r.bbox_max), ([1.0, -2.0, 0.5], [3.0, 1.0, 4.5]));
+    }
+
+    #[test]
+    fn torus_has_genus_one() {
+        let r = check_surface(&torus(30.0, 10.0, 48, 24)).unwrap();
+        assert_eq!((r.genus, r.components), (1, 1));
+        let exact = 2.0 * std::f64::consts::PI.powi(2) * 30.0 * 100.0;
+        assert!((r.volume_mm3 - exact).abs() < 0.02 * exact);
+    }
+
+    #[test]
+    fn open_mesh_is_not_closed() {
+        let mut m = box_mesh([0.0; 3], [1.0; 3]);
+        m.triangles.remove(5);
+        match check_surface(&m) {
+            Err(OrganError::NotClosed { boundary_edges: 3, .. }) => {}
+            other => panic!("expected NotClosed with 3 boundary edges, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn one_flipped_face_is_inconsistent() {
+        let mut m = box_mesh([0.0; 3], [1.0; 3]);
+        m.triangles[7].swap(0, 1);
+        match check_surface(&m) {
+            Err(OrganError::InconsistentOrientation { edges: 3, .. }) => {}
+            other => panic!("expected InconsistentOrientation on 3 edges, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn inside_out_and_bad_meshes_are_named() {
+        let mut m = box_mesh([0.0; 3], [1.0; 3]);
+        reverse_orientation(&mut m);
+        assert!(matches!(check_surface(&m), Err(OrganError::InsideOut { volume }) if (volume + 1.0).abs() < 1e-12));
+        reverse_orientation(&mut m);
+        assert!(check_surface(&m).is_ok());
+
+        let mut d = m.clone();
+        d.vertices[7] = d.vertices[6];
+        assert!(matches!(check_surface(&d), Err(OrganError::Degenerate { count: 2, .. })), "{:?}", check_surface(&d));
+
+        let mut i = m.clone();
+        i.triangles[0][1] = 99;
+        assert!(matches!(check_surface(&i), Err(OrganError::IndexOutOfRange { index: 99, .. })));
+
+        let mut n = m.clone();
+        n.vertices[3][2] = f64::NAN;
+        assert!(matches!(check_surface(&n), Err(OrganError::NonFinite { vertex: 3, .. })));
+
+        assert!(matches!(check_surface(&TriMesh { vertices: vec![], triangles: vec![] }), Err(OrganError::Empty { .. })));
+
+        // A duplicated face makes three triangles share its edges.
+        let mut dup = m.clone();
+        dup.triangles.push(m.triangles[0]);
+        assert!(matches!(check_surface(&dup), Err(OrganError::NonManifold { faces: 3, .. })));
+
+        // Two boxes sharing one corner: edge-manifold, not vertex-manifold.
+        let mut two = box_mesh([0.0; 3], [1.0; 3]);
+        let other = box_mesh([1.0; 3], [1.0; 3]);
+        let base = two.vertices.len();
+        two.vertices.extend(&other.vertices);
+        two.triangles.extend(other.triangles.iter().map(|t| t.map(|v| if v == 0 { 7 } else { base + v })));
+        assert!(matches!(check_surface(&two), Err(OrganError::NonManifoldVertex { vertex: 7, fans: 2 })));
+    }
+
+    #[test]
+    fn normalise_centres_and_scales() {
+        let mut m = box_mesh([10.0, 20.0, 30.0], [2.0, 4.0, 1.0]);
+        normalise(&mut m, Some(110.0));
+        let (lo, hi) = bounding_box(m.vertices.iter().copied()).unwrap();
+        assert_eq!((lo, hi), ([-27.5, -55.0, -13.75], [27.5, 55.0, 13.75]));
+        normalise(&mut m, Some(f64::NAN));
+        assert_eq!(extents(&m), [55.0, 110.0, 27.5]);
+    }
+
+    #[test]
+    fn files_load_welded_in_every_format() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = box_mesh([0.0; 3], [1.0, 2.0, 3.0]);
+
+        // OBJ with two groups that share their seam vertices by index, plus a quad.
+        let mut obj = String::new();
+        for v in &m.vertices {
+            obj += &format!("v {} {} {}\n", v[0], v[1], v[2]);
+        }
+        obj += "g first\n";
+        for t in &m.triangles[..6] {
+            obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+        }
+        obj += "g second\nf 3 7 8 4\n"; // the +y quad (2, 6, 7, 3 zero-based)
+        for t in &m.triangles[8..] {
+            obj += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+        }
+        let obj_path = dir.path().join("box.OBJ");
+        std::fs::write(&obj_path, obj).unwrap();
+        let r = check_surface(&load_surface(&obj_path).unwrap()).unwrap();
+        assert_eq!((r.vertices, r.triangles), (8, 12));
+        assert!((r.volume_mm3 - 6.0).abs() < 1e-12);
+
+        let stl_path = dir.path().join("box.stl");
+        let facets: Vec<stl_io::Triangle> = m
+            .triangles
+            .iter()
+            .map(|t| stl_io::Triangle {
+                normal: stl_io::Normal::new([0.0; 3]),
+                vertices: t.map(|v| stl_io::Vertex::new(m.vertices[v].map(|c| c as f32))),
+            })
+            .collect();
+        stl_io::write_stl(&mut std::fs::File::create(&stl_path).unwrap(), facets.iter()).unwrap();
+        let s = load_surface(&stl_path).unwrap();
+        let r = check_surface(&s).unwrap();
+        assert_eq!((r.vertices, r.triangles), (8, 12));
+
+        let bad = dir.path().join("box.ply");
+        std::fs::write(&bad, "ply").unwrap();
+        assert!(matches!(load_surface(&bad), Err(OrganError::UnsupportedFormat { .. })));
+        assert!(matches!(load_surface(&dir.path().join("missing.obj")), Err(OrganError::Io { .. })));
+        let garbage = dir.path().join("garbage.glb");
+        std::fs::write(&garbage, b"glTF not really").unwrap();
+        let e = load_surface(&garbage).unwrap_err();
+        assert!(matches!(e, OrganError::Parse { .. }) && e.to_string().contains("garbage.glb"), "{e}");
+    }
+
+    #[test]
+    fn gltf_with_data_uri_and_mirroring_node_loads() {
+        // One triangle-list primitive (the box) under a node that mirrors x
+        // and translates: the loader must keep the surface outward.
+        let m = box_mesh([0.0; 3], [1.0, 2.0, 3.0]);
+        let mut bytes: Vec<u8> = Vec::new();
+        m.vertices.iter().flatten().for_each(|&c| bytes.extend((c as f32).to_le_bytes()));
+        let index_offset = bytes.len();
+        m.triangles.iter().flatten().for_each(|&i| bytes.extend((i as u16).to_le_bytes()));
+        const B64: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut b64 = String::new();
+        for chunk in bytes.chunks(3) {
+            let n = chunk.iter().enumerate().fold(0u32, |acc, (k, &b)| acc | (b as u32) << (16 - 8 * k));
+            for k in 0..4 {
+                b64.push(if k <= chunk.len() { B64[(n >> (18 - 6 * k)) as usize & 63] as char } else { '=' });
+            }
+        }
+        assert_eq!(decode_base64(&b64).unwrap(), bytes);
+        let json = format!(
+            r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
+            "nodes":[{{"children":[1],"scale":[-1,1,1]}},{{"mesh":0,"translation":[5,0,0]}}],
+            "meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],
+            "buffers":[{{"byteLength":{len},"uri":"data:application/octet-stream;base64,{b64}"}}],
+            "bufferViews":[{{"buffer":0,"byteOffset":0,"byteLength":{index_offset}}},
+                           {{"buffer":0,"byteOffset":{index_offset},"byteLength":{ilen}}}],
+            "accessors":[{{"bufferView":0,"componentType":5126,"count":8,"type":"VEC3","min":[0,0,0],"max":[1,2,3]}},
+                         {{"bufferView":1,"componentType":5123,"count":36,"type":"SCALAR"}}]}}"#,
+            len = bytes.len(),
+            ilen = bytes.len() - index_offset,
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("box.gltf");
+        std::fs::write(&path, json).unwrap();
+        let s = load_surface(&path).unwrap();
+        let r = check_surface(&s).unwrap();
+        assert!((r.volume_mm3 - 6.0).abs() < 1e-12);
+        assert_eq!((r.bbox_min, r.bbox_max), ([-6.0, 0.0, 0.0], [-5.0, 2.0, 3.0]));
+    }
+
+    #[test]
+    fn spleen_is_a_valid_closed_surface() {
+        for level in [2, 4] {
+            let m = generate_spleen(level);
+            let r = check_surface(&m).unwrap();
+            eprintln!("spleen level {level}: {r:?}");
+            assert_eq!((r.genus, r.components, r.triangles), (0, 1, 20 << (2 * level)));
+        }
+    }
+
+    #[test]
+    fn spleen_has_the_size_of_a_spleen() {
+        let mut m = generate_spleen(4);
+        let raw = extents(&m);
+        normalise(&mut m, Some(110.0));
+        let e = extents(&m);
+        eprintln!("spleen extents raw {raw:?} mm, normalised {e:?} mm");
+        for (got, want) in e.iter().zip([110.0, 70.0, 40.0]) {
+            assert!((got - want).abs() <= 0.15 * want, "extent {got} vs {want}");
+        }
+        let v = check_surface(&m).unwrap().volume_mm3;
+        assert!((100e3..200e3).contains(&v), "volume {v} mm³");
+    }
+
+    /// The hilum: somewhere along the mid-length section, the lower
+    /// (visceral) face lies well above the chord between the lower face
+    /// 15 mm to either side. Such a point is inside the convex hull (above a
+    /// chord of the surface, below the upper face), so the face is concave.
+    #[test]
+    fn spleen_has_a_concave_hilum_on_its_visceral_face() {
+        let m = generate_spleen(4);
+        let (lo, hi) = bounding_box(m.vertices.iter().copied()).unwrap();
+        let mut deepest = (f64::NEG_INFINITY, 0.0);
+        let mut y = lo[1] + 16.0;
+        while y < hi[1] - 16.0 {
+            if let (Some(z0), Some(zl), Some(zr)) =
+                (lowest_hit(&m, 0.0, y), lowest_hit(&m, 0.0, y - 15.0), lowest_hit(&m, 0.0, y + 15.0))
+            {
+                let depth = z0 - 0.5 * (zl + zr);
+                if depth > deepest.0 {
+                    deepest = (depth, y);
+                }
+            }
+            y += 1.0;
+        }
+        eprintln!("hilum groove: {:.2} mm above the chord at y = {:.1} mm", deepest.0, deepest.1);
+        assert!(deepest.0 > 3.0, "no concave groove on the visceral face: {deepest:?}");
+        // And the face is concave along the length too (the crescent).
+        let (zc, ze) = (lowest_hit(&m, 0.0, deepest.1).unwrap(), lowest_hit(&m, 35.0, deepest.1).unwrap());
+        let zw = lowest_hit(&m, -35.0, deepest.1).unwrap();
+        assert!(zc > 0.5 * (ze + zw) + 3.0, "visceral face not concave lengthwise: {zc} vs {ze}, {zw}");
+    }
+
+    #[test]
+    fn winding_number_separates_inside_from_outside_even_on_edges() {
+        let m = box_mesh([0.0; 3], [2.0; 3]);
+        let caster = RayCaster::new(&m);
+        // Rays through face diagonals, edges and vertices of the box.
+        for (p, inside) in [
+            ([1.0, 1.0, 1.0], true),
+            ([0.5, 0.5, 0.5], true),
+            ([1.5, 2.0, 2.0], false),
+            ([-1.0, 0.0, 0.0], false),
+            ([-1.0, 1.0, 1.0], false),
+            ([1.0, 0.0, 1.0], true),
+            ([3.0, 1.0, 1.0], false),
+        ] {
+            let w = caster.winding(p);
+            assert!(w == 0 || w == 1, "winding {w} at {p:?}");
+            if p != [1.0, 0.0, 1.0] {
+                assert_eq!(w == 1, inside, "at {p:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn closest_point_matches_brute_force() {
+        let m = generate_spleen(3);
+        let grid = SurfaceGrid::new(&m);
+        for k in 0..200 {
+            let f = k as f64;
+            let p = [70.0 * (0.37 * f).sin(), 45.0 * (0.91 * f).cos(), 30.0 * (1.7 * f).sin()];
+            let (_, d) = grid.closest(p);
+            let brute = m
+                .triangles
+                .iter()
+                .map(|t| norm(sub(p, closest_on_triangle(p, t.map(|v| m.vertices[v])))))
+                .fold(f64::INFINITY, f64::min);
+            assert!((d - brute).abs() < 1e-9, "{d} vs {brute} at {p:?}");
+        }
+    }
+
+    /// Tetrahedralises and checks the result against the surface; returns
+    /// the relative volume error.
+    fn check_tets(name: &str, surface: &TriMesh, spacing: f64) -> (TetMesh, f64) {
+        let start = Instant::now();
+        let t = tetrahedralize(surface, spacing).unwrap();
+        let elapsed = start.elapsed();
+        let rest = spacing.powi(3) / 6.0;
+        let min = t.tets.iter().map(|&k| tet_volume_in(&t.vertices, k)).fold(f64::INFINITY, f64::min);
+        assert!(min >= MIN_VOLUME_FRACTION * rest * (1.0 - 1e-9), "{name}: tet volume {min} of {rest}");
+        let mut used = vec![false; t.vertices.len()];
+        t.tets.iter().flatten().for_each(|&v| used[v] = true);
+        assert!(used.iter().all(|&u| u), "{name}: unreferenced vertices");
+
+        // The boundary is closed and outward: its divergence-theorem volume
+        // equals the tetrahedra's.
+        let shell = TriMesh { vertices: t.vertices.clone(), triangles: t.boundary.clone() };
+        let (shell_volume, _) = volume_and_area(&shell, [0.0; 3]);
+        let volume = volume_of(&t);
+        assert!((shell_volume - volume).abs() < 1e-9 * volume, "{name}: boundary {shell_volume} vs {volume}");
+
+        let grid = SurfaceGrid::new(surface);
+        let worst = t.boundary.iter().flatten().map(|&v| grid.closest(t.vertices[v]).1).fold(0.0, f64::max);
+        assert!(worst <= 0.5 * spacing, "{name}: boundary vertex {worst} mm from the surface");
+
+        let target = check_surface(surface).unwrap().volume_mm3;
+        let error = (volume - target) / target;
+        eprintln!(
+            "{name} @ {spacing} mm: {} tets, {} vertices, {} boundary faces, volume {:.0} vs {:.0} mm³ ({:+.2} %), \
+             worst boundary distance {:.3} mm, min tet volume {:.2} of lattice, {:.0} ms",
+            t.tets.len(),
+            t.vertices.len(),
+            t.boundary.len(),
+            volume,
+            target,
+            100.0 * error,
+            worst,
+            min / rest,
+            elapsed.as_secs_f64() * 1e3
+        );
+        (t, error.abs())
+    }
+
+    #[test]
+    fn spleen_tetrahedralises_and_converges() {
+        let m = generate_spleen(4);
+        let (_, e8) = check_tets("spleen", &m, 8.0);
+        let (_, e5) = check_tets("spleen", &m, 5.0);
+        assert!(e5 < 0.05, "volume error {e5} at 5 mm");
+        assert!(e5 < e8, "no convergence: {e5} at 5 mm vs {e8} at 8 mm");
+    }
+
+    #[test]
+    fn tetrahedralize_refuses_bad_input() {
+        let m = box_mesh([0.0; 3], [10.0; 3]);
+        assert!(matches!(tetrahedralize(&m, 0.0), Err(OrganError::InvalidSpacing { .. })));
+        assert!(matches!(tetrahedralize(&m, f64::NAN), Err(OrganError::InvalidSpacing { .. })));
+        assert!(matches!(tetrahedralize(&m, 1e-4), Err(OrganError::LatticeTooLarge { .. })));
+        assert!(matches!(tetrahedralize(&m, 100.0), Err(OrganError::NoTetsInside { .. })));
+        let mut open = m.clone();
+        open.triangles.pop();
+        assert!(matches!(tetrahedralize(&open, 2.0), Err(OrganError::NotClosed { .. })));
+        let (t, error) = check_tets("box", &m, 2.5);
+        assert!(error < 1e-9, "box volume error {error}");
+        assert_eq!(t.tets.len(), 6 * 4 * 4 * 4);
+    }
+
+    fn reference_spleen(file: &str) -> Option<TriMesh> {
+        let path = Path::new("../shared/assets/spleen").join(file);
+        if !path.exists() {
+            eprintln!("skipping: {} is missing", path.display());
+            return None;
+        }
+        Some(load_surface(&path).unwrap())
+    }
+
+    #[test]
+    fn reference_spleens_load_check_and_tetrahedralise() {
+        for file in ["female-closed.obj", "male-closed.obj"] {
+            let Some(mut m) = reference_spleen(file) else { continue };
+            let r = check_surface(&m).unwrap();
+            eprintln!("{file}: {r:?}");
+            assert_eq!((r.genus, r.components), (0, 1));
+            normalise(&mut m, Some(110.0));
+            let (mut t, mut error) = check_tets(file, &m, 8.0);
+            if t.tets.len() < 2000 {
+                (t, error) = check_tets(file, &m, 6.0);
+            }
+            assert!(t.tets.len() >= 2000, "{file}: only {} tets", t.tets.len());
+            assert!(error < 0.08, "{file}: volume error {error}");
+        }
+    }
+
+    #[test]
+    fn reference_patches_glb_welds_into_the_closed_surface() {
+        for (glb, obj) in [("female-patches.glb", "female-closed.obj"), ("male-patches.glb", "male-closed.obj")] {
+            let (Some(patches), Some(closed)) = (reference_spleen(glb), reference_spleen(obj)) else { continue };
+            let (rp, rc) = (check_surface(&patches).unwrap(), check_surface(&closed).unwrap());
+            eprintln!("{glb}: {rp:?}");
+            assert_eq!((rp.vertices, rp.triangles, rp.genus), (rc.vertices, rc.triangles, 0));
+            assert!((rp.volume_mm3 - rc.volume_mm3).abs() < 1e-6 * rc.volume_mm3);
+        }
+    }
+}

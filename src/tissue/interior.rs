@@ -910,3 +910,66 @@ mod tests {
         assert!(Demiray3d::new(1.0, 0.0, 1.0).is_ok());
     }
 }
+
+/// The interior as a force field of the engine: every tetrahedron an element.
+pub struct Interior {
+    pub law: Demiray3d,
+    pub elements: Vec<TetElement>,
+}
+
+impl Interior {
+    /// Elements on `tets` (vertex positions are the stress-free state).
+    pub fn new(law: Demiray3d, vertices: &[V3], tets: &[[usize; 4]]) -> Result<Self, InteriorError> {
+        let elements = tets
+            .iter()
+            .enumerate()
+            .map(|(i, t)| TetElement::new(i, *t, [vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]]]))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self { law, elements })
+    }
+}
+
+impl From<InteriorError> for crate::tissue::solver::EngineError {
+    fn from(e: InteriorError) -> Self {
+        crate::tissue::solver::EngineError::Element(e.to_string())
+    }
+}
+
+impl crate::tissue::solver::ForceField for Interior {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.elements.iter().map(|e| e.nodes.to_vec()).collect()
+    }
+
+    fn energy(&self, x: &[V3]) -> Result<f64, crate::tissue::solver::EngineError> {
+        Ok(self.elements.iter().map(|e| e.energy(&self.law, x)).sum::<Result<f64, _>>()?)
+    }
+
+    fn accumulate(
+        &self,
+        x: &[V3],
+        grad: &mut [V3],
+        mut hess: Option<&mut crate::tissue::solver::HessianSink>,
+    ) -> Result<f64, crate::tissue::solver::EngineError> {
+        let mut total = 0.0;
+        let mut g = [[0.0; 3]; 4];
+        let mut h = [[0.0; 12]; 12];
+        for e in &self.elements {
+            total += e.evaluate(&self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
+            for (k, &n) in e.nodes.iter().enumerate() {
+                for i in 0..3 {
+                    grad[n][i] += g[k][i];
+                }
+            }
+            if let Some(sink) = hess.as_deref_mut() {
+                for (ka, &a) in e.nodes.iter().enumerate() {
+                    for (kb, &b) in e.nodes.iter().enumerate() {
+                        let block: [[f64; 3]; 3] =
+                            std::array::from_fn(|i| std::array::from_fn(|j| h[3 * ka + i][3 * kb + j]));
+                        sink.add_block(a, b, &block);
+                    }
+                }
+            }
+        }
+        Ok(total)
+    }
+}

@@ -84,11 +84,11 @@ pub enum OrganError {
     IndexOutOfRange { triangle: usize, index: usize, vertices: usize },
     #[error("vertex {vertex} has a non-finite position {position:?}")]
     NonFinite { vertex: usize, position: [f64; 3] },
-    #[error(
-        "{count} degenerate triangles (repeated vertex or zero area), e.g. triangle {example_triangle} {nodes:?}"
-    )]
+    #[error("{count} degenerate triangles (repeated vertex or zero area), e.g. triangle {example_triangle} {nodes:?}")]
     Degenerate { count: usize, example_triangle: usize, nodes: [usize; 3] },
-    #[error("the surface is not closed: {boundary_edges} edges belong to one triangle only, e.g. edge {example_edge:?}")]
+    #[error(
+        "the surface is not closed: {boundary_edges} edges belong to one triangle only, e.g. edge {example_edge:?}"
+    )]
     NotClosed { boundary_edges: usize, example_edge: [usize; 2] },
     #[error("the surface is not manifold: edge {edge:?} is shared by {faces} triangles")]
     NonManifold { edge: [usize; 2], faces: usize },
@@ -191,7 +191,8 @@ pub fn load_checked_surface(path: &Path) -> Result<(TriMesh, SurfaceReport), Org
 }
 
 fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
-    let options = tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let options =
+        tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
     // Materials are irrelevant to mechanics: a missing .mtl is not an error.
     let (models, _materials) =
         tobj::load_obj_buf(&mut Cursor::new(bytes), &options, |_: &Path| Err(tobj::LoadError::OpenFileFailed))
@@ -300,7 +301,7 @@ fn read_gltf(bytes: &[u8], dir: &Path) -> Result<Soup, String> {
             if mirrors {
                 triangles.iter_mut().for_each(|t| t.swap(1, 2));
             }
-            let piece = format!("mesh {:?} primitive {}", mesh.name().unwrap_or(""), primitive.index());
+            let piece = format!("mesh {} primitive {}", mesh.index(), primitive.index());
             soup.push_piece(base, n, &triangles, &piece)?;
         }
     }
@@ -338,7 +339,12 @@ fn external_buffers(gltf: &gltf::Gltf, dir: &Path) -> Result<Vec<Option<Vec<u8>>
                     std::fs::read(&file).map_err(|e| format!("buffer {}: {}: {e}", buffer.index(), file.display()))?
                 };
                 if data.len() < buffer.length() {
-                    return Err(format!("buffer {}: {} bytes, expected {}", buffer.index(), data.len(), buffer.length()));
+                    return Err(format!(
+                        "buffer {}: {} bytes, expected {}",
+                        buffer.index(),
+                        data.len(),
+                        buffer.length()
+                    ));
                 }
                 Ok(Some(data))
             }
@@ -809,8 +815,8 @@ type Crossing = (f64, i32);
 
 impl<'a> RayCaster<'a> {
     fn new(mesh: &'a TriMesh) -> Self {
-        let (lo3, hi3) = bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v]))
-            .unwrap_or(([0.0; 3], [0.0; 3]));
+        let (lo3, hi3) =
+            bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
         let lo = [lo3[1], lo3[2]];
         let extent = [(hi3[1] - lo3[1]).max(f64::MIN_POSITIVE), (hi3[2] - lo3[2]).max(f64::MIN_POSITIVE)];
         let side = (extent[0] * extent[1] / mesh.triangles.len().max(1) as f64).sqrt();
@@ -823,7 +829,10 @@ impl<'a> RayCaster<'a> {
             .map(|t| {
                 let p = t.map(|i| mesh.vertices[i]);
                 std::array::from_fn(|a| {
-                    let (c0, c1) = (p.iter().map(|q| q[a + 1]).fold(f64::INFINITY, f64::min), p.iter().map(|q| q[a + 1]).fold(f64::NEG_INFINITY, f64::max));
+                    let (c0, c1) = (
+                        p.iter().map(|q| q[a + 1]).fold(f64::INFINITY, f64::min),
+                        p.iter().map(|q| q[a + 1]).fold(f64::NEG_INFINITY, f64::max),
+                    );
                     [caster.cell_index(a, c0), caster.cell_index(a, c1)]
                 })
             })
@@ -898,6 +907,7 @@ impl<'a> RayCaster<'a> {
     }
 
     /// Winding number of `p` from its own ray.
+    #[cfg(test)]
     fn winding(&self, p: V3) -> i32 {
         winding_beyond(&self.crossings(p[1], p[2]), p[0])
     }
@@ -944,14 +954,23 @@ struct SurfaceGrid<'a> {
 
 impl<'a> SurfaceGrid<'a> {
     fn new(mesh: &'a TriMesh) -> Self {
-        let (lo, hi) = bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v]))
-            .unwrap_or(([0.0; 3], [0.0; 3]));
+        let (lo, hi) =
+            bounding_box(mesh.triangles.iter().flatten().map(|&v| mesh.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
         let extent = sub(hi, lo);
         let longest = extent.iter().copied().fold(f64::MIN_POSITIVE, f64::max);
         // About two triangles per occupied cell for a surface: cells of the
         // mean triangle size, never more than 256 per side.
-        let area: f64 =
-            mesh.triangles.iter().map(|t| norm(cross(sub(mesh.vertices[t[1]], mesh.vertices[t[0]]), sub(mesh.vertices[t[2]], mesh.vertices[t[0]])))).sum::<f64>() / 2.0;
+        let area: f64 = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                norm(cross(
+                    sub(mesh.vertices[t[1]], mesh.vertices[t[0]]),
+                    sub(mesh.vertices[t[2]], mesh.vertices[t[0]]),
+                ))
+            })
+            .sum::<f64>()
+            / 2.0;
         let cell = (2.0 * area / mesh.triangles.len().max(1) as f64).sqrt().max(longest / 256.0);
         let dims = extent.map(|e| ((e / cell).floor() as usize + 1).min(257));
         let mut grid = SurfaceGrid { mesh, lo, cell, dims, start: Vec::new(), items: Vec::new() };
@@ -1119,7 +1138,7 @@ const FIT_STEPS: [f64; 8] = [1.0, 0.85, 0.7, 0.6, 0.5, 0.35, 0.2, 0.1];
 
 /// Sweeps over the boundary vertices; later sweeps let vertices blocked by a
 /// neighbour's old position finish their move.
-const FIT_SWEEPS: usize = 4;
+const FIT_SWEEPS: usize = 12;
 
 /// Fills the closed surface with tetrahedra of a regular lattice of cubes of
 /// edge `spacing_mm` and fits the boundary to the surface.
@@ -1149,8 +1168,8 @@ pub fn tetrahedralize(surface: &TriMesh, spacing_mm: f64) -> Result<TetMesh, Org
     if !(spacing_mm.is_finite() && spacing_mm > 0.0) {
         return Err(OrganError::InvalidSpacing { spacing_mm });
     }
-    let (lo, hi) = bounding_box(surface.triangles.iter().flatten().map(|&v| surface.vertices[v]))
-        .unwrap_or(([0.0; 3], [0.0; 3]));
+    let (lo, hi) =
+        bounding_box(surface.triangles.iter().flatten().map(|&v| surface.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
     let lattice = Lattice::covering(lo, hi, spacing_mm)?;
     let caster = RayCaster::new(surface);
     let (vertices, tets) = lattice.inside_tets(&caster);
@@ -1267,38 +1286,73 @@ fn boundary_faces(tets: &[[usize; 4]]) -> Vec<[usize; 3]> {
     faces.chunk_by(|x, y| x.0 == y.0).filter(|g| g.len() == 1).map(|g| g[0].1).collect()
 }
 
-/// Moves the boundary vertices towards the surface without letting any
-/// tetrahedron fall below [`MIN_VOLUME_FRACTION`] of `rest_volume`.
+/// Moves the boundary vertices onto the surface without letting any
+/// tetrahedron fall below [`MIN_VOLUME_FRACTION`] of `rest_volume`. Each
+/// sweep first moves every boundary vertex towards its closest surface point,
+/// then relaxes every interior vertex towards the mean of its neighbours
+/// (a no-op on the untouched lattice, whose stencil is symmetric), so that
+/// the layer under a vertex that could not yet move makes room for it.
 fn fit_boundary(mesh: &mut TetMesh, grid: &SurfaceGrid<'_>, rest_volume: f64) {
     let incident = incident_tets(mesh.vertices.len(), &mesh.tets);
-    let mut on_boundary: Vec<usize> = mesh.boundary.iter().flatten().copied().collect();
-    on_boundary.sort_unstable();
-    on_boundary.dedup();
+    let neighbours = vertex_neighbours(mesh.vertices.len(), &mesh.tets);
+    let mut on_boundary = vec![false; mesh.vertices.len()];
+    mesh.boundary.iter().flatten().for_each(|&v| on_boundary[v] = true);
+    let (boundary, interior): (Vec<usize>, Vec<usize>) = (0..mesh.vertices.len()).partition(|&v| on_boundary[v]);
     let floor = MIN_VOLUME_FRACTION * rest_volume;
+    let settled = 1e-6 * rest_volume.cbrt();
     for _ in 0..FIT_SWEEPS {
-        let mut moved = false;
-        for &v in &on_boundary {
-            let p = mesh.vertices[v];
-            let (target, distance) = grid.closest(p);
-            if !(distance > 1e-9 * rest_volume.cbrt()) {
-                continue;
-            }
-            let tets = &incident[v];
-            let keeps_volume = |q: V3| {
-                tets.iter().all(|&t| {
-                    let corners = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
-                    tet_volume(corners[0], corners[1], corners[2], corners[3]) >= floor
-                })
-            };
-            if let Some(q) = FIT_STEPS.iter().map(|&s| lerp(p, target, s)).find(|&q| keeps_volume(q)) {
-                mesh.vertices[v] = q;
-                moved = true;
-            }
+        let mut largest_move: f64 = 0.0;
+        for &v in &boundary {
+            let (target, _) = grid.closest(mesh.vertices[v]);
+            largest_move = largest_move.max(move_vertex(mesh, &incident[v], v, target, floor));
         }
-        if !moved {
+        for &v in &interior {
+            let sum = neighbours[v].iter().fold([0.0; 3], |s, &w| add(s, mesh.vertices[w]));
+            let target = scale(sum, 1.0 / neighbours[v].len() as f64);
+            largest_move = largest_move.max(move_vertex(mesh, &incident[v], v, target, floor));
+        }
+        if largest_move < settled {
             break;
         }
     }
+}
+
+/// Moves vertex `v` the largest of [`FIT_STEPS`] of the way to `target` that
+/// keeps each of its tetrahedra `tets` at volume `floor` or more; returns
+/// the distance moved (0 if no step is allowed).
+fn move_vertex(mesh: &mut TetMesh, tets: &[usize], v: usize, target: V3, floor: f64) -> f64 {
+    let p = mesh.vertices[v];
+    if p == target {
+        return 0.0;
+    }
+    let keeps_volume = |q: V3| {
+        tets.iter().all(|&t| {
+            let c = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
+            tet_volume(c[0], c[1], c[2], c[3]) >= floor
+        })
+    };
+    match FIT_STEPS.iter().map(|&s| lerp(p, target, s)).find(|&q| keeps_volume(q)) {
+        Some(q) => {
+            mesh.vertices[v] = q;
+            norm(sub(q, p))
+        }
+        None => 0.0,
+    }
+}
+
+/// For each vertex, the vertices it shares a tetrahedron edge with.
+fn vertex_neighbours(n_vertices: usize, tets: &[[usize; 4]]) -> Vec<Vec<usize>> {
+    let mut neighbours = vec![Vec::new(); n_vertices];
+    for tet in tets {
+        for &a in tet {
+            neighbours[a].extend(tet.iter().filter(|&&b| b != a));
+        }
+    }
+    for n in &mut neighbours {
+        n.sort_unstable();
+        n.dedup();
+    }
+    neighbours
 }
 
 /// For each vertex, the tetrahedra that use it.
@@ -1439,7 +1493,10 @@ mod tests {
         n.vertices[3][2] = f64::NAN;
         assert!(matches!(check_surface(&n), Err(OrganError::NonFinite { vertex: 3, .. })));
 
-        assert!(matches!(check_surface(&TriMesh { vertices: vec![], triangles: vec![] }), Err(OrganError::Empty { .. })));
+        assert!(matches!(
+            check_surface(&TriMesh { vertices: vec![], triangles: vec![] }),
+            Err(OrganError::Empty { .. })
+        ));
 
         // A duplicated face makes three triangles share its edges.
         let mut dup = m.clone();
@@ -1744,6 +1801,32 @@ mod tests {
             eprintln!("{glb}: {rp:?}");
             assert_eq!((rp.vertices, rp.triangles, rp.genus), (rc.vertices, rc.triangles, 0));
             assert!((rp.volume_mm3 - rc.volume_mm3).abs() < 1e-6 * rc.volume_mm3);
+        }
+    }
+}
+#[cfg(test)]
+mod debug_fit {
+    use super::*;
+    #[test]
+    fn debug_fit_distances() {
+        let m = generate_spleen(4);
+        for h in [8.0, 5.0] {
+            let t = tetrahedralize(&m, h).unwrap();
+            let grid = SurfaceGrid::new(&m);
+            let caster = RayCaster::new(&m);
+            let mut bv: Vec<usize> = t.boundary.iter().flatten().copied().collect();
+            bv.sort_unstable();
+            bv.dedup();
+            let mut hist = [0usize; 10];
+            let mut bad_inside = 0;
+            for &v in &bv {
+                let d = grid.closest(t.vertices[v]).1 / h;
+                hist[((d * 10.0) as usize).min(9)] += 1;
+                if d > 0.3 && caster.winding(t.vertices[v]) > 0 {
+                    bad_inside += 1;
+                }
+            }
+            eprintln!("h {h}: {} boundary vertices, hist(d/h by 0.1) {hist:?}, far&inside {bad_inside}", bv.len());
         }
     }
 }

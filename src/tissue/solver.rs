@@ -370,8 +370,10 @@ impl<'f> System<'f> {
                 if let Some(l) = self.factorise(&values, shift)? {
                     break l;
                 }
-                shift = if shift == 0.0 { 1e-8 * diag_max } else { shift * 10.0 };
-                if shift > diag_max {
+                // Levenberg: growing shifts turn the step from Newton towards
+                // steepest descent, which the line search can always use.
+                shift = if shift == 0.0 { 1e-8 * diag_max.max(1e-300) } else { shift * 10.0 };
+                if shift > 1e8 * diag_max.max(1e-300) {
                     return Err(EngineError::Factorisation(
                         "Hessian not positive definite even with a large shift".into(),
                     ));

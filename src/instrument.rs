@@ -98,9 +98,18 @@ impl Instrument {
     }
 }
 
+/// Instruments shared between the scene (which moves them every step) and
+/// the contact force field inside the solver (which reads them).
+pub type InstrumentSet = std::sync::Arc<std::sync::RwLock<Vec<Instrument>>>;
+
+/// A new shared instrument set.
+pub fn instrument_set(instruments: Vec<Instrument>) -> InstrumentSet {
+    std::sync::Arc::new(std::sync::RwLock::new(instruments))
+}
+
 /// Penalty contact between tissue nodes and instruments.
 pub struct Contact {
-    pub instruments: Vec<Instrument>,
+    pub instruments: InstrumentSet,
     /// Tissue nodes that may touch an instrument (e.g. the capsule's nodes).
     pub nodes: Vec<usize>,
     /// Penalty stiffness per node (N/mm).
@@ -121,9 +130,19 @@ fn dv(p: V3) -> DVec3 {
 }
 
 impl Contact {
+    fn tools(&self) -> std::sync::RwLockReadGuard<'_, Vec<Instrument>> {
+        // A poisoned lock only means a writer panicked mid-update; the poses
+        // it holds are still whole values.
+        self.instruments.read().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// The deepest penetration of node position `p` over all instruments.
     fn closest(&self, p: DVec3) -> Option<(usize, DVec3)> {
-        self.instruments
+        self.closest_in(&self.tools(), p)
+    }
+
+    fn closest_in(&self, tools: &[Instrument], p: DVec3) -> Option<(usize, DVec3)> {
+        tools
             .iter()
             .enumerate()
             .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
@@ -132,15 +151,16 @@ impl Contact {
 
     /// What each instrument feels at node positions `x`.
     pub fn reactions(&self, x: &[V3]) -> Vec<Reaction> {
-        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; self.instruments.len()];
+        let tools = self.tools();
+        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; tools.len()];
         for &n in &self.nodes {
             let p = dv(x[n]);
-            if let Some((k, q)) = self.closest(p) {
+            if let Some((k, q)) = self.closest_in(&tools, p) {
                 // The node is pushed towards q; the instrument is pushed back.
                 let f_tool = (p - q) * self.stiffness;
                 let r = &mut out[k];
                 r.force += f_tool;
-                r.torque += (q - self.instruments[k].pose.tip()).cross(f_tool);
+                r.torque += (q - tools[k].pose.tip()).cross(f_tool);
                 r.contacts += 1;
             }
         }
@@ -165,18 +185,19 @@ impl ForceField for Contact {
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         let k = self.stiffness;
+        let tools = self.tools();
         let mut e = 0.0;
-        for &n in &self.nodes {
+        for (stencil, &n) in self.nodes.iter().enumerate() {
             let p = dv(x[n]);
-            let Some((_, q)) = self.closest(p) else { continue };
+            let Some((_, q)) = self.closest_in(&tools, p) else { continue };
             let d = p - q;
             e += 0.5 * k * d.length_squared();
             for i in 0..3 {
                 grad[n][i] += k * d[i];
             }
             if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
-                let block: [[f64; 3]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| k * nrm[i] * nrm[j]));
-                h.add_block(n, n, &block);
+                let block: [f64; 9] = std::array::from_fn(|ij| k * nrm[ij / 3] * nrm[ij % 3]);
+                h.add_stencil(stencil, &block);
             }
         }
         Ok(e)
@@ -232,7 +253,7 @@ mod tests {
                 jaw: 0.0,
             },
         };
-        let c = Contact { instruments: vec![probe], nodes: vec![0, 1], stiffness: 10.0 };
+        let c = Contact { instruments: instrument_set(vec![probe]), nodes: vec![0, 1], stiffness: 10.0 };
         let x = vec![[0.4, 0.3, -0.5], [5.0, 0.0, 0.0]];
         let mut g = vec![[0.0; 3]; 2];
         c.accumulate(&x, &mut g, None).unwrap();

@@ -5,7 +5,7 @@
 //! stuck contact only the annulus `a ≤ R ≤ A` deforms (the disc under the
 //! probe moves rigidly and stores no energy), so only the annulus is meshed.
 
-use crate::instrument::{Contact, Instrument, TipShape, TrocarPose};
+use crate::instrument::{instrument_set, Contact, Instrument, TipShape, TrocarPose};
 use crate::material::MembraneLaw;
 use crate::membrane::Geometry;
 use crate::tissue::capsule::Capsule;
@@ -154,10 +154,10 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
             }
         }
         let capsule = Capsule::new(law, &mesh)?;
-        let contact = Contact { instruments: vec![probe_at(d)], nodes: nodes.clone(), stiffness };
+        let contact = Contact { instruments: instrument_set(vec![probe_at(d)]), nodes: nodes.clone(), stiffness };
         let mut system = System::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;
         let report = system.equilibrate(&mut x, opts)?;
-        let contact = Contact { instruments: vec![probe_at(d)], nodes: nodes.clone(), stiffness };
+        let contact = Contact { instruments: instrument_set(vec![probe_at(d)]), nodes: nodes.clone(), stiffness };
         let force = -contact.reactions(&x)[0].force.z;
         out.push(PatchPoint { depth: d, force, newton_iterations: report.iterations, residual: report.residual });
         prev_depth = Some(d);

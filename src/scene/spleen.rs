@@ -2,7 +2,7 @@
 //! capsule membrane on its surface, Demiray interior tetrahedra, hilum
 //! attachment springs — probed by instruments.
 
-use crate::instrument::{Contact, Instrument, Reaction};
+use crate::instrument::{instrument_set, Contact, Instrument, InstrumentSet, Reaction};
 use crate::material::MembraneLaw;
 use crate::tissue::capsule::Capsule;
 use crate::tissue::interior::{Demiray3d, Interior};
@@ -102,7 +102,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     capsule_law: &'l L,
     interior: Demiray3d,
     attachment: Attachment,
-    instruments: Vec<Instrument>,
+    instruments: InstrumentSet,
     contact_stiffness: f64,
 ) -> Result<System<'l>, SceneError> {
     let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
@@ -117,6 +117,12 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     Ok(System::new(&fixed, vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)])?)
 }
 
+/// Penalty stiffness of instrument contact (N/mm per node): stiff against
+/// the capsule's modulus so that penetration stays a small fraction of a mm.
+pub fn contact_stiffness<L: MembraneLaw + ?Sized>(capsule_law: &L) -> f64 {
+    50.0 * capsule_law.modulus().max(1e-3)
+}
+
 /// Quasi-static probe of the organ: equilibrium with `instruments` in place
 /// (gravity off), returning the positions, the solve report and what each
 /// instrument feels.
@@ -128,9 +134,10 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
     instruments: Vec<Instrument>,
     x: &mut [V3],
 ) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
-    let k = 50.0 * capsule_law.modulus().max(1e-3);
-    let contact = Contact { instruments: instruments.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
-    let mut sys = system(organ, capsule_law, interior, attachment, instruments, k)?;
+    let k = contact_stiffness(capsule_law);
+    let set = instrument_set(instruments);
+    let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
+    let mut sys = system(organ, capsule_law, interior, attachment, set, k)?;
     let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
     Ok((report, contact.reactions(x)))
 }

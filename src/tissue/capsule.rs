@@ -203,7 +203,7 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
         let mut e_total = 0.0;
         let mut g = [[0.0; 3]; 3];
         let mut h = [[0.0; 9]; 9];
-        for e in &self.elements {
+        for (stencil, e) in self.elements.iter().enumerate() {
             e_total += e.evaluate(self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
             for (k, &n) in e.nodes.iter().enumerate() {
                 for i in 0..3 {
@@ -211,13 +211,7 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
                 }
             }
             if let Some(sink) = hess.as_deref_mut() {
-                for (ka, &a) in e.nodes.iter().enumerate() {
-                    for (kb, &b) in e.nodes.iter().enumerate() {
-                        let block: [[f64; 3]; 3] =
-                            std::array::from_fn(|i| std::array::from_fn(|j| h[3 * ka + i][3 * kb + j]));
-                        sink.add_block(a, b, &block);
-                    }
-                }
+                sink.add_stencil(stencil, h.as_flattened());
             }
         }
         Ok(e_total)

@@ -28,7 +28,7 @@
 use crate::material::MaterialError;
 use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, Side};
 
 pub type V3 = [f64; 3];
@@ -47,19 +47,38 @@ pub enum EngineError {
     Invalid(String),
 }
 
-/// Receives element Hessian blocks during assembly.
+/// Marks a Hessian entry that is not stored (upper triangle or prescribed dof).
+const NO_SLOT: usize = usize::MAX;
+
+/// Receives element Hessians during assembly.
 pub struct HessianSink<'s> {
     dof: &'s [Option<usize>],
     col_ptr: &'s [usize],
     row_idx: &'s [usize],
+    /// Per stencil of the current force field: the value slot of every entry
+    /// of its dense `(3n)×(3n)` Hessian, precomputed once in [`System::new`].
+    stencil_slots: &'s [Vec<usize>],
     values: &'s mut [f64],
 }
 
 impl HessianSink<'_> {
-    /// Adds the 3×3 block `∂²E/∂x_a∂x_b` (row-major) for nodes `a`, `b`.
-    /// Blocks touching prescribed nodes are dropped; only the lower triangle
-    /// of the free-dof matrix is stored.
+    /// Adds the dense, row-major `(3n)×(3n)` Hessian of the field's stencil
+    /// number `stencil` (in [`ForceField::stencils`] order). This is the fast
+    /// path: no search, one add per stored entry.
     #[inline]
+    pub fn add_stencil(&mut self, stencil: usize, hess: &[f64]) {
+        let slots = &self.stencil_slots[stencil];
+        debug_assert_eq!(slots.len(), hess.len());
+        for (&s, &v) in slots.iter().zip(hess) {
+            if s != NO_SLOT {
+                self.values[s] += v;
+            }
+        }
+    }
+
+    /// Adds the 3×3 block `∂²E/∂x_a∂x_b` (row-major) for nodes `a`, `b`, for
+    /// fields whose coupling is not known in advance. The pair must belong to
+    /// one of the field's stencils. Blocks touching prescribed nodes are dropped.
     pub fn add_block(&mut self, a: usize, b: usize, block: &[[f64; 3]; 3]) {
         let (Some(ra), Some(cb)) = (self.dof[a], self.dof[b]) else { return };
         for (i, row) in block.iter().enumerate() {
@@ -118,10 +137,23 @@ pub struct System<'f> {
     /// First free dof of each node, `None` for prescribed nodes.
     dof: Vec<Option<usize>>,
     n_dof: usize,
-    col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
+    structure: SymbolicSparseColMat<usize>,
     diag_slots: Vec<usize>,
+    /// Per force field, per stencil: value slots of its dense Hessian.
+    stencil_slots: Vec<Vec<Vec<usize>>>,
     symbolic: Option<SymbolicLlt<usize>>,
+    /// Work buffers reused across iterations and steps (no allocation in the
+    /// Newton loop once warm).
+    work: Work,
+}
+
+#[derive(Default)]
+struct Work {
+    values: Vec<f64>,
+    shifted: Vec<f64>,
+    grad: Vec<V3>,
+    x0: Vec<V3>,
+    diag: Vec<f64>,
 }
 
 /// The inertia and damping part of the incremental potential.
@@ -181,7 +213,45 @@ impl<'f> System<'f> {
             row_idx.extend(rows);
             col_ptr.push(row_idx.len());
         }
-        Ok(Self { fields, n_nodes, dof, n_dof, col_ptr, row_idx, diag_slots, symbolic: None })
+        let slot = |r: usize, c: usize| {
+            let range = col_ptr[c]..col_ptr[c + 1];
+            range.start + row_idx[range].binary_search(&r).expect("entry in pattern")
+        };
+        let stencil_slots = fields
+            .iter()
+            .map(|f| {
+                f.stencils()
+                    .iter()
+                    .map(|st| {
+                        let m = 3 * st.len();
+                        let mut slots = vec![NO_SLOT; m * m];
+                        for (ka, &a) in st.iter().enumerate() {
+                            for (kb, &b) in st.iter().enumerate() {
+                                let (Some(ra), Some(cb)) = (dof[a], dof[b]) else { continue };
+                                for i in 0..3 {
+                                    for j in 0..3 {
+                                        if ra + i >= cb + j {
+                                            slots[(3 * ka + i) * m + 3 * kb + j] = slot(ra + i, cb + j);
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        slots
+                    })
+                    .collect()
+            })
+            .collect();
+        let nnz = row_idx.len();
+        let structure = SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr, None, row_idx);
+        let work = Work {
+            values: vec![0.0; nnz],
+            shifted: vec![0.0; nnz],
+            grad: vec![[0.0; 3]; n_nodes],
+            x0: vec![[0.0; 3]; n_nodes],
+            diag: vec![0.0; n_dof],
+        };
+        Ok(Self { fields, n_nodes, dof, n_dof, structure, diag_slots, stencil_slots, symbolic: None, work })
     }
 
     pub fn n_nodes(&self) -> usize {
@@ -245,20 +315,25 @@ impl<'f> System<'f> {
         x: &[V3],
         values: &mut [f64],
         grad: &mut [V3],
+        diag: &mut [f64],
         inertia: Option<&Inertia>,
     ) -> Result<f64, EngineError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
         let mut e = 0.0;
-        {
-            let mut sink = HessianSink { dof: &self.dof, col_ptr: &self.col_ptr, row_idx: &self.row_idx, values };
-            for f in &self.fields {
-                e += f.accumulate(x, grad, Some(&mut sink))?;
-            }
+        for (f, slots) in self.fields.iter().zip(&self.stencil_slots) {
+            let mut sink = HessianSink {
+                dof: &self.dof,
+                col_ptr: self.structure.col_ptr(),
+                row_idx: self.structure.row_idx(),
+                stencil_slots: slots,
+                values,
+            };
+            e += f.accumulate(x, grad, Some(&mut sink))?;
         }
         if let Some(m) = inertia {
-            let mut diag = vec![0.0; self.n_dof];
-            e += self.inertia_terms(x, m, Some(grad), Some(&mut diag));
+            diag.iter_mut().for_each(|v| *v = 0.0);
+            e += self.inertia_terms(x, m, Some(grad), Some(diag));
             for (c, v) in diag.iter().enumerate() {
                 values[self.diag_slots[c]] += v;
             }
@@ -272,22 +347,25 @@ impl<'f> System<'f> {
 
     /// Factorises `H + shift·I` (lower triangle in `values`); `None` if not
     /// positive definite.
-    fn factorise(&mut self, values: &[f64], shift: f64) -> Result<Option<Llt<usize, f64>>, EngineError> {
-        let mut v = values.to_vec();
+    fn factorise(
+        &mut self,
+        values: &[f64],
+        shifted: &mut [f64],
+        shift: f64,
+    ) -> Result<Option<Llt<usize, f64>>, EngineError> {
+        shifted.copy_from_slice(values);
         for &s in &self.diag_slots {
-            v[s] += shift;
+            shifted[s] += shift;
         }
-        let sym =
-            SymbolicSparseColMat::new_checked(self.n_dof, self.n_dof, self.col_ptr.clone(), None, self.row_idx.clone());
-        let mat = SparseColMat::new(sym, v);
         if self.symbolic.is_none() {
             self.symbolic = Some(
-                SymbolicLlt::try_new(mat.symbolic(), Side::Lower)
+                SymbolicLlt::try_new(self.structure.as_ref(), Side::Lower)
                     .map_err(|e| EngineError::Factorisation(format!("{e:?}")))?,
             );
         }
         let symbolic = self.symbolic.clone().expect("set above");
-        Ok(Llt::try_new_with_symbolic(symbolic, mat.as_ref(), Side::Lower).ok())
+        let mat = SparseColMatRef::new(self.structure.as_ref(), shifted);
+        Ok(Llt::try_new_with_symbolic(symbolic, mat, Side::Lower).ok())
     }
 
     /// Quasi-static equilibrium: moves the free nodes of `x` to a minimum of
@@ -351,12 +429,24 @@ impl<'f> System<'f> {
         inertia: Option<&Inertia>,
         opts: NewtonOptions,
     ) -> Result<SolveReport, EngineError> {
-        let mut values = vec![0.0; self.row_idx.len()];
-        let mut grad = vec![[0.0; 3]; self.n_nodes];
+        let mut work = std::mem::take(&mut self.work);
+        let result = self.newton_with(x, inertia, opts, &mut work);
+        self.work = work;
+        result
+    }
+
+    fn newton_with(
+        &mut self,
+        x: &mut [V3],
+        inertia: Option<&Inertia>,
+        opts: NewtonOptions,
+        work: &mut Work,
+    ) -> Result<SolveReport, EngineError> {
+        let Work { values, shifted, grad, x0, diag } = work;
         let mut residual = f64::INFINITY;
         for it in 0..=opts.max_iterations {
-            let phi = self.assemble(x, &mut values, &mut grad, inertia)?;
-            residual = self.free_residual(&grad);
+            let phi = self.assemble(x, values, grad, diag, inertia)?;
+            residual = self.free_residual(grad);
             if residual <= opts.force_tol || self.n_dof == 0 {
                 let energy = self.fields.iter().map(|f| f.energy(x)).sum::<Result<f64, _>>()?;
                 return Ok(SolveReport { iterations: it, residual, energy });
@@ -367,7 +457,7 @@ impl<'f> System<'f> {
             let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
             let mut shift = 0.0;
             let llt = loop {
-                if let Some(l) = self.factorise(&values, shift)? {
+                if let Some(l) = self.factorise(values, shifted, shift)? {
                     break l;
                 }
                 // Levenberg: growing shifts turn the step from Newton towards
@@ -393,11 +483,11 @@ impl<'f> System<'f> {
                 .zip(&self.dof)
                 .filter_map(|(g, d)| d.map(|d| (0..3).map(|i| g[i] * dir[(d + i, 0)]).sum::<f64>()))
                 .sum();
-            let x0: Vec<V3> = x.to_vec();
+            x0.copy_from_slice(x);
             let mut alpha = 1.0;
             let mut accepted = false;
             for _ in 0..30 {
-                self.apply(&x0, x, &dir, alpha);
+                self.apply(x0, x, &dir, alpha);
                 match self.potential(x, inertia) {
                     Ok(p) if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) => {
                         accepted = true;
@@ -407,7 +497,7 @@ impl<'f> System<'f> {
                 }
             }
             if !accepted {
-                x.copy_from_slice(&x0);
+                x.copy_from_slice(x0);
                 return Err(EngineError::NoConvergence { iterations: it, residual, tolerance: opts.force_tol });
             }
         }

@@ -26,8 +26,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         opts.force_tol
     );
     println!(
-        "{:>8} {:>7} {:>9} {:>7} {:>10} {:>9} {:>12} {:>9}",
-        "spacing", "nodes", "capsule_v", "tets", "steps/s", "newton/st", "max_resid_N", "contacts"
+        "{:>8} {:>7} {:>9} {:>7} {:>10} {:>9} {:>9} {:>12} {:>9}",
+        "spacing", "nodes", "capsule_v", "tets", "steps/s", "newton/st", "factor/st", "max_resid_N", "contacts"
     );
     for spacing in [10.0, 8.0, 6.0] {
         let organ = Organ::bundled_spleen(5, spacing, attachment)?;
@@ -56,6 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
         let mut v = vec![[0.0; 3]; x.len()];
         let (mut iterations, mut worst) = (0usize, 0.0f64);
+        let factorisations = sys.factorisations();
         let started = Instant::now();
         for s in 0..steps {
             let t = (s + 1) as f64 * dt;
@@ -71,13 +72,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .reactions(&x)[0]
                 .contacts;
         println!(
-            "{:>6.1}mm {:>7} {:>9} {:>7} {:>10.1} {:>9.2} {:>12.2e} {:>9}",
+            "{:>6.1}mm {:>7} {:>9} {:>7} {:>10.1} {:>9.2} {:>9.3} {:>12.2e} {:>9}",
             spacing,
             x.len(),
             organ.surface_nodes.len(),
             organ.tets.tets.len(),
             steps as f64 / elapsed,
             iterations as f64 / steps as f64,
+            (sys.factorisations() - factorisations) as f64 / steps as f64,
             worst,
             contacts
         );

@@ -145,6 +145,16 @@ pub struct System<'f> {
     /// Work buffers reused across iterations and steps (no allocation in the
     /// Newton loop once warm).
     work: Work,
+    step_buffers: StepBuffers,
+    reuse_factorisation: bool,
+}
+
+#[derive(Default)]
+struct StepBuffers {
+    k_inertia: Vec<f64>,
+    k_damping: Vec<f64>,
+    previous: Vec<V3>,
+    target: Vec<V3>,
 }
 
 #[derive(Default)]
@@ -154,10 +164,17 @@ struct Work {
     grad: Vec<V3>,
     x0: Vec<V3>,
     diag: Vec<f64>,
+    /// Last factorisation and the time step it was made for (`None` = static).
+    cached: Option<(Option<f64>, Llt<usize, f64>)>,
+    refactorisations: usize,
+    /// Newton direction (right-hand side solved in place).
+    dir: Option<Mat<f64>>,
 }
 
 /// The inertia and damping part of the incremental potential.
 struct Inertia<'a> {
+    /// Time step (s).
+    h: f64,
     /// `m_i/h²` and `c m_i/h`, already in N/mm.
     k_inertia: &'a [f64],
     k_damping: &'a [f64],
@@ -250,8 +267,23 @@ impl<'f> System<'f> {
             grad: vec![[0.0; 3]; n_nodes],
             x0: vec![[0.0; 3]; n_nodes],
             diag: vec![0.0; n_dof],
+            cached: None,
+            refactorisations: 0,
+            dir: Some(Mat::zeros(n_dof, 1)),
         };
-        Ok(Self { fields, n_nodes, dof, n_dof, structure, diag_slots, stencil_slots, symbolic: None, work })
+        Ok(Self {
+            fields,
+            n_nodes,
+            dof,
+            n_dof,
+            structure,
+            diag_slots,
+            stencil_slots,
+            symbolic: None,
+            work,
+            step_buffers: StepBuffers::default(),
+            reuse_factorisation: true,
+        })
     }
 
     pub fn n_nodes(&self) -> usize {
@@ -393,34 +425,49 @@ impl<'f> System<'f> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(EngineError::Invalid(format!("time step {h} s must be positive")));
         }
+        if mass.len() != self.n_nodes || x.len() != self.n_nodes || v.len() != self.n_nodes {
+            return Err(EngineError::Invalid("positions, velocities and masses must have one entry per node".into()));
+        }
+        // Buffers live in the system between steps: a warm step allocates nothing here.
+        let mut b = std::mem::take(&mut self.step_buffers);
+        b.k_inertia.clear();
+        b.k_damping.clear();
+        b.previous.clear();
+        b.target.clear();
         // kg·mm/s² = 1e-3 N: the inertia stiffness m/h² in N/mm is 1e-3·m/h².
-        let k_inertia: Vec<f64> = mass.iter().map(|m| 1e-3 * m / (h * h)).collect();
-        let k_damping: Vec<f64> = mass.iter().map(|m| 1e-3 * damping * m / h).collect();
-        let previous: Vec<V3> = x.to_vec();
-        let target: Vec<V3> = (0..self.n_nodes)
-            .map(|n| std::array::from_fn(|i| previous[n][i] + h * v[n][i] + h * h * gravity[i]))
-            .collect();
+        b.k_inertia.extend(mass.iter().map(|m| 1e-3 * m / (h * h)));
+        b.k_damping.extend(mass.iter().map(|m| 1e-3 * damping * m / h));
+        b.previous.extend_from_slice(x);
+        b.target.extend(
+            (0..self.n_nodes).map(|n| -> V3 { std::array::from_fn(|i| x[n][i] + h * v[n][i] + h * h * gravity[i]) }),
+        );
         // Warm start: the inertial prediction without damping.
         for n in 0..self.n_nodes {
             if self.dof[n].is_some() {
-                x[n] = target[n];
+                x[n] = b.target[n];
             }
         }
-        let inertia = Inertia { k_inertia: &k_inertia, k_damping: &k_damping, target: &target, previous: &previous };
-        let report = match self.newton(x, Some(&inertia), opts) {
-            Ok(r) => r,
+        let inertia =
+            Inertia { h, k_inertia: &b.k_inertia, k_damping: &b.k_damping, target: &b.target, previous: &b.previous };
+        let result = match self.newton(x, Some(&inertia), opts) {
+            Ok(r) => Ok(r),
             Err(e) => {
                 // The warm start may be unreachable (e.g. it inverts an element): retry from rest.
-                x.copy_from_slice(&previous);
-                self.newton(x, Some(&inertia), opts).map_err(|_| e)?
+                x.copy_from_slice(&b.previous);
+                self.newton(x, Some(&inertia), opts).map_err(|_| e)
             }
         };
-        for n in 0..self.n_nodes {
-            for i in 0..3 {
-                v[n][i] = (x[n][i] - previous[n][i]) / h;
+        if result.is_ok() {
+            for n in 0..self.n_nodes {
+                for i in 0..3 {
+                    v[n][i] = (x[n][i] - b.previous[n][i]) / h;
+                }
             }
+        } else {
+            x.copy_from_slice(&b.previous);
         }
-        Ok(report)
+        self.step_buffers = b;
+        result
     }
 
     fn newton(
@@ -442,10 +489,23 @@ impl<'f> System<'f> {
         opts: NewtonOptions,
         work: &mut Work,
     ) -> Result<SolveReport, EngineError> {
-        let Work { values, shifted, grad, x0, diag } = work;
+        let key = inertia.map(|m| m.h);
+        // A factorisation kept from an earlier solve with the same step is
+        // reused (modified Newton) until it stops paying: the matrix changes
+        // slowly from step to step, and factorising is most of a step's cost.
+        let mut use_cached =
+            self.reuse_factorisation && key.is_some() && work.cached.as_ref().is_some_and(|c| c.0 == key);
+        let Work { values, shifted, grad, x0, diag, cached, refactorisations, dir } = work;
+        let dir = dir.get_or_insert_with(|| Mat::zeros(self.n_dof, 1));
         let mut residual = f64::INFINITY;
-        for it in 0..=opts.max_iterations {
-            let phi = self.assemble(x, values, grad, diag, inertia)?;
+        let mut previous_residual = f64::INFINITY;
+        let mut it = 0;
+        while it <= opts.max_iterations {
+            let phi = if use_cached {
+                self.assemble_gradient(x, grad, inertia)?
+            } else {
+                self.assemble(x, values, grad, diag, inertia)?
+            };
             residual = self.free_residual(grad);
             if residual <= opts.force_tol || self.n_dof == 0 {
                 let energy = self.fields.iter().map(|f| f.energy(x)).sum::<Result<f64, _>>()?;
@@ -454,22 +514,32 @@ impl<'f> System<'f> {
             if it == opts.max_iterations {
                 break;
             }
-            let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
-            let mut shift = 0.0;
-            let llt = loop {
-                if let Some(l) = self.factorise(values, shifted, shift)? {
-                    break l;
-                }
-                // Levenberg: growing shifts turn the step from Newton towards
-                // steepest descent, which the line search can always use.
-                shift = if shift == 0.0 { 1e-8 * diag_max.max(1e-300) } else { shift * 10.0 };
-                if shift > 1e8 * diag_max.max(1e-300) {
-                    return Err(EngineError::Factorisation(
-                        "Hessian not positive definite even with a large shift".into(),
-                    ));
-                }
-            };
-            let mut dir = Mat::<f64>::zeros(self.n_dof, 1);
+            // A stale matrix that no longer contracts the residual fast is replaced.
+            if use_cached && residual > 0.5 * previous_residual {
+                use_cached = false;
+                continue;
+            }
+            previous_residual = residual;
+            if !use_cached {
+                let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
+                let mut shift = 0.0;
+                let llt = loop {
+                    if let Some(l) = self.factorise(values, shifted, shift)? {
+                        break l;
+                    }
+                    // Levenberg: growing shifts turn the step from Newton towards
+                    // steepest descent, which the line search can always use.
+                    shift = if shift == 0.0 { 1e-8 * diag_max.max(1e-300) } else { shift * 10.0 };
+                    if shift > 1e8 * diag_max.max(1e-300) {
+                        return Err(EngineError::Factorisation(
+                            "Hessian not positive definite even with a large shift".into(),
+                        ));
+                    }
+                };
+                *cached = Some((key, llt));
+                *refactorisations += 1;
+            }
+            let llt = &cached.as_ref().expect("factorised above").1;
             for (g, d) in grad.iter().zip(&self.dof) {
                 if let Some(d) = *d {
                     for i in 0..3 {
@@ -485,23 +555,62 @@ impl<'f> System<'f> {
                 .sum();
             x0.copy_from_slice(x);
             let mut alpha = 1.0;
-            let mut accepted = false;
-            for _ in 0..30 {
-                self.apply(x0, x, &dir, alpha);
-                match self.potential(x, inertia) {
-                    Ok(p) if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) => {
-                        accepted = true;
-                        break;
+            let mut accepted = slope < 0.0;
+            if accepted {
+                accepted = false;
+                for _ in 0..30 {
+                    self.apply(x0, x, dir, alpha);
+                    match self.potential(x, inertia) {
+                        Ok(p)
+                            if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) =>
+                        {
+                            accepted = true;
+                            break;
+                        }
+                        _ => alpha *= 0.5,
                     }
-                    _ => alpha *= 0.5,
                 }
             }
             if !accepted {
                 x.copy_from_slice(x0);
+                if use_cached {
+                    use_cached = false;
+                    continue;
+                }
                 return Err(EngineError::NoConvergence { iterations: it, residual, tolerance: opts.force_tol });
             }
+            it += 1;
         }
         Err(EngineError::NoConvergence { iterations: opts.max_iterations, residual, tolerance: opts.force_tol })
+    }
+
+    /// Gradient of the (incremental) potential only, for modified-Newton
+    /// iterations that reuse a factorisation.
+    fn assemble_gradient(&self, x: &[V3], grad: &mut [V3], inertia: Option<&Inertia>) -> Result<f64, EngineError> {
+        grad.iter_mut().for_each(|g| *g = [0.0; 3]);
+        let mut e = 0.0;
+        for f in &self.fields {
+            e += f.accumulate(x, grad, None)?;
+        }
+        if let Some(m) = inertia {
+            e += self.inertia_terms(x, m, Some(grad), None);
+        }
+        Ok(e)
+    }
+
+    /// Whether time steps may reuse an earlier factorisation (default on).
+    /// Quasi-static solves always factorise afresh.
+    pub fn set_reuse_factorisation(&mut self, on: bool) {
+        self.reuse_factorisation = on;
+        if !on {
+            self.work.cached = None;
+        }
+    }
+
+    /// How many sparse factorisations the system has done (for reports and
+    /// benchmarks: they dominate a step's cost).
+    pub fn factorisations(&self) -> usize {
+        self.work.refactorisations
     }
 
     fn apply(&self, x0: &[V3], x: &mut [V3], dir: &Mat<f64>, alpha: f64) {
@@ -631,5 +740,42 @@ mod tests {
             let dev = x.iter().zip(&xs).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
             assert!(dev < 1e-4, "h = {h}: max deviation from equilibrium {dev:e} mm ({last:?})");
         }
+    }
+
+    /// Reusing factorisations across steps changes the cost, not the answer:
+    /// every step is still converged to the force tolerance.
+    #[test]
+    fn factorisation_reuse_gives_the_same_trajectory() {
+        let law = FungDemiray::new(0.041384, 0.91093).unwrap();
+        let (mesh, ring) = annulus(2.25, 22.35, 24);
+        let last = *ring.iter().max().unwrap();
+        let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last).collect();
+        let mass = vec![1e-4; mesh.vertices.len()];
+        let run = |reuse: bool| {
+            let mut sys = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+            sys.set_reuse_factorisation(reuse);
+            let mut x = mesh.vertices.clone();
+            // Start slightly bulged so the membrane has out-of-plane stiffness.
+            for (p, &r) in x.iter_mut().zip(&ring) {
+                p[2] = 0.5 * (1.0 - r as f64 / last as f64);
+            }
+            let mut v = vec![[0.0; 3]; x.len()];
+            for s in 1..=60 {
+                let d = 0.5 + 4.0 * (s as f64 / 60.0);
+                for (p, &r) in x.iter_mut().zip(&ring) {
+                    if r == 0 {
+                        p[2] = d;
+                    }
+                }
+                let opts = NewtonOptions { force_tol: 1e-8, max_iterations: 60 };
+                sys.step(&mut x, &mut v, &mass, 0.002, [0.0; 3], 10.0, opts).unwrap();
+            }
+            (x, sys.factorisations())
+        };
+        let (a, fa) = run(true);
+        let (b, fb) = run(false);
+        assert!(fa < fb, "reuse did not save factorisations: {fa} vs {fb}");
+        let dev = a.iter().zip(&b).flat_map(|(p, q)| (0..3).map(move |i| (p[i] - q[i]).abs())).fold(0.0, f64::max);
+        assert!(dev < 1e-5, "trajectories differ by {dev} mm");
     }
 }

@@ -499,12 +499,15 @@ impl<'f> System<'f> {
         let dir = dir.get_or_insert_with(|| Mat::zeros(self.n_dof, 1));
         let mut residual = f64::INFINITY;
         let mut previous_residual = f64::INFINITY;
+        // Potential at `x` when `grad` already holds its gradient (the line
+        // search evaluated both at the accepted point).
+        let mut evaluated: Option<f64> = None;
         let mut it = 0;
         while it <= opts.max_iterations {
-            let phi = if use_cached {
-                self.assemble_gradient(x, grad, inertia)?
-            } else {
-                self.assemble(x, values, grad, diag, inertia)?
+            let phi = match (use_cached, evaluated.take()) {
+                (true, Some(phi)) => phi,
+                (true, None) => self.assemble_gradient(x, grad, inertia)?,
+                (false, _) => self.assemble(x, values, grad, diag, inertia)?,
             };
             residual = self.free_residual(grad);
             if residual <= opts.force_tol || self.n_dof == 0 {
@@ -560,11 +563,18 @@ impl<'f> System<'f> {
                 accepted = false;
                 for _ in 0..30 {
                     self.apply(x0, x, dir, alpha);
-                    match self.potential(x, inertia) {
+                    // With a reused factorisation the next iteration needs only
+                    // the gradient, so evaluate it with the trial energy.
+                    let trial =
+                        if use_cached { self.assemble_gradient(x, grad, inertia) } else { self.potential(x, inertia) };
+                    match trial {
                         Ok(p)
                             if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) =>
                         {
                             accepted = true;
+                            if use_cached {
+                                evaluated = Some(p);
+                            }
                             break;
                         }
                         _ => alpha *= 0.5,
@@ -574,6 +584,7 @@ impl<'f> System<'f> {
             if !accepted {
                 x.copy_from_slice(x0);
                 if use_cached {
+                    // `grad` may hold a rejected trial's gradient: re-evaluate at x.
                     use_cached = false;
                     continue;
                 }

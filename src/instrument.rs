@@ -49,7 +49,7 @@ impl TrocarPose {
 
     /// Rotation taking parry's local +y axis to the shaft direction, then
     /// rolled about it.
-    fn rotation(&self) -> Rotation {
+    pub fn rotation(&self) -> Rotation {
         let align = Rotation::from_rotation_arc(DVec3::Y, self.direction);
         Rotation::from_axis_angle(self.direction, self.roll) * align
     }
@@ -198,6 +198,128 @@ impl ForceField for Contact {
             if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
                 let block: [f64; 9] = std::array::from_fn(|ij| k * nrm[ij / 3] * nrm[ij % 3]);
                 h.add_stencil(stencil, &block);
+            }
+        }
+        Ok(e)
+    }
+}
+
+/// A grasper: two jaws of length `jaw_length` hinged at the tip end of the
+/// shaft. Closing the jaws (jaw angle → 0) on tissue takes hold of the
+/// capsule nodes between them; the hold is a set of stiff zero-length springs
+/// that move rigidly with the jaws ([`Grasp`]), and it lets go — the tissue
+/// slips — once the force needed to hold it exceeds `holding_limit` (N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grasper {
+    pub pose: TrocarPose,
+    pub jaw_length: f64,
+    /// How far from the jaw axis tissue can be caught (mm): half the opening
+    /// gap at full opening, about the jaw width.
+    pub reach: f64,
+    /// Jaw angle at or below which the jaws count as closed (rad).
+    pub closed_below: f64,
+    pub holding_limit: f64,
+}
+
+impl Grasper {
+    /// A typical 5 mm laparoscopic grasper: 15 mm jaws, 3 mm reach, 10 N hold.
+    pub fn laparoscopic(pose: TrocarPose) -> Self {
+        Self { pose, jaw_length: 15.0, reach: 3.0, closed_below: 0.05, holding_limit: 10.0 }
+    }
+
+    pub fn is_closed(&self) -> bool {
+        self.pose.jaw <= self.closed_below
+    }
+
+    /// Distance from `p` to the jaw axis segment (from the tip back along
+    /// the shaft by `jaw_length`).
+    fn distance_to_jaws(&self, p: DVec3) -> f64 {
+        let tip = self.pose.tip();
+        let back = -self.pose.direction;
+        let t = (p - tip).dot(back).clamp(0.0, self.jaw_length);
+        (p - (tip + back * t)).length()
+    }
+
+    /// The nodes the closing jaws take hold of, with their positions in the
+    /// jaw frame.
+    pub fn catch(&self, x: &[V3], candidates: &[usize]) -> Vec<Held> {
+        let rot = self.pose.rotation();
+        let tip = self.pose.tip();
+        candidates
+            .iter()
+            .filter(|&&n| self.distance_to_jaws(dv(x[n])) <= self.reach)
+            .map(|&n| Held { node: n, local: rot.inverse() * (dv(x[n]) - tip) })
+            .collect()
+    }
+}
+
+/// One tissue node held by the jaws, at `local` in the jaw frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    pub node: usize,
+    pub local: DVec3,
+}
+
+/// What a grasp holds, shared between the scene (which moves the jaws and
+/// checks for slipping) and the force field inside the solver.
+#[derive(Debug, Clone, Default)]
+pub struct GraspState {
+    pub held: Vec<Held>,
+    /// The jaw pose the held points follow.
+    pub pose: Option<TrocarPose>,
+}
+
+/// The grasp as a force field: `k/2 |x_n − (tip + R·local_n)|²` for each held
+/// node. Its stencils are all candidate nodes (the held set changes between
+/// steps without rebuilding the solver's sparsity pattern).
+pub struct Grasp {
+    pub state: std::sync::Arc<std::sync::RwLock<GraspState>>,
+    pub candidates: Vec<usize>,
+    /// Spring stiffness per held node (N/mm).
+    pub stiffness: f64,
+}
+
+impl Grasp {
+    fn targets(&self) -> Vec<(usize, DVec3)> {
+        let st = self.state.read().unwrap_or_else(|e| e.into_inner());
+        let Some(pose) = st.pose else { return vec![] };
+        let (rot, tip) = (pose.rotation(), pose.tip());
+        st.held.iter().map(|h| (h.node, tip + rot * h.local)).collect()
+    }
+
+    /// Total force the held tissue pulls on the jaws with (N), and the
+    /// number of held nodes.
+    pub fn holding_force(&self, x: &[V3]) -> (DVec3, usize) {
+        let t = self.targets();
+        let f = t.iter().map(|&(n, q)| (dv(x[n]) - q) * self.stiffness).fold(DVec3::ZERO, |a, b| a + b);
+        (f, t.len())
+    }
+}
+
+impl ForceField for Grasp {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.candidates.iter().map(|&n| vec![n]).collect()
+    }
+
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+        Ok(self.targets().iter().map(|&(n, q)| 0.5 * self.stiffness * (dv(x[n]) - q).length_squared()).sum())
+    }
+
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        let k = self.stiffness;
+        let mut e = 0.0;
+        let targets = self.targets();
+        for &(n, q) in &targets {
+            let d = dv(x[n]) - q;
+            e += 0.5 * k * d.length_squared();
+            for i in 0..3 {
+                grad[n][i] += k * d[i];
+            }
+        }
+        if let Some(h) = hess {
+            let block = [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]];
+            for &(n, _) in &targets {
+                h.add_block(n, n, &block);
             }
         }
         Ok(e)

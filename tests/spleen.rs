@@ -57,3 +57,73 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
     }
     eprintln!("took {:.1} s", started.elapsed().as_secs_f64());
 }
+
+#[test]
+fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
+    use keyhole::instrument::{instrument_set, Grasp, GraspState, Grasper};
+    use keyhole::scene::spleen::{contact_stiffness, grasp_stiffness, system};
+    use keyhole::tissue::solver::NewtonOptions;
+    use std::sync::{Arc, RwLock};
+
+    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let interior = Demiray3d::spleen_default();
+    let rest = organ.tets.vertices.clone();
+    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
+    let p = rest[top];
+    let pose_at = |lift: f64| TrocarPose {
+        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
+        direction: DVec3::NEG_Z,
+        insertion: 100.0 - lift,
+        roll: 0.0,
+        jaw: 0.0,
+    };
+    let mut grasper = Grasper::laparoscopic(pose_at(0.0));
+    grasper.reach = 5.0;
+    assert!(grasper.is_closed());
+    let held = grasper.catch(&rest, &organ.surface_nodes);
+    assert!(!held.is_empty(), "the closed jaws caught nothing");
+    let state = Arc::new(RwLock::new(GraspState { held, pose: Some(grasper.pose) }));
+    let k = contact_stiffness(&capsule);
+    let mut sys =
+        system(&organ, &capsule, interior, Attachment::default(), instrument_set(vec![]), k, Some(state.clone()))
+            .unwrap();
+    let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 200 };
+    let probe = Grasp { state: state.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
+    let mut x = rest.clone();
+    let mut last = 0.0;
+    let mut forces = vec![];
+    for lift in [2.0, 4.0, 6.0, 8.0, 10.0] {
+        state.write().unwrap().pose = Some(pose_at(lift));
+        sys.equilibrate(&mut x, opts).unwrap();
+        let (f, n) = probe.holding_force(&x);
+        eprintln!(
+            "lift {lift:4.1} mm: holding force {:.4} N on {n} nodes, grasped node z − z0 = {:.3} mm",
+            f.length(),
+            x[top][2] - p[2]
+        );
+        assert!(f.z < 0.0, "the tissue must pull the jaws down");
+        assert!(f.length() > last, "holding force not monotone in lift");
+        assert!((x[top][2] - p[2] - lift).abs() < 0.05 * lift, "the fold does not follow the jaws");
+        last = f.length();
+        forces.push(f.length());
+    }
+    // A weaker grasp (limit between the 6 and 8 mm forces) slips on the way up.
+    let limit = 0.5 * (forces[2] + forces[3]);
+    let mut x = rest.clone();
+    state.write().unwrap().held = grasper.catch(&rest, &organ.surface_nodes);
+    let mut slipped_at = None;
+    for lift in [2.0, 4.0, 6.0, 8.0, 10.0] {
+        state.write().unwrap().pose = Some(pose_at(lift));
+        sys.equilibrate(&mut x, opts).unwrap();
+        if probe.holding_force(&x).0.length() > limit {
+            state.write().unwrap().held.clear();
+            slipped_at = Some(lift);
+            break;
+        }
+    }
+    assert_eq!(slipped_at, Some(8.0));
+    sys.equilibrate(&mut x, opts).unwrap();
+    let back = x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+    assert!(back < 1e-3, "did not return to rest after slipping: {back} mm");
+}

@@ -2,7 +2,7 @@
 //! capsule membrane on its surface, Demiray interior tetrahedra, hilum
 //! attachment springs — probed by instruments.
 
-use crate::instrument::{instrument_set, Contact, Instrument, InstrumentSet, Reaction};
+use crate::instrument::{instrument_set, Contact, Grasp, GraspState, Instrument, InstrumentSet, Reaction};
 use crate::material::MembraneLaw;
 use crate::tissue::capsule::Capsule;
 use crate::tissue::interior::{Demiray3d, Interior};
@@ -104,6 +104,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     attachment: Attachment,
     instruments: InstrumentSet,
     contact_stiffness: f64,
+    grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
 ) -> Result<System<'l>, SceneError> {
     let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
     let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
@@ -114,13 +115,28 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     };
     let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: contact_stiffness };
     let fixed = vec![false; organ.tets.vertices.len()];
-    Ok(System::new(&fixed, vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)])?)
+    let mut fields: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>> =
+        vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
+    if let Some(state) = grasp {
+        fields.push(Box::new(Grasp {
+            state,
+            candidates: organ.surface_nodes.clone(),
+            stiffness: grasp_stiffness(contact_stiffness),
+        }));
+    }
+    Ok(System::new(&fixed, fields)?)
 }
 
 /// Penalty stiffness of instrument contact (N/mm per node): stiff against
 /// the capsule's modulus so that penetration stays a small fraction of a mm.
 pub fn contact_stiffness<L: MembraneLaw + ?Sized>(capsule_law: &L) -> f64 {
     50.0 * capsule_law.modulus().max(1e-3)
+}
+
+/// Stiffness of the jaws' hold on each grasped node (N/mm): firmer than
+/// contact, so the held tissue lags the jaws by well under a millimetre.
+pub fn grasp_stiffness(contact_stiffness: f64) -> f64 {
+    20.0 * contact_stiffness
 }
 
 /// Quasi-static probe of the organ: equilibrium with `instruments` in place
@@ -137,7 +153,7 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
     let k = contact_stiffness(capsule_law);
     let set = instrument_set(instruments);
     let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
-    let mut sys = system(organ, capsule_law, interior, attachment, set, k)?;
+    let mut sys = system(organ, capsule_law, interior, attachment, set, k, None)?;
     let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
     Ok((report, contact.reactions(x)))
 }

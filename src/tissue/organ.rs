@@ -5,10 +5,10 @@
 //! 1. [`load_surface`] reads OBJ, STL or glTF/GLB into a [`TriMesh`] and welds
 //!    bit-identical vertices, because all three formats routinely store one
 //!    surface as separate pieces (OBJ groups, STL facets, glTF primitives);
-//! 2. [`check_surface`] proves the triangles bound a solid — closed,
+//! 2. [`check_surface`] checks that the triangles bound a solid — closed,
 //!    edge- and vertex-manifold, consistently and outwardly wound, without
-//!    degenerate triangles — and measures volume, area, box and genus; every
-//!    later step relies on these properties instead of re-checking them;
+//!    degenerate triangles — and measures volume, area, box and genus; the
+//!    tetrahedralisation relies on exactly these properties;
 //! 3. [`normalise`] centres the organ and brings it to a chosen size (files
 //!    come in metres, millimetres or arbitrary atlas frames);
 //! 4. [`tetrahedralize`] fills it with a body-fitted lattice of tetrahedra
@@ -18,7 +18,7 @@
 //! the project ships no third-party anatomy. Units are millimetres wherever a
 //! name says `_mm`; the loader keeps the file's units (the caller scales).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 
@@ -456,7 +456,7 @@ pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
     let (bbox_min, bbox_max) = bounding_box(used.iter().map(|&v| mesh.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
     let centre = scale(add(bbox_min, bbox_max), 0.5);
     let (volume, area) = volume_and_area(mesh, centre);
-    if !(volume > 0.0) {
+    if volume.is_nan() || volume <= 0.0 {
         return Err(OrganError::InsideOut { volume });
     }
     let components = count_components(mesh, &used);
@@ -508,7 +508,7 @@ fn is_degenerate(mesh: &TriMesh, t: [usize; 3]) -> bool {
     let e = [sub(p[1], p[0]), sub(p[2], p[1]), sub(p[0], p[2])];
     let longest2 = e.iter().map(|&v| dot(v, v)).fold(0.0, f64::max);
     let twice_area = norm(cross(e[0], e[1]));
-    !(twice_area > 1e-12 * longest2)
+    twice_area.is_nan() || twice_area <= 1e-12 * longest2
 }
 
 fn check_degenerate(mesh: &TriMesh) -> Result<(), OrganError> {
@@ -562,18 +562,34 @@ fn check_edges(edges: &[EdgeUse]) -> Result<(), OrganError> {
 /// manifold exactly when there is one cycle (two cones touching at a tip
 /// give two).
 fn check_vertex_fans(triangles: &[[usize; 3]]) -> Result<(), OrganError> {
+    match vertex_fans(triangles).into_iter().find(|&(_, fans)| fans > 1) {
+        Some((vertex, fans)) => Err(OrganError::NonManifoldVertex { vertex, fans }),
+        None => Ok(()),
+    }
+}
+
+/// Each used vertex with the number of fans its triangles form (see
+/// [`check_vertex_fans`]; meaningful once the edges are manifold and
+/// consistently wound).
+fn vertex_fans(triangles: &[[usize; 3]]) -> Vec<(usize, usize)> {
     let mut corners: Vec<[usize; 3]> = Vec::with_capacity(3 * triangles.len());
     for t in triangles {
         corners.extend([[t[0], t[1], t[2]], [t[1], t[2], t[0]], [t[2], t[0], t[1]]]);
     }
     corners.sort_unstable();
-    for fan in corners.chunk_by(|a, b| a[0] == b[0]) {
-        let fans = count_link_cycles(fan);
-        if fans > 1 {
-            return Err(OrganError::NonManifoldVertex { vertex: fan[0][0], fans });
-        }
+    corners.chunk_by(|a, b| a[0] == b[0]).map(|fan| (fan[0][0], count_link_cycles(fan))).collect()
+}
+
+/// Where the boundary of a set of tetrahedra fails to be a manifold surface:
+/// edges shared by more than two boundary faces and, only when there are
+/// none, vertices whose boundary faces form more than one fan.
+fn boundary_defects(boundary: &[[usize; 3]]) -> (Vec<[usize; 2]>, Vec<usize>) {
+    let edges: Vec<[usize; 2]> = edge_uses(boundary).into_iter().filter(|e| e.faces > 2).map(|e| e.edge).collect();
+    if !edges.is_empty() {
+        return (edges, Vec::new());
     }
-    Ok(())
+    let vertices = vertex_fans(boundary).into_iter().filter(|&(_, fans)| fans > 1).map(|(v, _)| v).collect();
+    (edges, vertices)
 }
 
 /// Cycles of the `from → to` links of one vertex's corners (sorted by `from`).
@@ -1093,7 +1109,7 @@ fn closest_on_triangle(p: V3, [a, b, c]: [V3; 3]) -> V3 {
         return lerp(b, c, (d4 - d3) / ((d4 - d3) + (d5 - d6)));
     }
     let denom = va + vb + vc;
-    if !(denom > 0.0) {
+    if denom.is_nan() || denom <= 0.0 {
         return a;
     }
     add(a, add(scale(ab, vb / denom), scale(ac, vc / denom)))
@@ -1136,9 +1152,35 @@ const MIN_VOLUME_FRACTION: f64 = 0.1;
 /// vertex; the first that keeps all incident tetrahedra valid is taken.
 const FIT_STEPS: [f64; 8] = [1.0, 0.85, 0.7, 0.6, 0.5, 0.35, 0.2, 0.1];
 
-/// Sweeps over the boundary vertices; later sweeps let vertices blocked by a
+/// Most sweeps of [`fit_boundary`]; later sweeps let vertices blocked by a
 /// neighbour's old position finish their move.
 const FIT_SWEEPS: usize = 12;
+
+/// A boundary vertex counts as fitted within this fraction of the spacing.
+const FIT_TOLERANCE: f64 = 0.02;
+
+/// Rounds of removing the flat tetrahedra that block fitting, each followed
+/// by a new fit.
+const SLIVER_ROUNDS: usize = 16;
+
+/// Rounds of widening a removal that pinches the boundary.
+const PINCH_EXTENSIONS: usize = 3;
+
+/// Boundary-only tetrahedra up to this fraction of the lattice volume may be
+/// removed to undo a pinch.
+const EXTENSION_VOLUME_FRACTION: f64 = 0.5;
+
+/// Largest star (in tetrahedra) of a stuck vertex that may be deleted whole.
+const MAX_SPIKE_TETS: usize = 8;
+
+/// Bound on the rounds of [`Lattice::make_manifold`].
+const LATTICE_REPAIR_ROUNDS: usize = 32;
+
+/// The six Kuhn (Freudenthal) tetrahedra of the unit cube as corner codes
+/// (bit 0 = x, bit 1 = y, bit 2 = z): for each permutation of the axes, the
+/// path from corner 0 to corner 7 stepping along one axis at a time, ordered
+/// to have positive volume (checked by a test).
+const KUHN: [[usize; 4]; 6] = [[0, 1, 3, 7], [0, 1, 7, 5], [0, 2, 7, 3], [0, 2, 6, 7], [0, 4, 5, 7], [0, 4, 7, 6]];
 
 /// Fills the closed surface with tetrahedra of a regular lattice of cubes of
 /// edge `spacing_mm` and fits the boundary to the surface.
@@ -1149,20 +1191,33 @@ const FIT_SWEEPS: usize = 12;
 ///    a split that is identical in every cube, so neighbouring cubes share
 ///    their face diagonals and the mesh is conforming without alternation.
 /// 3. A tetrahedron is kept when its centroid has winding number > 0 with
-///    respect to the surface ([`RayCaster`]: exact-tie-free ray parity along
-///    +x on a (y, z) triangle grid; the six centroid rows of each lattice row
-///    share one ray each, so this is fast for any triangle count).
-///    Unreferenced lattice vertices are dropped.
-/// 4. Each vertex on the boundary of the kept set is moved towards its
-///    closest point on the surface, the whole way if possible, otherwise the
-///    largest of [`FIT_STEPS`] that leaves every incident tetrahedron with at
-///    least 10 % of its lattice volume, in several sweeps. Interior vertices
-///    stay on the lattice, so all elements keep positive volume.
-/// 5. The boundary faces (used by one tetrahedron) are extracted, wound
-///    outwards.
+///    respect to the surface (`RayCaster`: exact-tie-free ray crossing
+///    along +x on a (y, z) triangle grid; the six centroid rows of each
+///    lattice row share one ray each, so this is fast for any triangle
+///    count).
+/// 4. The kept set is made to have a manifold boundary: lattice tetrahedra
+///    are added round edges and vertices where two sheets of the boundary
+///    touch (`Lattice::make_manifold`), then enclosed voids are filled.
+/// 5. The boundary is fitted (`fit_boundary`): each boundary vertex moves
+///    towards its closest point on the surface (input triangles on a
+///    uniform grid) by the largest of `FIT_STEPS` that leaves every
+///    incident tetrahedron with at least `MIN_VOLUME_FRACTION` of its
+///    lattice volume, sliding along the tetrahedra that stop it; interior
+///    vertices relax to make room. Several sweeps.
+/// 6. Flat boundary-only tetrahedra that still hold a vertex away from the
+///    surface are removed where that keeps the boundary manifold
+///    (`blocking_groups`, `remove_keeping_manifold`), and the fit is
+///    repeated, up to `SLIVER_ROUNDS` times. Unreferenced vertices are
+///    dropped and the boundary faces (used by one tetrahedron) returned,
+///    wound outwards.
 ///
-/// The boundary is not guaranteed to be a manifold surface where the organ
-/// is thinner than about a spacing (two tetrahedra may touch along an edge).
+/// Every tetrahedron keeps at least 10 % of its lattice volume, so none is
+/// inverted. On the bundled and the reference spleens the boundary is a
+/// closed manifold genus-0 surface with every vertex within 0.45 spacings
+/// of the input (mostly within 0.02); this is measured, not guaranteed:
+/// parts of the organ thinner than a spacing may fit less closely. The
+/// volume is slightly low (the boundary triangles are chords of a mostly
+/// convex surface): about −4 % at 8 mm and −1.5 % at 5 mm for a 110 mm spleen.
 pub fn tetrahedralize(surface: &TriMesh, spacing_mm: f64) -> Result<TetMesh, OrganError> {
     check_surface(surface)?;
     if !(spacing_mm.is_finite() && spacing_mm > 0.0) {
@@ -1171,17 +1226,282 @@ pub fn tetrahedralize(surface: &TriMesh, spacing_mm: f64) -> Result<TetMesh, Org
     let (lo, hi) =
         bounding_box(surface.triangles.iter().flatten().map(|&v| surface.vertices[v])).unwrap_or(([0.0; 3], [0.0; 3]));
     let lattice = Lattice::covering(lo, hi, spacing_mm)?;
-    let caster = RayCaster::new(surface);
-    let (vertices, tets) = lattice.inside_tets(&caster);
-    if tets.is_empty() {
+    let mut keys = lattice.inside_tets(&RayCaster::new(surface));
+    if keys.is_empty() {
         let extent_mm = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
         return Err(OrganError::NoTetsInside { spacing_mm, extent_mm });
     }
-    let boundary = boundary_faces(&tets);
-    let mut mesh = TetMesh { vertices, tets, boundary };
+    lattice.make_manifold(&mut keys);
+    lattice.fill_cavities(&mut keys);
+    let (vertices, tets) = lattice.compact(&keys);
+    let grid = SurfaceGrid::new(surface);
     let rest_volume = spacing_mm.powi(3) / 6.0;
-    fit_boundary(&mut mesh, &SurfaceGrid::new(surface), rest_volume);
-    Ok(mesh)
+    let mut mesh = TetMesh { vertices, boundary: boundary_faces(&tets), tets };
+    let mut refused = Refused::default();
+    for round in 0..=SLIVER_ROUNDS {
+        fit_boundary(&mut mesh, &grid, rest_volume);
+        if round == SLIVER_ROUNDS {
+            break;
+        }
+        let groups = blocking_groups(&mesh, &grid, spacing_mm, rest_volume, &mut refused);
+        if groups.is_empty() {
+            break;
+        }
+        remove_keeping_manifold(&mut mesh, groups, &mut refused, rest_volume);
+    }
+    Ok(drop_unreferenced(mesh))
+}
+
+/// Removals already refused because they would have made the boundary
+/// non-manifold, so that later rounds do not try them again.
+#[derive(Debug, Default)]
+struct Refused {
+    /// Single flat tetrahedra.
+    tets: HashSet<[usize; 4]>,
+    /// Vertices whose blocking tetrahedra were tried all together.
+    together: HashSet<usize>,
+    /// Vertices whose whole star was tried.
+    vertices: HashSet<usize>,
+}
+
+/// Tetrahedra to remove because they stop a boundary vertex from reaching
+/// the surface, in groups removed together or not at all.
+///
+/// A vertex is stuck while it is farther than [`FIT_TOLERANCE`] spacings
+/// from the surface; the tetrahedra stopping it are the flat ones (volume at
+/// most twice the floor) round it. Only flat tetrahedra with all four
+/// vertices and at least one face on the boundary are removed (one with all
+/// faces shared would leave a cavity): they lie along the surface and must
+/// become flat as their vertices reach it, and removing them exposes no
+/// vertex that is not already being fitted (removing tetrahedra with an
+/// interior vertex digs holes instead). Each such tetrahedron is a group of
+/// its own; where all of them were refused, they are tried together, and
+/// then, if the stuck vertex is a small spike of boundary-only tetrahedra,
+/// its whole star, which deletes the vertex.
+fn blocking_groups(
+    mesh: &TetMesh,
+    grid: &SurfaceGrid<'_>,
+    spacing: f64,
+    rest_volume: f64,
+    refused: &mut Refused,
+) -> Vec<Vec<[usize; 4]>> {
+    let mut on_boundary = vec![false; mesh.vertices.len()];
+    mesh.boundary.iter().flatten().for_each(|&v| on_boundary[v] = true);
+    let incident = incident_tets(mesh.vertices.len(), &mesh.tets);
+    let flat = 2.0 * MIN_VOLUME_FRACTION * rest_volume;
+    let boundary_faces: HashSet<[usize; 3]> = mesh
+        .boundary
+        .iter()
+        .map(|f| {
+            let mut f = *f;
+            f.sort_unstable();
+            f
+        })
+        .collect();
+    // All four vertices on the boundary and at least one face on it: a
+    // tetrahedron whose faces are all shared would leave a cavity.
+    let on_surface = |t: usize| {
+        mesh.tets[t].iter().all(|&w| on_boundary[w])
+            && sorted_faces(mesh.tets[t]).iter().any(|f| boundary_faces.contains(f))
+    };
+    let mut chosen: HashSet<usize> = HashSet::new();
+    let mut groups = Vec::new();
+    for v in (0..mesh.vertices.len()).filter(|&v| on_boundary[v]) {
+        if grid.closest(mesh.vertices[v]).1 <= FIT_TOLERANCE * spacing {
+            continue;
+        }
+        let blocking: Vec<usize> = incident[v]
+            .iter()
+            .copied()
+            .filter(|&t| on_surface(t) && tet_volume_in(&mesh.vertices, mesh.tets[t]) <= flat)
+            .collect();
+        let free: Vec<usize> = blocking.iter().copied().filter(|&t| !refused.tets.contains(&mesh.tets[t])).collect();
+        if !free.is_empty() {
+            for t in free {
+                if chosen.insert(t) {
+                    groups.push(vec![mesh.tets[t]]);
+                }
+            }
+        } else if blocking.len() > 1 && refused.together.insert(v) {
+            if blocking.iter().all(|t| !chosen.contains(t)) {
+                chosen.extend(blocking.iter().copied());
+                groups.push(blocking.iter().map(|&t| mesh.tets[t]).collect());
+            }
+        } else if !blocking.is_empty()
+            && incident[v].len() <= MAX_SPIKE_TETS
+            && incident[v].iter().all(|&t| on_surface(t))
+            && refused.vertices.insert(v)
+            && incident[v].iter().all(|t| !chosen.contains(t))
+        {
+            chosen.extend(incident[v].iter().copied());
+            groups.push(incident[v].iter().map(|&t| mesh.tets[t]).collect());
+        }
+    }
+    groups
+}
+
+/// Removes the groups of tetrahedra `groups` from `mesh` one group at a
+/// time, keeping the boundary a manifold surface. Removing tetrahedra only
+/// changes the boundary at their own vertices, so only those are checked.
+/// Where a removal pinches the boundary (an edge or vertex where two sheets
+/// meet), the flat boundary-only tetrahedra round the pinch are removed as
+/// well, up to [`PINCH_EXTENSIONS`] times; if the pinch persists, the group
+/// is put back and recorded in `refused`.
+fn remove_keeping_manifold(mesh: &mut TetMesh, groups: Vec<Vec<[usize; 4]>>, refused: &mut Refused, rest_volume: f64) {
+    let mut set = TetSet::new(&mesh.tets, mesh.vertices.len());
+    let index: HashMap<[usize; 4], usize> = mesh.tets.iter().enumerate().map(|(t, &k)| (k, t)).collect();
+    let flat = EXTENSION_VOLUME_FRACTION * rest_volume;
+    for group in groups {
+        let mut removed: Vec<usize> = group.iter().filter_map(|k| index.get(k).copied()).collect();
+        if removed.len() != group.len() || removed.iter().any(|&t| !set.alive[t]) {
+            continue;
+        }
+        removed.iter().for_each(|&t| set.remove(t));
+        let mut accepted = false;
+        for extension in 0..=PINCH_EXTENSIONS {
+            let mut pinched: Vec<usize> = removed.iter().flat_map(|&t| mesh.tets[t]).collect();
+            pinched.sort_unstable();
+            pinched.dedup();
+            pinched.retain(|&v| !set.manifold_at(v));
+            if pinched.is_empty() {
+                accepted = true;
+                break;
+            }
+            if extension == PINCH_EXTENSIONS {
+                break;
+            }
+            let mut more: Vec<usize> = pinched
+                .iter()
+                .flat_map(|&v| set.incident[v].iter().copied())
+                .filter(|&t| {
+                    set.alive[t]
+                        && mesh.tets[t].iter().all(|&w| set.on_boundary(w))
+                        && set.has_boundary_face(t)
+                        && tet_volume_in(&mesh.vertices, mesh.tets[t]) <= flat
+                })
+                .collect();
+            more.sort_unstable();
+            more.dedup();
+            if more.is_empty() {
+                break;
+            }
+            more.iter().for_each(|&t| set.remove(t));
+            removed.extend(more);
+        }
+        if !accepted {
+            removed.iter().for_each(|&t| set.restore(t));
+            if let [single] = group[..] {
+                refused.tets.insert(single);
+            }
+        }
+    }
+    let alive = set.alive;
+    let mut t = 0;
+    mesh.tets.retain(|_| {
+        t += 1;
+        alive[t - 1]
+    });
+    mesh.boundary = boundary_faces(&mesh.tets);
+}
+
+/// A set of tetrahedra from which members can be removed and restored, with
+/// the boundary known locally round each vertex.
+struct TetSet<'a> {
+    tets: &'a [[usize; 4]],
+    alive: Vec<bool>,
+    incident: Vec<Vec<usize>>,
+    /// Number of live tetrahedra having each (sorted) face.
+    faces: HashMap<[usize; 3], u8>,
+}
+
+impl<'a> TetSet<'a> {
+    fn new(tets: &'a [[usize; 4]], n_vertices: usize) -> Self {
+        let mut faces: HashMap<[usize; 3], u8> = HashMap::with_capacity(2 * tets.len());
+        tets.iter().flat_map(|&t| sorted_faces(t)).for_each(|f| *faces.entry(f).or_default() += 1);
+        TetSet { tets, alive: vec![true; tets.len()], incident: incident_tets(n_vertices, tets), faces }
+    }
+
+    fn remove(&mut self, t: usize) {
+        self.alive[t] = false;
+        sorted_faces(self.tets[t]).iter().for_each(|f| *self.faces.entry(*f).or_default() -= 1);
+    }
+
+    fn restore(&mut self, t: usize) {
+        self.alive[t] = true;
+        sorted_faces(self.tets[t]).iter().for_each(|f| *self.faces.entry(*f).or_default() += 1);
+    }
+
+    fn is_boundary(&self, face: [usize; 3]) -> bool {
+        let mut f = face;
+        f.sort_unstable();
+        self.faces.get(&f) == Some(&1)
+    }
+
+    fn has_boundary_face(&self, t: usize) -> bool {
+        outward_faces(self.tets[t]).iter().any(|&f| self.is_boundary(f))
+    }
+
+    /// Boundary faces at `v`, as `(from, to)` links of its fan (the face
+    /// `(v, from, to)` wound outwards).
+    fn links_at(&self, v: usize) -> Vec<[usize; 2]> {
+        let mut links = Vec::new();
+        for &t in self.incident[v].iter().filter(|&&t| self.alive[t]) {
+            for f in outward_faces(self.tets[t]) {
+                if let Some(k) = f.iter().position(|&w| w == v) {
+                    if self.is_boundary(f) {
+                        links.push([f[(k + 1) % 3], f[(k + 2) % 3]]);
+                    }
+                }
+            }
+        }
+        links
+    }
+
+    fn on_boundary(&self, v: usize) -> bool {
+        !self.links_at(v).is_empty()
+    }
+
+    /// Whether the boundary round `v` is one disc (or `v` is interior or
+    /// unused): each boundary edge at `v` has exactly two boundary faces and
+    /// the faces form a single fan.
+    fn manifold_at(&self, v: usize) -> bool {
+        let mut links = self.links_at(v);
+        if links.is_empty() {
+            return true;
+        }
+        links.sort_unstable();
+        let mut to: Vec<usize> = links.iter().map(|l| l[1]).collect();
+        to.sort_unstable();
+        let unique = |xs: &[usize]| xs.windows(2).all(|w| w[0] != w[1]);
+        let from: Vec<usize> = links.iter().map(|l| l[0]).collect();
+        if !unique(&from) || !unique(&to) || from != to {
+            return false;
+        }
+        let corners: Vec<[usize; 3]> = links.iter().map(|l| [v, l[0], l[1]]).collect();
+        count_link_cycles(&corners) == 1
+    }
+}
+
+/// The faces of a positive tetrahedron `[a, b, c, d]`, wound outwards.
+fn outward_faces([a, b, c, d]: [usize; 4]) -> [[usize; 3]; 4] {
+    [[a, c, b], [a, b, d], [a, d, c], [b, c, d]]
+}
+
+/// Renumbers the vertices that some tetrahedron uses, dropping the rest.
+fn drop_unreferenced(mesh: TetMesh) -> TetMesh {
+    let mut index = vec![usize::MAX; mesh.vertices.len()];
+    let mut vertices = Vec::new();
+    for &v in mesh.tets.iter().flatten() {
+        if index[v] == usize::MAX {
+            index[v] = vertices.len();
+            vertices.push(mesh.vertices[v]);
+        }
+    }
+    TetMesh {
+        vertices,
+        tets: mesh.tets.iter().map(|t| t.map(|v| index[v])).collect(),
+        boundary: mesh.boundary.iter().map(|f| f.map(|v| index[v])).collect(),
+    }
 }
 
 /// A cubic lattice: `cells[a]` cubes of edge `h` along each axis from `origin`.
@@ -1197,7 +1517,7 @@ impl Lattice {
     fn covering(lo: V3, hi: V3, h: f64) -> Result<Self, OrganError> {
         let n: [f64; 3] = std::array::from_fn(|a| ((hi[a] - lo[a]) / h).ceil() + 2.0);
         let cells_total = n[0] * n[1] * n[2];
-        if !(cells_total <= MAX_LATTICE_CELLS as f64) {
+        if cells_total.is_nan() || cells_total > MAX_LATTICE_CELLS as f64 {
             return Err(OrganError::LatticeTooLarge { spacing_mm: h, cells: cells_total, limit: MAX_LATTICE_CELLS });
         }
         let origin = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]) - 0.5 * n[a] * h);
@@ -1208,16 +1528,50 @@ impl Lattice {
         std::array::from_fn(|a| self.origin[a] + self.h * node[a] as f64)
     }
 
-    /// The lattice tetrahedra whose centroids lie inside the surface, over
-    /// compacted vertices.
-    fn inside_tets(&self, caster: &RayCaster<'_>) -> (Vec<V3>, Vec<[usize; 4]>) {
-        let kuhn = kuhn_tets();
+    /// Key of the Kuhn tetrahedron `t` of cell `(i, j, k)`.
+    fn tet_key(&self, [i, j, k]: [usize; 3], t: usize) -> usize {
+        6 * (i + self.cells[0] * (j + self.cells[1] * k)) + t
+    }
+
+    /// Key of lattice node `(i, j, k)`.
+    fn node_key(&self, [i, j, k]: [usize; 3]) -> usize {
+        i + (self.cells[0] + 1) * (j + (self.cells[1] + 1) * k)
+    }
+
+    fn node_of_key(&self, key: usize) -> [usize; 3] {
+        let (nx, ny) = (self.cells[0] + 1, self.cells[1] + 1);
+        [key % nx, (key / nx) % ny, key / (nx * ny)]
+    }
+
+    /// Node keys of the tetrahedron with key `key`, positively ordered.
+    fn tet_nodes(&self, key: usize) -> [usize; 4] {
+        let (t, cell) = (key % 6, key / 6);
+        let (nx, ny) = (self.cells[0], self.cells[1]);
+        let [i, j, k] = [cell % nx, (cell / nx) % ny, cell / (nx * ny)];
+        KUHN[t].map(|c| self.node_key([i + (c & 1), j + ((c >> 1) & 1), k + ((c >> 2) & 1)]))
+    }
+
+    /// Keys of the (up to 24) lattice tetrahedra that have node `node`.
+    fn tets_around(&self, node: usize) -> Vec<usize> {
+        let n = self.node_of_key(node);
+        let mut out = Vec::with_capacity(24);
+        for c in 0..8 {
+            let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+            if (0..3).any(|a| n[a] < o[a] || n[a] - o[a] >= self.cells[a]) {
+                continue;
+            }
+            let cell = [n[0] - o[0], n[1] - o[1], n[2] - o[2]];
+            out.extend((0..6).filter(|&t| KUHN[t].contains(&c)).map(|t| self.tet_key(cell, t)));
+        }
+        out
+    }
+
+    /// Keys of the lattice tetrahedra whose centroids lie inside the surface.
+    fn inside_tets(&self, caster: &RayCaster<'_>) -> HashSet<usize> {
         // Centroid of each Kuhn tetrahedron in cell units.
-        let centroids: [V3; 6] = kuhn.map(|t| scale(t.iter().fold([0.0; 3], |s, &c| add(s, corner_offset(c))), 0.25));
+        let centroids: [V3; 6] = KUHN.map(|t| scale(t.iter().fold([0.0; 3], |s, &c| add(s, corner_offset(c))), 0.25));
         let [nx, ny, nz] = self.cells;
-        let mut ids: HashMap<[usize; 3], usize> = HashMap::new();
-        let mut vertices = Vec::new();
-        let mut tets = Vec::new();
+        let mut keys = HashSet::new();
         for k in 0..nz {
             for j in 0..ny {
                 let rays: [Vec<Crossing>; 6] = std::array::from_fn(|t| {
@@ -1229,26 +1583,154 @@ impl Lattice {
                     continue;
                 }
                 for i in 0..nx {
-                    for (t, local) in kuhn.iter().enumerate() {
+                    for (t, ray) in rays.iter().enumerate() {
                         let x = self.origin[0] + self.h * (i as f64 + centroids[t][0]);
-                        if winding_beyond(&rays[t], x) <= 0 {
-                            continue;
+                        if winding_beyond(ray, x) > 0 {
+                            keys.insert(self.tet_key([i, j, k], t));
                         }
-                        let tet = local.map(|c| {
-                            let o = corner_offset(c);
-                            let node = [i + o[0] as usize, j + o[1] as usize, k + o[2] as usize];
-                            *ids.entry(node).or_insert_with(|| {
-                                vertices.push(self.node_position(node));
-                                vertices.len() - 1
-                            })
-                        });
-                        tets.push(tet);
                     }
                 }
             }
         }
+        keys
+    }
+
+    /// Adds lattice tetrahedra until the boundary of the set is a manifold
+    /// surface: the whole ring round each edge shared by four or more
+    /// boundary faces, and, round each vertex whose boundary faces form
+    /// several fans, the tetrahedra of its star that share a face with a
+    /// tetrahedron already there. Adding only ever closes gaps, so this
+    /// terminates (the rounds are bounded all the same).
+    fn make_manifold(&self, keys: &mut HashSet<usize>) {
+        for _ in 0..LATTICE_REPAIR_ROUNDS {
+            let tets: Vec<[usize; 4]> = keys.iter().map(|&k| self.tet_nodes(k)).collect();
+            let (edges, vertices) = boundary_defects(&boundary_faces(&tets));
+            if edges.is_empty() && vertices.is_empty() {
+                return;
+            }
+            let mut add = Vec::new();
+            for [a, b] in edges {
+                let around_b = self.tets_around(b);
+                add.extend(self.tets_around(a).into_iter().filter(|t| around_b.contains(t)));
+            }
+            for v in vertices {
+                let star = self.tets_around(v);
+                let faces: HashSet<[usize; 3]> =
+                    star.iter().filter(|t| keys.contains(t)).flat_map(|&t| sorted_faces(self.tet_nodes(t))).collect();
+                add.extend(
+                    star.into_iter()
+                        .filter(|t| !keys.contains(t))
+                        .filter(|&t| sorted_faces(self.tet_nodes(t)).iter().any(|f| faces.contains(f))),
+                );
+            }
+            keys.extend(add);
+        }
+    }
+
+    /// Fills enclosed voids: [`Lattice::make_manifold`] can close the mouth
+    /// of a pocket, and a cavity would make its walls boundary vertices that
+    /// the fit then drags to the outer surface. A cavity is a boundary
+    /// component of negative volume; the lattice tetrahedra behind its faces
+    /// are flood-filled (face to face, never crossing a kept tetrahedron).
+    fn fill_cavities(&self, keys: &mut HashSet<usize>) {
+        let tets: Vec<[usize; 4]> = keys.iter().map(|&k| self.tet_nodes(k)).collect();
+        let boundary = boundary_faces(&tets);
+        let shells = face_components(&boundary);
+        let position = |n: usize| self.node_position(self.node_of_key(n));
+        let mut fill: HashSet<usize> = HashSet::new();
+        for shell in shells {
+            let volume: f64 = shell
+                .iter()
+                .map(|&f| {
+                    let [a, b, c] = boundary[f].map(position);
+                    dot(a, cross(b, c)) / 6.0
+                })
+                .sum();
+            if volume >= 0.0 {
+                continue;
+            }
+            let mut stack: Vec<usize> = shell.iter().filter_map(|&f| self.tet_across(boundary[f], keys)).collect();
+            let mut cavity: HashSet<usize> = HashSet::new();
+            while let Some(t) = stack.pop() {
+                if keys.contains(&t) || !cavity.insert(t) {
+                    continue;
+                }
+                if cavity.len() > keys.len() {
+                    // Not enclosed after all: leave it alone.
+                    cavity.clear();
+                    break;
+                }
+                stack.extend(sorted_faces(self.tet_nodes(t)).into_iter().filter_map(|f| self.tet_across(f, &cavity)));
+            }
+            fill.extend(cavity);
+        }
+        keys.extend(fill);
+    }
+
+    /// The lattice tetrahedron with face `face` (node keys) that is not in
+    /// `exclude`, if any.
+    fn tet_across(&self, face: [usize; 3], exclude: &HashSet<usize>) -> Option<usize> {
+        let (b, c) = (self.tets_around(face[1]), self.tets_around(face[2]));
+        self.tets_around(face[0]).into_iter().find(|t| b.contains(t) && c.contains(t) && !exclude.contains(t))
+    }
+
+    /// Positions and compact vertex indices of the tetrahedra `keys`, in key
+    /// order (so the mesh does not depend on hashing).
+    fn compact(&self, keys: &HashSet<usize>) -> (Vec<V3>, Vec<[usize; 4]>) {
+        let mut sorted: Vec<usize> = keys.iter().copied().collect();
+        sorted.sort_unstable();
+        let mut ids: HashMap<usize, usize> = HashMap::new();
+        let mut vertices = Vec::new();
+        let tets = sorted
+            .iter()
+            .map(|&key| {
+                self.tet_nodes(key).map(|node| {
+                    *ids.entry(node).or_insert_with(|| {
+                        vertices.push(self.node_position(self.node_of_key(node)));
+                        vertices.len() - 1
+                    })
+                })
+            })
+            .collect();
         (vertices, tets)
     }
+}
+
+/// Connected pieces of a set of triangles (sharing a vertex), as lists of
+/// triangle indices.
+fn face_components(faces: &[[usize; 3]]) -> Vec<Vec<usize>> {
+    let mut by_vertex: HashMap<usize, usize> = HashMap::new();
+    let mut parent: Vec<usize> = (0..faces.len()).collect();
+    fn root(parent: &mut [usize], mut f: usize) -> usize {
+        while parent[f] != f {
+            parent[f] = parent[parent[f]];
+            f = parent[f];
+        }
+        f
+    }
+    for (f, face) in faces.iter().enumerate() {
+        for &v in face {
+            let other = *by_vertex.entry(v).or_insert(f);
+            let (a, b) = (root(&mut parent, f), root(&mut parent, other));
+            parent[a] = b;
+        }
+    }
+    let mut groups: HashMap<usize, Vec<usize>> = HashMap::new();
+    for f in 0..faces.len() {
+        groups.entry(root(&mut parent, f)).or_default().push(f);
+    }
+    let mut groups: Vec<Vec<usize>> = groups.into_values().collect();
+    groups.sort_unstable();
+    groups
+}
+
+/// The four faces of a tetrahedron with their vertices sorted (identity of a
+/// face regardless of winding).
+fn sorted_faces([a, b, c, d]: [usize; 4]) -> [[usize; 3]; 4] {
+    [[a, b, c], [a, b, d], [a, c, d], [b, c, d]].map(|mut f| {
+        f.sort_unstable();
+        f
+    })
 }
 
 /// Offset of cube corner `c` (bits x, y, z) in cell units.
@@ -1256,27 +1738,12 @@ fn corner_offset(c: usize) -> V3 {
     [(c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64]
 }
 
-/// The six Kuhn tetrahedra of the unit cube as corner codes: for each
-/// permutation of the axes, the path from corner 0 to corner 7 stepping one
-/// axis at a time. Each is ordered to have positive volume.
-fn kuhn_tets() -> [[usize; 4]; 6] {
-    const PERMS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-    PERMS.map(|p| {
-        let mut tet = [0, 1 << p[0], (1 << p[0]) | (1 << p[1]), 7];
-        let [a, b, c, d] = tet.map(corner_offset);
-        if tet_volume(a, b, c, d) < 0.0 {
-            tet.swap(2, 3);
-        }
-        tet
-    })
-}
-
 /// Faces used by exactly one tetrahedron, wound outwards. For a positive
 /// tetrahedron `[a, b, c, d]` the outward faces are `acb`, `abd`, `adc`, `bcd`.
 fn boundary_faces(tets: &[[usize; 4]]) -> Vec<[usize; 3]> {
     let mut faces: Vec<([usize; 3], [usize; 3])> = Vec::with_capacity(4 * tets.len());
     for &[a, b, c, d] in tets {
-        for f in [[a, c, b], [a, b, d], [a, d, c], [b, c, d]] {
+        for f in outward_faces([a, b, c, d]) {
             let mut key = f;
             key.sort_unstable();
             faces.push((key, f));
@@ -1288,10 +1755,13 @@ fn boundary_faces(tets: &[[usize; 4]]) -> Vec<[usize; 3]> {
 
 /// Moves the boundary vertices onto the surface without letting any
 /// tetrahedron fall below [`MIN_VOLUME_FRACTION`] of `rest_volume`. Each
-/// sweep first moves every boundary vertex towards its closest surface point,
-/// then relaxes every interior vertex towards the mean of its neighbours
-/// (a no-op on the untouched lattice, whose stencil is symmetric), so that
-/// the layer under a vertex that could not yet move makes room for it.
+/// sweep first moves every boundary vertex towards its closest surface point
+/// ([`move_vertex`], then [`slide_to_surface`] if still short of it), then
+/// relaxes every interior vertex: towards the mean of its neighbours where
+/// that does not lower its smallest tetrahedron (a no-op on the untouched
+/// lattice, whose stencil is symmetric), and away from its flattest
+/// tetrahedron when that one is nearly flat ([`push_from_flattest`]), so
+/// that the layer under a vertex that could not yet move makes room for it.
 fn fit_boundary(mesh: &mut TetMesh, grid: &SurfaceGrid<'_>, rest_volume: f64) {
     let incident = incident_tets(mesh.vertices.len(), &mesh.tets);
     let neighbours = vertex_neighbours(mesh.vertices.len(), &mesh.tets);
@@ -1299,17 +1769,25 @@ fn fit_boundary(mesh: &mut TetMesh, grid: &SurfaceGrid<'_>, rest_volume: f64) {
     mesh.boundary.iter().flatten().for_each(|&v| on_boundary[v] = true);
     let (boundary, interior): (Vec<usize>, Vec<usize>) = (0..mesh.vertices.len()).partition(|&v| on_boundary[v]);
     let floor = MIN_VOLUME_FRACTION * rest_volume;
-    let settled = 1e-6 * rest_volume.cbrt();
+    let spacing = (6.0 * rest_volume).cbrt();
+    let settled = 1e-6 * spacing;
     for _ in 0..FIT_SWEEPS {
         let mut largest_move: f64 = 0.0;
         for &v in &boundary {
             let (target, _) = grid.closest(mesh.vertices[v]);
-            largest_move = largest_move.max(move_vertex(mesh, &incident[v], v, target, floor));
+            let moved = move_vertex(mesh, &incident[v], v, target, floor);
+            let slid = slide_to_surface(mesh, &incident[v], v, grid, floor, 0.5 * FIT_TOLERANCE * spacing);
+            largest_move = largest_move.max(moved).max(slid);
         }
         for &v in &interior {
+            let worst = worst_volume(mesh, &incident[v], v, mesh.vertices[v]);
             let sum = neighbours[v].iter().fold([0.0; 3], |s, &w| add(s, mesh.vertices[w]));
             let target = scale(sum, 1.0 / neighbours[v].len() as f64);
-            largest_move = largest_move.max(move_vertex(mesh, &incident[v], v, target, floor));
+            let mut moved = move_vertex(mesh, &incident[v], v, target, worst.min(rest_volume));
+            if worst < 2.0 * floor {
+                moved = moved.max(push_from_flattest(mesh, &incident[v], v, spacing));
+            }
+            largest_move = largest_move.max(moved);
         }
         if largest_move < settled {
             break;
@@ -1338,6 +1816,117 @@ fn move_vertex(mesh: &mut TetMesh, tets: &[usize], v: usize, target: V3, floor: 
         }
         None => 0.0,
     }
+}
+
+/// Brings boundary vertex `v`, if still farther than `tolerance` from the
+/// surface, closer by sliding along the tetrahedra that stop it: the move to
+/// its closest surface point, less the components that would shrink each
+/// blocking tetrahedron (up to three, orthogonalised; a tetrahedron's volume
+/// is linear in one vertex, so the projected move cannot shrink it). The
+/// largest of [`FIT_STEPS`] of that move that keeps every tetrahedron above
+/// `floor` and gets closer to the surface is taken. Returns the distance
+/// moved.
+fn slide_to_surface(
+    mesh: &mut TetMesh,
+    tets: &[usize],
+    v: usize,
+    grid: &SurfaceGrid<'_>,
+    floor: f64,
+    tolerance: f64,
+) -> f64 {
+    let p = mesh.vertices[v];
+    let (target, distance) = grid.closest(p);
+    if distance <= tolerance {
+        return 0.0;
+    }
+    let volume_at = |t: usize, q: V3| {
+        let c = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
+        tet_volume(c[0], c[1], c[2], c[3])
+    };
+    let mut d = sub(target, p);
+    let mut basis: Vec<V3> = Vec::with_capacity(3);
+    while basis.len() < 3 {
+        let q = add(p, d);
+        let blocking = tets
+            .iter()
+            .copied()
+            .filter(|&t| volume_at(t, q) < floor)
+            .min_by(|&a, &b| volume_at(a, q).total_cmp(&volume_at(b, q)));
+        let Some(t) = blocking else { break };
+        let v0 = volume_at(t, p);
+        let mut g: V3 = std::array::from_fn(|i| {
+            let mut e = p;
+            e[i] += distance;
+            (volume_at(t, e) - v0) / distance
+        });
+        for b in &basis {
+            g = sub(g, scale(*b, dot(g, *b)));
+        }
+        let length = norm(g);
+        if length.is_nan() || length <= 1e-12 * norm(d).max(f64::MIN_POSITIVE) {
+            break;
+        }
+        let g = scale(g, 1.0 / length);
+        let along = dot(d, g);
+        if along < 0.0 {
+            d = sub(d, scale(g, along));
+        }
+        basis.push(g);
+    }
+    for s in FIT_STEPS {
+        let q = add(p, scale(d, s));
+        if worst_volume(mesh, tets, v, q) >= floor && grid.closest(q).1 < distance - 0.5 * tolerance {
+            mesh.vertices[v] = q;
+            return norm(sub(q, p));
+        }
+    }
+    0.0
+}
+
+/// Smallest volume among tetrahedra `tets` with vertex `v` placed at `q`.
+fn worst_volume(mesh: &TetMesh, tets: &[usize], v: usize, q: V3) -> f64 {
+    tets.iter()
+        .map(|&t| {
+            let c = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
+            tet_volume(c[0], c[1], c[2], c[3])
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Moves interior vertex `v` away from the opposite face of its flattest
+/// tetrahedron, by the largest of a few fractions of the spacing that raises
+/// the smallest incident volume. This makes room for a boundary vertex that
+/// the flat tetrahedron stops short of the surface. Returns the distance moved.
+fn push_from_flattest(mesh: &mut TetMesh, tets: &[usize], v: usize, spacing: f64) -> f64 {
+    let p = mesh.vertices[v];
+    let volume_at = |t: usize, q: V3| {
+        let c = mesh.tets[t].map(|w| if w == v { q } else { mesh.vertices[w] });
+        tet_volume(c[0], c[1], c[2], c[3])
+    };
+    let Some(&flattest) = tets.iter().min_by(|&&a, &&b| volume_at(a, p).total_cmp(&volume_at(b, p))) else {
+        return 0.0;
+    };
+    // The volume is linear in the vertex position: its gradient is exact.
+    let v0 = volume_at(flattest, p);
+    let gradient: V3 = std::array::from_fn(|i| {
+        let mut q = p;
+        q[i] += spacing;
+        (volume_at(flattest, q) - v0) / spacing
+    });
+    let length = norm(gradient);
+    if length.is_nan() || length <= 0.0 {
+        return 0.0;
+    }
+    let worst = worst_volume(mesh, tets, v, p);
+    let direction = scale(gradient, spacing / length);
+    for step in [0.25, 0.12, 0.06, 0.03] {
+        let q = add(p, scale(direction, step));
+        if worst_volume(mesh, tets, v, q) > worst {
+            mesh.vertices[v] = q;
+            return step * spacing;
+        }
+    }
+    0.0
 }
 
 /// For each vertex, the vertices it shares a tetrahedron edge with.
@@ -1433,6 +2022,24 @@ mod tests {
             }
         }
         lowest
+    }
+
+    #[test]
+    fn kuhn_tetrahedra_are_positive_and_fill_the_cube() {
+        let volumes = KUHN.map(|t| {
+            let [a, b, c, d] = t.map(corner_offset);
+            tet_volume(a, b, c, d)
+        });
+        assert!(volumes.iter().all(|&v| (v - 1.0 / 6.0).abs() < 1e-15), "{volumes:?}");
+        let mut paths: Vec<[usize; 4]> = KUHN
+            .map(|mut t| {
+                t.sort_unstable();
+                t
+            })
+            .to_vec();
+        paths.sort_unstable();
+        paths.dedup();
+        assert_eq!(paths.len(), 6);
     }
 
     #[test]
@@ -1720,6 +2327,9 @@ mod tests {
         let (shell_volume, _) = volume_and_area(&shell, [0.0; 3]);
         let volume = volume_of(&t);
         assert!((shell_volume - volume).abs() < 1e-9 * volume, "{name}: boundary {shell_volume} vs {volume}");
+        // And it is a closed manifold surface of the same topology as the input.
+        let (rs, ri) = (check_surface(&shell).unwrap(), check_surface(surface).unwrap());
+        assert_eq!((rs.genus, rs.components), (ri.genus, ri.components), "{name}: boundary topology");
 
         let grid = SurfaceGrid::new(surface);
         let worst = t.boundary.iter().flatten().map(|&v| grid.closest(t.vertices[v]).1).fold(0.0, f64::max);
@@ -1801,32 +2411,6 @@ mod tests {
             eprintln!("{glb}: {rp:?}");
             assert_eq!((rp.vertices, rp.triangles, rp.genus), (rc.vertices, rc.triangles, 0));
             assert!((rp.volume_mm3 - rc.volume_mm3).abs() < 1e-6 * rc.volume_mm3);
-        }
-    }
-}
-#[cfg(test)]
-mod debug_fit {
-    use super::*;
-    #[test]
-    fn debug_fit_distances() {
-        let m = generate_spleen(4);
-        for h in [8.0, 5.0] {
-            let t = tetrahedralize(&m, h).unwrap();
-            let grid = SurfaceGrid::new(&m);
-            let caster = RayCaster::new(&m);
-            let mut bv: Vec<usize> = t.boundary.iter().flatten().copied().collect();
-            bv.sort_unstable();
-            bv.dedup();
-            let mut hist = [0usize; 10];
-            let mut bad_inside = 0;
-            for &v in &bv {
-                let d = grid.closest(t.vertices[v]).1 / h;
-                hist[((d * 10.0) as usize).min(9)] += 1;
-                if d > 0.3 && caster.winding(t.vertices[v]) > 0 {
-                    bad_inside += 1;
-                }
-            }
-            eprintln!("h {h}: {} boundary vertices, hist(d/h by 0.1) {hist:?}, far&inside {bad_inside}", bv.len());
         }
     }
 }

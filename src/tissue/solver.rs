@@ -442,9 +442,9 @@ impl<'f> System<'f> {
             (0..self.n_nodes).map(|n| -> V3 { std::array::from_fn(|i| x[n][i] + h * v[n][i] + h * h * gravity[i]) }),
         );
         // Warm start: the inertial prediction without damping.
-        for n in 0..self.n_nodes {
-            if self.dof[n].is_some() {
-                x[n] = b.target[n];
+        for ((xn, target), dof) in x.iter_mut().zip(&b.target).zip(&self.dof) {
+            if dof.is_some() {
+                *xn = *target;
             }
         }
         let inertia =

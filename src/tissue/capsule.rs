@@ -170,6 +170,8 @@ impl MembraneElement {
 pub struct Capsule<'l, L: MembraneLaw + ?Sized> {
     pub law: &'l L,
     pub elements: Vec<MembraneElement>,
+    /// Per-element gradients of the parallel pass.
+    scratch: std::sync::Mutex<Vec<[Node; 3]>>,
 }
 
 impl<'l, L: MembraneLaw + ?Sized> Capsule<'l, L> {
@@ -181,7 +183,7 @@ impl<'l, L: MembraneLaw + ?Sized> Capsule<'l, L> {
             .enumerate()
             .map(|(i, t)| MembraneElement::new(i, *t, [mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]]))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { law, elements })
+        Ok(Self { law, elements, scratch: Default::default() })
     }
 }
 
@@ -191,7 +193,7 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
     }
 
     fn energy(&self, x: &[Node]) -> Result<f64, EngineError> {
-        Ok(self.elements.iter().map(|e| e.energy(self.law, x)).sum::<Result<f64, _>>()?)
+        super::solver::parallel_energy(&self.elements, |e| Ok(e.energy(self.law, x)?))
     }
 
     fn accumulate(
@@ -200,6 +202,15 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
         grad: &mut [Node],
         mut hess: Option<&mut HessianSink>,
     ) -> Result<f64, EngineError> {
+        if hess.is_none() {
+            return super::solver::parallel_gradient(
+                &self.elements,
+                |e| e.nodes,
+                |e, g| Ok(e.evaluate(self.law, x, g, None)?),
+                &self.scratch,
+                grad,
+            );
+        }
         let mut e_total = 0.0;
         let mut g = [[0.0; 3]; 3];
         let mut h = [[0.0; 9]; 9];

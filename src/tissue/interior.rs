@@ -915,6 +915,8 @@ mod tests {
 pub struct Interior {
     pub law: Demiray3d,
     pub elements: Vec<TetElement>,
+    /// Per-element gradients of the parallel pass.
+    scratch: std::sync::Mutex<Vec<[V3; 4]>>,
 }
 
 impl Interior {
@@ -925,7 +927,7 @@ impl Interior {
             .enumerate()
             .map(|(i, t)| TetElement::new(i, *t, [vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]]]))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { law, elements })
+        Ok(Self { law, elements, scratch: Default::default() })
     }
 }
 
@@ -941,7 +943,7 @@ impl crate::tissue::solver::ForceField for Interior {
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, crate::tissue::solver::EngineError> {
-        Ok(self.elements.iter().map(|e| e.energy(&self.law, x)).sum::<Result<f64, _>>()?)
+        crate::tissue::solver::parallel_energy(&self.elements, |e| Ok(e.energy(&self.law, x)?))
     }
 
     fn accumulate(
@@ -950,6 +952,15 @@ impl crate::tissue::solver::ForceField for Interior {
         grad: &mut [V3],
         mut hess: Option<&mut crate::tissue::solver::HessianSink>,
     ) -> Result<f64, crate::tissue::solver::EngineError> {
+        if hess.is_none() {
+            return crate::tissue::solver::parallel_gradient(
+                &self.elements,
+                |e| e.nodes,
+                |e, g| Ok(e.evaluate(&self.law, x, g, None)?),
+                &self.scratch,
+                grad,
+            );
+        }
         let mut total = 0.0;
         let mut g = [[0.0; 3]; 4];
         let mut h = [[0.0; 12]; 12];

@@ -94,6 +94,44 @@ impl HessianSink<'_> {
     }
 }
 
+/// Element loops without a Hessian (energies, gradients) are the bulk of a
+/// time step once factorisations are reused; they run in parallel with
+/// rayon, each element writing its own slot of `scratch`, and the scatter
+/// into the nodal gradient stays serial (deterministic sums).
+pub fn parallel_gradient<E, const N: usize>(
+    elements: &[E],
+    nodes: impl Fn(&E) -> [usize; N],
+    eval: impl Fn(&E, &mut [V3; N]) -> Result<f64, EngineError> + Sync + Send,
+    scratch: &std::sync::Mutex<Vec<[V3; N]>>,
+    grad: &mut [V3],
+) -> Result<f64, EngineError>
+where
+    E: Sync,
+{
+    use rayon::prelude::*;
+    let mut buf = scratch.lock().unwrap_or_else(|e| e.into_inner());
+    buf.resize(elements.len(), [[0.0; 3]; N]);
+    let energy =
+        elements.par_iter().zip(buf.par_iter_mut()).map(|(e, g)| eval(e, g)).try_reduce(|| 0.0, |a, b| Ok(a + b))?;
+    for (e, g) in elements.iter().zip(buf.iter()) {
+        for (k, &n) in nodes(e).iter().enumerate() {
+            for i in 0..3 {
+                grad[n][i] += g[k][i];
+            }
+        }
+    }
+    Ok(energy)
+}
+
+/// Sum of per-element energies, in parallel.
+pub fn parallel_energy<E: Sync>(
+    elements: &[E],
+    eval: impl Fn(&E) -> Result<f64, EngineError> + Sync + Send,
+) -> Result<f64, EngineError> {
+    use rayon::prelude::*;
+    elements.par_iter().map(eval).try_reduce(|| 0.0, |a, b| Ok(a + b))
+}
+
 /// An energy term over the nodes of a [`System`].
 pub trait ForceField {
     /// Node sets that couple in the Hessian (one per element), for the

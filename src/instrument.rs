@@ -149,6 +149,18 @@ impl Contact {
             .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()))
     }
 
+    /// The tissue nodes touching each instrument.
+    pub fn contact_sets(&self, x: &[V3]) -> Vec<Vec<usize>> {
+        let tools = self.tools();
+        let mut out = vec![vec![]; tools.len()];
+        for &n in &self.nodes {
+            if let Some((k, _)) = self.closest_in(&tools, dv(x[n])) {
+                out[k].push(n);
+            }
+        }
+        out
+    }
+
     /// What each instrument feels at node positions `x`.
     pub fn reactions(&self, x: &[V3]) -> Vec<Reaction> {
         let tools = self.tools();

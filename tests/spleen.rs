@@ -127,3 +127,76 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     let back = x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
     assert!(back < 1e-3, "did not return to rest after slipping: {back} mm");
 }
+
+/// The scene stepped in real-time steps: a probe pushed in and withdrawn and
+/// a grasper lifting until the tissue slips. Every step converges, reports
+/// the tip force, torque and contact set, and the organ comes back to rest.
+#[test]
+fn stepped_simulation_reports_forces_and_recovers() {
+    use keyhole::instrument::Grasper;
+    use keyhole::scene::spleen::Simulation;
+
+    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let rest = organ.tets.vertices.clone();
+    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
+    let p = rest[top];
+    let pose = |depth: f64| TrocarPose {
+        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
+        direction: DVec3::NEG_Z,
+        insertion: 100.0 + depth,
+        roll: 0.0,
+        jaw: 0.0,
+    };
+    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
+    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let mut sim =
+        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe]).unwrap();
+    sim.damping = 50.0;
+    // Push 4 mm in over 0.4 s, hold, withdraw.
+    let mut peak = 0.0f64;
+    for s in 0..600 {
+        let t = s as f64 * sim.dt;
+        let depth = if t < 0.4 {
+            -1.0 + 5.0 * t / 0.4
+        } else if t < 0.6 {
+            4.0
+        } else {
+            (4.0 - 5.0 * (t - 0.6) / 0.4).max(-1.0)
+        };
+        sim.set_instrument_pose(0, pose(depth));
+        let r = sim.step().unwrap();
+        assert!(r.solve.residual <= sim.newton.force_tol);
+        let f = r.reactions[0];
+        assert!(f.force.is_finite() && f.torque.is_finite());
+        assert_eq!(f.contacts, r.contact_sets[0].len());
+        peak = peak.max(f.force.z);
+        if depth < -0.5 {
+            assert!(r.contact_sets[0].is_empty() || f.force.z < 1e-2);
+        }
+    }
+    assert!(peak > 0.05, "the probe never pressed: peak {peak} N");
+    // Grasp the top, lift until the (weak) grasp slips.
+    let mut grasper = Grasper::laparoscopic(pose(0.0));
+    grasper.reach = 5.0;
+    grasper.holding_limit = 0.5;
+    sim.set_instrument_pose(0, pose(-50.0));
+    let caught = sim.grasp(&grasper);
+    assert!(caught > 0);
+    let mut slipped = None;
+    for s in 0..1000 {
+        let lift = 0.01 * s as f64;
+        sim.move_grasp(pose(-lift));
+        let r = sim.step().unwrap();
+        if r.slipped {
+            slipped = Some(lift);
+            break;
+        }
+    }
+    let lift = slipped.expect("a 0.5 N grasp must slip within a 10 mm lift");
+    eprintln!("grasp of {caught} nodes slipped at {lift:.2} mm lift; time {:.2} s", sim.time());
+    for _ in 0..1500 {
+        sim.step().unwrap();
+    }
+    let back = sim.x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+    assert!(back < 0.05, "not back at rest after release: {back} mm");
+}

@@ -157,3 +157,142 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
     let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
     Ok((report, contact.reactions(x)))
 }
+
+/// What one real-time step did and what the instruments feel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// Simulated time at the end of the step (s).
+    pub time: f64,
+    pub solve: SolveReport,
+    /// Force and torque on each instrument tip (N, N·mm), in instrument order.
+    pub reactions: Vec<Reaction>,
+    /// Capsule nodes touching each instrument.
+    pub contact_sets: Vec<Vec<usize>>,
+    /// Force the grasped tissue pulls the jaws with (N), zero when nothing is held.
+    pub grasp_force: glam::DVec3,
+    /// The grasp let go during this step (holding force above the limit).
+    pub slipped: bool,
+}
+
+/// The spleen scene stepped in time: the organ, its solver, the instruments
+/// and a grasp, advanced by [`Simulation::step`] at a fixed time step. This
+/// is what the interactive simulator runs on its own thread; nothing here
+/// renders.
+pub struct Simulation<'l> {
+    pub organ: Organ,
+    system: System<'l>,
+    instruments: InstrumentSet,
+    grasp: std::sync::Arc<std::sync::RwLock<GraspState>>,
+    /// The limit of the current grasp (N).
+    holding_limit: f64,
+    contact: Contact,
+    grasp_field: Grasp,
+    /// Node positions (mm) and velocities (mm/s).
+    pub x: Vec<V3>,
+    pub v: Vec<V3>,
+    pub dt: f64,
+    /// Mass-proportional damping (1/s).
+    pub damping: f64,
+    /// Gravity (mm/s²); off by default because the attachment springs alone
+    /// do not model the organ's support.
+    pub gravity: V3,
+    pub newton: NewtonOptions,
+    time: f64,
+}
+
+impl<'l> Simulation<'l> {
+    pub fn new<L: MembraneLaw + ?Sized>(
+        organ: Organ,
+        capsule_law: &'l L,
+        interior: Demiray3d,
+        attachment: Attachment,
+        instruments: Vec<Instrument>,
+    ) -> Result<Self, SceneError> {
+        let k = contact_stiffness(capsule_law);
+        let set = instrument_set(instruments);
+        let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
+        let system = system(&organ, capsule_law, interior, attachment, set.clone(), k, Some(grasp.clone()))?;
+        let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
+        let grasp_field =
+            Grasp { state: grasp.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
+        let x = organ.tets.vertices.clone();
+        let v = vec![[0.0; 3]; x.len()];
+        Ok(Self {
+            organ,
+            system,
+            instruments: set,
+            grasp,
+            holding_limit: f64::INFINITY,
+            contact,
+            grasp_field,
+            x,
+            v,
+            dt: 0.002,
+            damping: 5.0,
+            gravity: [0.0; 3],
+            newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
+            time: 0.0,
+        })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Moves instrument `index` (takes effect at the next step).
+    pub fn set_instrument_pose(&self, index: usize, pose: crate::instrument::TrocarPose) {
+        let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
+        if let Some(t) = tools.get_mut(index) {
+            t.pose = pose;
+        }
+    }
+
+    /// Closes a grasper on the capsule: the nodes between its jaws are held
+    /// from now on. Returns how many nodes it caught.
+    pub fn grasp(&mut self, grasper: &crate::instrument::Grasper) -> usize {
+        let held = grasper.catch(&self.x, &self.organ.surface_nodes);
+        let n = held.len();
+        let mut st = self.grasp.write().unwrap_or_else(|e| e.into_inner());
+        st.held = held;
+        st.pose = Some(grasper.pose);
+        self.holding_limit = grasper.holding_limit;
+        n
+    }
+
+    /// Moves the jaws of the current grasp.
+    pub fn move_grasp(&self, pose: crate::instrument::TrocarPose) {
+        self.grasp.write().unwrap_or_else(|e| e.into_inner()).pose = Some(pose);
+    }
+
+    /// Opens the jaws.
+    pub fn release(&self) {
+        self.grasp.write().unwrap_or_else(|e| e.into_inner()).held.clear();
+    }
+
+    /// Advances the scene by one time step.
+    pub fn step(&mut self) -> Result<StepReport, SceneError> {
+        let solve = self.system.step(
+            &mut self.x,
+            &mut self.v,
+            &self.organ.mass,
+            self.dt,
+            self.gravity,
+            self.damping,
+            self.newton,
+        )?;
+        self.time += self.dt;
+        let (grasp_force, _) = self.grasp_field.holding_force(&self.x);
+        let slipped = grasp_force.length() > self.holding_limit;
+        if slipped {
+            self.release();
+        }
+        Ok(StepReport {
+            time: self.time,
+            solve,
+            reactions: self.contact.reactions(&self.x),
+            contact_sets: self.contact.contact_sets(&self.x),
+            grasp_force,
+            slipped,
+        })
+    }
+}

@@ -43,7 +43,7 @@ fn spleen_step(c: &mut Criterion) {
         };
         let set = instrument_set(vec![probe_at(2.0)]);
         let k = spleen::contact_stiffness(&capsule);
-        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None).unwrap();
+        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None, vec![]).unwrap();
         let mut x = rest.clone();
         sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 }).unwrap();
         let mut v = vec![[0.0; 3]; x.len()];

@@ -51,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let set = instrument_set(vec![probe_at(2.0)]);
         let k = spleen::contact_stiffness(&capsule);
-        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None)?;
+        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None, vec![])?;
         let mut x = rest.clone();
         sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
         let mut v = vec![[0.0; 3]; x.len()];

@@ -125,7 +125,7 @@ pub struct Reaction {
     pub contacts: usize,
 }
 
-fn dv(p: V3) -> DVec3 {
+pub(crate) fn dv(p: V3) -> DVec3 {
     DVec3::new(p[0], p[1], p[2])
 }
 
@@ -136,11 +136,7 @@ impl Contact {
         self.instruments.read().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// The deepest penetration of node position `p` over all instruments.
-    fn closest(&self, p: DVec3) -> Option<(usize, DVec3)> {
-        self.closest_in(&self.tools(), p)
-    }
-
+    /// The deepest penetration of node position `p` over the instruments.
     fn closest_in(&self, tools: &[Instrument], p: DVec3) -> Option<(usize, DVec3)> {
         tools
             .iter()
@@ -180,39 +176,55 @@ impl Contact {
     }
 }
 
+/// The penalty energy, gradient and Gauss–Newton Hessian of nodes pushed
+/// out of shapes: `closest(p)` is the surface point a penetrating node must
+/// return to (None when outside). Shared by instrument contact and the
+/// static surroundings.
+pub(crate) fn penalty_accumulate(
+    nodes: &[usize],
+    x: &[V3],
+    grad: &mut [V3],
+    mut hess: Option<&mut HessianSink>,
+    k: f64,
+    closest: impl Fn(DVec3) -> Option<DVec3>,
+) -> f64 {
+    let mut e = 0.0;
+    for (stencil, &n) in nodes.iter().enumerate() {
+        let p = dv(x[n]);
+        let Some(q) = closest(p) else { continue };
+        let d = p - q;
+        e += 0.5 * k * d.length_squared();
+        for i in 0..3 {
+            grad[n][i] += k * d[i];
+        }
+        if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
+            let block: [f64; 9] = std::array::from_fn(|ij| k * nrm[ij / 3] * nrm[ij % 3]);
+            h.add_stencil(stencil, &block);
+        }
+    }
+    e
+}
+
+/// Penalty energy only (line search).
+pub(crate) fn penalty_energy(nodes: &[usize], x: &[V3], k: f64, closest: impl Fn(DVec3) -> Option<DVec3>) -> f64 {
+    nodes.iter().filter_map(|&n| closest(dv(x[n])).map(|q| 0.5 * k * (dv(x[n]) - q).length_squared())).sum()
+}
+
 impl ForceField for Contact {
     fn stencils(&self) -> Vec<Vec<usize>> {
         self.nodes.iter().map(|&n| vec![n]).collect()
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        Ok(self
-            .nodes
-            .iter()
-            .filter_map(|&n| {
-                self.closest(dv(x[n])).map(|(_, q)| 0.5 * self.stiffness * (dv(x[n]) - q).length_squared())
-            })
-            .sum())
+        let tools = self.tools();
+        Ok(penalty_energy(&self.nodes, x, self.stiffness, |p| self.closest_in(&tools, p).map(|(_, q)| q)))
     }
 
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        let k = self.stiffness;
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         let tools = self.tools();
-        let mut e = 0.0;
-        for (stencil, &n) in self.nodes.iter().enumerate() {
-            let p = dv(x[n]);
-            let Some((_, q)) = self.closest_in(&tools, p) else { continue };
-            let d = p - q;
-            e += 0.5 * k * d.length_squared();
-            for i in 0..3 {
-                grad[n][i] += k * d[i];
-            }
-            if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
-                let block: [f64; 9] = std::array::from_fn(|ij| k * nrm[ij / 3] * nrm[ij % 3]);
-                h.add_stencil(stencil, &block);
-            }
-        }
-        Ok(e)
+        Ok(penalty_accumulate(&self.nodes, x, grad, hess, self.stiffness, |p| {
+            self.closest_in(&tools, p).map(|(_, q)| q)
+        }))
     }
 }
 

@@ -85,9 +85,17 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     assert!(!held.is_empty(), "the closed jaws caught nothing");
     let state = Arc::new(RwLock::new(GraspState { held, pose: Some(grasper.pose) }));
     let k = contact_stiffness(&capsule);
-    let mut sys =
-        system(&organ, &capsule, interior, Attachment::default(), instrument_set(vec![]), k, Some(state.clone()))
-            .unwrap();
+    let mut sys = system(
+        &organ,
+        &capsule,
+        interior,
+        Attachment::default(),
+        instrument_set(vec![]),
+        k,
+        Some(state.clone()),
+        vec![],
+    )
+    .unwrap();
     let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 200 };
     let probe = Grasp { state: state.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
     let mut x = rest.clone();
@@ -150,7 +158,8 @@ fn stepped_simulation_reports_forces_and_recovers() {
     let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe]).unwrap();
+        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
+            .unwrap();
     sim.damping = 50.0;
     // Push 4 mm in over 0.4 s, hold, withdraw.
     let mut peak = 0.0f64;
@@ -199,4 +208,42 @@ fn stepped_simulation_reports_forces_and_recovers() {
     }
     let back = sim.x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
     assert!(back < 0.05, "not back at rest after release: {back} mm");
+}
+
+/// In the abdominal cavity (rapier3d static colliders) the organ settles
+/// against the kidney without passing into it, and the instrument's rapier
+/// body follows its port pose.
+#[test]
+fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
+    use keyhole::scene::spleen::Simulation;
+    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let rest = organ.tets.vertices.clone();
+    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let pose = TrocarPose {
+        pivot: DVec3::new(0.0, 0.0, 150.0),
+        direction: DVec3::NEG_Z,
+        insertion: 100.0,
+        roll: 0.0,
+        jaw: 0.0,
+    };
+    let probe = Instrument { shape: TipShape::BallProbe { radius: 5.0 }, pose };
+    let mut sim =
+        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], true)
+            .unwrap();
+    sim.damping = 50.0;
+    let surroundings = sim.world.surroundings(sim.organ.surface_nodes.clone(), 1.0);
+    use keyhole::tissue::solver::ForceField;
+    let initial = surroundings.energy(&rest).unwrap();
+    assert!(initial > 0.0, "the kidney should start slightly overlapping the organ");
+    for s in 0..400 {
+        let moved = TrocarPose { insertion: 100.0 + 0.01 * s as f64, ..pose };
+        sim.set_instrument_pose(0, moved);
+        sim.step().unwrap();
+    }
+    // Penetration energy with unit stiffness is ½ Σ depth²: small means shallow.
+    let left = surroundings.energy(&sim.x).unwrap();
+    eprintln!("overlap energy (k = 1): initial {initial:.3e}, settled {left:.3e}");
+    assert!(left < 0.1 * initial, "the organ stays inside the kidney");
+    let tip = sim.instrument_tip(0).unwrap();
+    assert!((tip - TrocarPose { insertion: 103.99, ..pose }.tip()).length() < 1e-6, "rapier tip {tip}");
 }

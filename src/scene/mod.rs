@@ -1,7 +1,9 @@
 //! Scenarios: assembled experiments on the tissue engine that run headless,
 //! such as the clamped-patch probe indentation that reproduces the seed
 //! paper's rig and is checked against the axisymmetric solver, and the
-//! spleen probed by instruments.
+//! spleen probed by instruments; [`world`] is the rapier3d rigid world of
+//! instruments and surroundings.
 
 pub mod patch;
 pub mod spleen;
+pub mod world;

@@ -97,6 +97,9 @@ fn tet_volume(x: &[V3], t: &[usize; 4]) -> f64 {
 }
 
 /// The organ's force fields with the given instruments, as a [`System`].
+/// (One argument per force field of the scene: grouping them would only hide
+/// which fields a caller is switching on.)
+#[allow(clippy::too_many_arguments)]
 pub fn system<'l, L: MembraneLaw + ?Sized>(
     organ: &Organ,
     capsule_law: &'l L,
@@ -105,6 +108,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     instruments: InstrumentSet,
     contact_stiffness: f64,
     grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
+    extra: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>>,
 ) -> Result<System<'l>, SceneError> {
     let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
     let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
@@ -124,6 +128,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
             stiffness: grasp_stiffness(contact_stiffness),
         }));
     }
+    fields.extend(extra);
     Ok(System::new(&fixed, fields)?)
 }
 
@@ -153,7 +158,7 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
     let k = contact_stiffness(capsule_law);
     let set = instrument_set(instruments);
     let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
-    let mut sys = system(organ, capsule_law, interior, attachment, set, k, None)?;
+    let mut sys = system(organ, capsule_law, interior, attachment, set, k, None, vec![])?;
     let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
     Ok((report, contact.reactions(x)))
 }
@@ -180,6 +185,9 @@ pub struct StepReport {
 /// renders.
 pub struct Simulation<'l> {
     pub organ: Organ,
+    /// The rapier3d world: instruments as kinematic bodies, surroundings.
+    pub world: super::world::RigidWorld,
+    instrument_bodies: Vec<rapier3d_f64::prelude::RigidBodyHandle>,
     system: System<'l>,
     instruments: InstrumentSet,
     grasp: std::sync::Arc<std::sync::RwLock<GraspState>>,
@@ -201,17 +209,27 @@ pub struct Simulation<'l> {
 }
 
 impl<'l> Simulation<'l> {
+    /// The organ with its instruments; with `cavity` the organ also rests
+    /// against the static surroundings of [`super::world::RigidWorld::abdominal_cavity`].
     pub fn new<L: MembraneLaw + ?Sized>(
         organ: Organ,
         capsule_law: &'l L,
         interior: Demiray3d,
         attachment: Attachment,
         instruments: Vec<Instrument>,
+        cavity: bool,
     ) -> Result<Self, SceneError> {
         let k = contact_stiffness(capsule_law);
+        let mut world = super::world::RigidWorld::new();
+        let instrument_bodies = instruments.iter().map(|i| world.add_instrument(i)).collect();
+        let mut extra: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>> = vec![];
+        if cavity {
+            world.abdominal_cavity(&organ.tets.vertices);
+            extra.push(Box::new(world.surroundings(organ.surface_nodes.clone(), k)));
+        }
         let set = instrument_set(instruments);
         let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
-        let system = system(&organ, capsule_law, interior, attachment, set.clone(), k, Some(grasp.clone()))?;
+        let system = system(&organ, capsule_law, interior, attachment, set.clone(), k, Some(grasp.clone()), extra)?;
         let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
         let grasp_field =
             Grasp { state: grasp.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
@@ -219,6 +237,8 @@ impl<'l> Simulation<'l> {
         let v = vec![[0.0; 3]; x.len()];
         Ok(Self {
             organ,
+            world,
+            instrument_bodies,
             system,
             instruments: set,
             grasp,
@@ -239,12 +259,21 @@ impl<'l> Simulation<'l> {
         self.time
     }
 
-    /// Moves instrument `index` (takes effect at the next step).
-    pub fn set_instrument_pose(&self, index: usize, pose: crate::instrument::TrocarPose) {
+    /// Moves instrument `index` (takes effect at the next step): the rapier
+    /// body is driven there and tissue contact uses the new pose.
+    pub fn set_instrument_pose(&mut self, index: usize, pose: crate::instrument::TrocarPose) {
+        if let Some(&h) = self.instrument_bodies.get(index) {
+            self.world.move_instrument(h, &pose);
+        }
         let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
         if let Some(t) = tools.get_mut(index) {
             t.pose = pose;
         }
+    }
+
+    /// Where the rigid world has instrument `index`'s tip (mm).
+    pub fn instrument_tip(&self, index: usize) -> Option<glam::DVec3> {
+        self.instrument_bodies.get(index).and_then(|&h| self.world.instrument_tip(h))
     }
 
     /// Closes a grasper on the capsule: the nodes between its jaws are held
@@ -271,6 +300,7 @@ impl<'l> Simulation<'l> {
 
     /// Advances the scene by one time step.
     pub fn step(&mut self) -> Result<StepReport, SceneError> {
+        self.world.step(self.dt);
         let solve = self.system.step(
             &mut self.x,
             &mut self.v,

@@ -26,6 +26,31 @@ pub struct PatchPoint {
     pub residual: f64,
 }
 
+/// Starting guess for depth `d`: from flat, the logarithmic profile of a
+/// tensioned membrane; from the solution at `previous` depth, that solution
+/// rescaled (`z ∝ d`, in-plane displacement `∝ d²`, as in the Föppl regime).
+fn predict(x: &mut [[f64; 3]], reference: &[[f64; 3]], previous: Option<f64>, d: f64, geometry: Geometry) {
+    let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
+    match previous {
+        None => {
+            let log_span = (big_a / a).ln();
+            for (p, r0) in x.iter_mut().zip(reference) {
+                let r = r0[0].hypot(r0[1]).max(a);
+                p[2] = d * (big_a / r).ln().max(0.0) / log_span;
+            }
+        }
+        Some(d0) => {
+            let s = d / d0;
+            for (p, r0) in x.iter_mut().zip(reference) {
+                for i in 0..2 {
+                    p[i] = r0[i] + s * s * (p[i] - r0[i]);
+                }
+                p[2] *= s;
+            }
+        }
+    }
+}
+
 /// Result of [`indent_stuck`].
 #[derive(Debug, Clone)]
 pub struct PatchRun {
@@ -38,9 +63,7 @@ pub struct PatchRun {
 }
 
 /// Indents the patch through `depths` (ascending, > 0) and returns the force
-/// at each. The first state starts from the logarithmic profile of a
-/// tensioned membrane; each later one from the previous solution rescaled
-/// (`z ∝ d`, in-plane displacement `∝ d²`, as in the Föppl regime).
+/// at each, continuing from one depth to the next ([`predict`]).
 pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     law: &L,
     geometry: Geometry,
@@ -66,24 +89,7 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     let meridian: Vec<usize> = (0..ring.len()).filter(|&n| reference[n][1] == 0.0 && reference[n][0] > 0.0).collect();
     let mut prev_depth: Option<f64> = None;
     for &d in depths {
-        match prev_depth {
-            None => {
-                let log_span = (big_a / a).ln();
-                for (n, p) in x.iter_mut().enumerate() {
-                    let r = (reference[n][0].hypot(reference[n][1])).max(a);
-                    p[2] = d * (big_a / r).ln().max(0.0) / log_span;
-                }
-            }
-            Some(d0) => {
-                let s = d / d0;
-                for (n, p) in x.iter_mut().enumerate() {
-                    for i in 0..2 {
-                        p[i] = reference[n][i] + s * s * (p[i] - reference[n][i]);
-                    }
-                    p[2] *= s;
-                }
-            }
-        }
+        predict(&mut x, &reference, prev_depth, d, geometry);
         for &n in &probe {
             x[n] = [reference[n][0], reference[n][1], d];
         }
@@ -135,24 +141,7 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
     let mut out = Vec::with_capacity(depths.len());
     let mut prev_depth: Option<f64> = None;
     for &d in depths {
-        match prev_depth {
-            None => {
-                let log_span = (big_a / a).ln();
-                for (n, p) in x.iter_mut().enumerate() {
-                    let r = reference[n][0].hypot(reference[n][1]).max(a);
-                    p[2] = d * (big_a / r).ln().max(0.0) / log_span;
-                }
-            }
-            Some(d0) => {
-                let s = d / d0;
-                for (n, p) in x.iter_mut().enumerate() {
-                    for i in 0..2 {
-                        p[i] = reference[n][i] + s * s * (p[i] - reference[n][i]);
-                    }
-                    p[2] *= s;
-                }
-            }
-        }
+        predict(&mut x, &reference, prev_depth, d, geometry);
         let capsule = Capsule::new(law, &mesh)?;
         let contact = Contact { instruments: instrument_set(vec![probe_at(d)]), nodes: nodes.clone(), stiffness };
         let mut system = System::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;

@@ -64,6 +64,31 @@ pub enum TipShape {
     BallProbe { radius: f64 },
 }
 
+impl TipShape {
+    /// The smallest dimension of the tip (mm): how far it may move in one
+    /// contact resolution without a tissue node slipping past it.
+    pub fn size(&self) -> f64 {
+        match *self {
+            TipShape::FlatProbe { radius } | TipShape::BallProbe { radius } => radius,
+        }
+    }
+}
+
+impl TrocarPose {
+    /// The pose a fraction `t` of the way from `self` to `other` (port,
+    /// direction and insertion interpolated; used to sub-step fast motions).
+    pub fn lerp(&self, other: &TrocarPose, t: f64) -> TrocarPose {
+        let direction = self.direction.lerp(other.direction, t).try_normalize().unwrap_or(other.direction);
+        TrocarPose {
+            pivot: self.pivot.lerp(other.pivot, t),
+            direction,
+            insertion: self.insertion + t * (other.insertion - self.insertion),
+            roll: self.roll + t * (other.roll - self.roll),
+            jaw: self.jaw + t * (other.jaw - self.jaw),
+        }
+    }
+}
+
 /// Length of shaft modelled behind the tip (mm): enough to cover any tissue
 /// the shaft can touch, short enough to stay a bounded collider.
 const SHAFT_LENGTH: f64 = 200.0;

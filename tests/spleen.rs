@@ -247,3 +247,43 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
     let tip = sim.instrument_tip(0).unwrap();
     assert!((tip - TrocarPose { insertion: 103.99, ..pose }.tip()).length() < 1e-6, "rapier tip {tip}");
 }
+
+/// A ball probe plunged 30 mm into the organ within a single 2 ms step
+/// (three times its radius) does not pass through the capsule: the step is
+/// sub-stepped and the capsule ends up pushed ahead of the ball.
+#[test]
+fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
+    use keyhole::scene::spleen::Simulation;
+    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let rest = organ.tets.vertices.clone();
+    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
+    let p = rest[top];
+    let pose = |depth: f64| TrocarPose {
+        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
+        direction: DVec3::NEG_Z,
+        insertion: 100.0 + depth,
+        roll: 0.0,
+        jaw: 0.0,
+    };
+    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
+    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let mut sim =
+        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
+            .unwrap();
+    sim.step().unwrap();
+    sim.set_instrument_pose(0, pose(15.0));
+    let r = sim.step().unwrap();
+    let ball_centre = pose(15.0).tip() - DVec3::NEG_Z * 10.0;
+    eprintln!(
+        "after the plunge: top node z {:.2} mm, ball centre z {:.2} mm, tip force {:.3} N",
+        sim.x[top][2], ball_centre.z, r.reactions[0].force.z
+    );
+    assert!(sim.x[top][2] < ball_centre.z, "the capsule node passed through the ball");
+    let node = DVec3::new(sim.x[top][0], sim.x[top][1], sim.x[top][2]);
+    let gap = (node - ball_centre).length() - 10.0;
+    eprintln!("top node: distance to the ball surface {gap:.3} mm (negative = penetration)");
+    // Penalty contact penetrates by force / stiffness: a 7.5 m/s plunge
+    // needs tens of newtons, so a couple of millimetres, never a pass-through.
+    assert!(gap > -2.5, "the capsule node sits {gap} mm inside the ball");
+    assert!(r.reactions[0].force.z > 0.0);
+}

@@ -135,13 +135,13 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
 /// Penalty stiffness of instrument contact (N/mm per node): stiff against
 /// the capsule's modulus so that penetration stays a small fraction of a mm.
 pub fn contact_stiffness<L: MembraneLaw + ?Sized>(capsule_law: &L) -> f64 {
-    50.0 * capsule_law.modulus().max(1e-3)
+    500.0 * capsule_law.modulus().max(1e-3)
 }
 
 /// Stiffness of the jaws' hold on each grasped node (N/mm): firmer than
 /// contact, so the held tissue lags the jaws by well under a millimetre.
 pub fn grasp_stiffness(contact_stiffness: f64) -> f64 {
-    20.0 * contact_stiffness
+    5.0 * contact_stiffness
 }
 
 /// Quasi-static probe of the organ: equilibrium with `instruments` in place
@@ -206,6 +206,8 @@ pub struct Simulation<'l> {
     pub gravity: V3,
     pub newton: NewtonOptions,
     time: f64,
+    /// Instrument poses at the end of the last step (for sub-stepping).
+    last_poses: Option<Vec<Instrument>>,
 }
 
 impl<'l> Simulation<'l> {
@@ -252,6 +254,7 @@ impl<'l> Simulation<'l> {
             gravity: [0.0; 3],
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             time: 0.0,
+            last_poses: None,
         })
     }
 
@@ -268,6 +271,39 @@ impl<'l> Simulation<'l> {
         let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
         if let Some(t) = tools.get_mut(index) {
             t.pose = pose;
+        }
+    }
+
+    /// Advances by `h` with the instruments moving from fraction `t0` to `t1`
+    /// of the way from `start` to `target`. A sub-step whose Newton solve
+    /// does not converge (an extreme motion) is retried as two halves, up
+    /// to 6 times; a failure after that is reported, never hidden.
+    fn advance(
+        &mut self,
+        start: &[Instrument],
+        target: &[Instrument],
+        t0: f64,
+        t1: f64,
+        h: f64,
+        level: usize,
+    ) -> Result<SolveReport, SceneError> {
+        {
+            let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
+            for ((tool, to), from) in tools.iter_mut().zip(target).zip(start) {
+                tool.pose = from.pose.lerp(&to.pose, t1);
+            }
+        }
+        let (x0, v0) = (self.x.clone(), self.v.clone());
+        match self.system.step(&mut self.x, &mut self.v, &self.organ.mass, h, self.gravity, self.damping, self.newton) {
+            Ok(r) => Ok(r),
+            Err(crate::tissue::solver::EngineError::NoConvergence { .. }) if level < 6 => {
+                self.x = x0;
+                self.v = v0;
+                let tm = 0.5 * (t0 + t1);
+                self.advance(start, target, t0, tm, 0.5 * h, level + 1)?;
+                self.advance(start, target, tm, t1, 0.5 * h, level + 1)
+            }
+            Err(e) => Err(e.into()),
         }
     }
 
@@ -299,17 +335,29 @@ impl<'l> Simulation<'l> {
     }
 
     /// Advances the scene by one time step.
+    ///
+    /// No tunnelling: if an instrument tip moved more than half its own size
+    /// since the last step, the step is split into sub-steps along the
+    /// motion, so every tissue node it reaches is caught on the near side and
+    /// pushed ahead of it, whatever the step size.
     pub fn step(&mut self) -> Result<StepReport, SceneError> {
         self.world.step(self.dt);
-        let solve = self.system.step(
-            &mut self.x,
-            &mut self.v,
-            &self.organ.mass,
-            self.dt,
-            self.gravity,
-            self.damping,
-            self.newton,
-        )?;
+        let target: Vec<Instrument> = self.instruments.read().unwrap_or_else(|e| e.into_inner()).clone();
+        let start = self.last_poses.clone().unwrap_or_else(|| target.clone());
+        let substeps = target
+            .iter()
+            .zip(&start)
+            .map(|(to, from)| ((to.pose.tip() - from.pose.tip()).length() / (0.5 * to.shape.size())).ceil() as usize)
+            .max()
+            .unwrap_or(1)
+            .clamp(1, 1000);
+        let mut solve = None;
+        for k in 1..=substeps {
+            let (t0, t1) = ((k - 1) as f64 / substeps as f64, k as f64 / substeps as f64);
+            solve = Some(self.advance(&start, &target, t0, t1, self.dt / substeps as f64, 0)?);
+        }
+        let solve = solve.expect("at least one sub-step");
+        self.last_poses = Some(target);
         self.time += self.dt;
         let (grasp_force, _) = self.grasp_field.holding_force(&self.x);
         let slipped = grasp_force.length() > self.holding_limit;

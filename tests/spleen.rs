@@ -248,8 +248,8 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
     assert!((tip - TrocarPose { insertion: 103.99, ..pose }.tip()).length() < 1e-6, "rapier tip {tip}");
 }
 
-/// A ball probe plunged 30 mm into the organ within a single 2 ms step
-/// (three times its radius) does not pass through the capsule: the step is
+/// A ball probe plunged 16 mm into the organ within a single 2 ms step
+/// (8 m/s, 1.6 times its radius) does not pass through the capsule: the step is
 /// sub-stepped and the capsule ends up pushed ahead of the ball.
 #[test]
 fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
@@ -282,7 +282,7 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
     let node = DVec3::new(sim.x[top][0], sim.x[top][1], sim.x[top][2]);
     let gap = (node - ball_centre).length() - 10.0;
     eprintln!("top node: distance to the ball surface {gap:.3} mm (negative = penetration)");
-    // Penalty contact penetrates by force / stiffness: a 7.5 m/s plunge
+    // Penalty contact penetrates by force / stiffness: an 8 m/s plunge
     // needs tens of newtons, so a couple of millimetres, never a pass-through.
     assert!(gap > -2.5, "the capsule node sits {gap} mm inside the ball");
     assert!(r.reactions[0].force.z > 0.0);

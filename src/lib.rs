@@ -6,6 +6,7 @@
 //!   neo-Hookean) in stretch and Cauchy–Green form.
 //! * [`membrane`] — the axisymmetric probe-indentation boundary value problem
 //!   and its shooting solver.
+//! * [`shear`] — small-deformation theory of a capsule in simple shear flow.
 //! * [`recording`] — the force–displacement recording format (read/write).
 //! * [`fit`] — least-squares identification of law parameters from recordings.
 //! * [`preset`] — tissue preset files written by the fitter.
@@ -26,4 +27,5 @@ pub mod plot;
 pub mod preset;
 pub mod recording;
 pub mod scene;
+pub mod shear;
 pub mod tissue;

@@ -643,3 +643,4 @@ mod tests {
         assert!((y[3] - 0.1 * (-0.069f64).exp()).abs() < 1e-11);
     }
 }
+pub mod compression;

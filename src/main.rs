@@ -28,6 +28,72 @@ enum Command {
     Indent(IndentArgs),
     /// Fit a membrane law and force offset to a force–displacement recording.
     Fit(FitArgs),
+    /// Squeeze a liquid-filled capsule between parallel plates (Liu, Williams & Briscoe).
+    Compress(CompressArgs),
+    /// Small-deformation steady state of a capsule in simple shear flow (Barthès-Biesel).
+    Shear(ShearArgs),
+}
+
+#[derive(Args)]
+struct CompressArgs {
+    /// Membrane law.
+    #[arg(long, value_enum, default_value_t = LawKind::MooneyRivlin)]
+    law: LawKind,
+    /// Fung–Demiray stiffening exponent γ.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Mooney–Rivlin ratio β = C2/C1.
+    #[arg(long, default_value_t = 0.1)]
+    beta: f64,
+    /// Pre-inflation stretch λs of the capsule before compression.
+    #[arg(long, default_value_t = 1.0)]
+    prestretch: f64,
+    /// Largest dimensionless approach α = 1 − η̄/(r0 λs).
+    #[arg(long, default_value_t = 0.58)]
+    max_approach: f64,
+    /// Smallest approach (below ~0.24 an unstressed capsule has no wrinkle-free state).
+    #[arg(long, default_value_t = 0.25)]
+    min_approach: f64,
+    /// Approach step.
+    #[arg(long, default_value_t = 0.03)]
+    step: f64,
+    /// Capsule radius r0 (µm), for dimensional output.
+    #[arg(long, default_value_t = 32.5)]
+    radius_um: f64,
+    /// Wall thickness h (µm), for dimensional output with --young-mpa.
+    #[arg(long)]
+    thickness_um: Option<f64>,
+    /// Young's modulus E (MPa) of the wall, for dimensional output.
+    #[arg(long)]
+    young_mpa: Option<f64>,
+    /// Write a PNG of the force curve and deformed profiles.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct ShearArgs {
+    /// Capillary number ε = μGd/(Eh).
+    #[arg(long)]
+    epsilon: f64,
+    /// Viscosity ratio λ (inside/outside).
+    #[arg(long, default_value_t = 1.0)]
+    lambda: f64,
+    /// Ψ′ of the membrane law (second order).
+    #[arg(long, default_value_t = 0.0)]
+    psi: f64,
+    /// Points in the printed profile.
+    #[arg(long, default_value_t = 12)]
+    points: usize,
+    /// Write a PNG of the deformed profile in the shear plane.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -145,6 +211,8 @@ fn main() {
     let result = match cli.command {
         Command::Indent(a) => indent(a),
         Command::Fit(a) => fit_cmd(a),
+        Command::Compress(a) => compress(a),
+        Command::Shear(a) => shear(a),
     };
     if let Err(e) = result {
         eprintln!("keyhole: error: {e:#}");
@@ -513,4 +581,123 @@ fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
         println!("{:>10} {}", res.names[i], row.iter().map(|v| format!("{v:>8.4}")).collect::<Vec<_>>().join(" "));
     }
     println!("rms residual {:.4e} N", res.rms);
+}
+
+fn compress(a: CompressArgs) -> Result<()> {
+    use keyhole::membrane::compression::{modulus_for_young, Capsule, CompressionOptions, CompressionSolver};
+    check_writable(&a.plot, a.force)?;
+    let shape: Vec<f64> = match a.law {
+        LawKind::FungDemiray => vec![a.gamma.context("the fung-demiray law needs --gamma")?],
+        LawKind::MooneyRivlin => vec![a.beta],
+        LawKind::NeoHookean => vec![],
+    };
+    let mut unit = vec![1.0];
+    unit.extend_from_slice(&shape);
+    let law = a.law.build(&unit)?;
+    if !(a.min_approach > 0.0 && a.max_approach < 1.0 && a.min_approach <= a.max_approach && a.step > 0.0) {
+        bail!("approaches must satisfy 0 < --min-approach <= --max-approach < 1 and --step > 0");
+    }
+    let r0 = a.radius_um * 1e-6;
+    let capsule = Capsule::new(r0, a.prestretch)?;
+    let solver = CompressionSolver::new(&law, capsule, CompressionOptions::default())?;
+    let n = ((a.max_approach - a.min_approach) / a.step + 1e-9).floor() as usize;
+    let mut alphas: Vec<f64> = (0..=n).map(|i| a.min_approach + i as f64 * a.step).collect();
+    if alphas.last().is_some_and(|&l| (l - a.max_approach).abs() > 1e-9) {
+        alphas.push(a.max_approach);
+    }
+    let sols = solver.solve_curve(&alphas)?;
+    let mu = match (a.young_mpa, a.thickness_um) {
+        (Some(e), Some(h)) => Some(modulus_for_young(a.law, &shape, e * 1e6, h * 1e-6)?),
+        (None, None) => None,
+        _ => bail!("dimensional output needs both --young-mpa and --thickness-um"),
+    };
+    println!(
+        "# {} law (shape {:?}), λs = {}, dimensionless: force F/(μ r0), pressure P r0/μ, tensions T/μ",
+        a.law, shape, a.prestretch
+    );
+    println!(
+        "{:>7} {:>12} {:>10} {:>12} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "alpha", "F/(mu r0)", "y_Liu", "P r0/mu", "Gamma_deg", "rho_c/r0", "rho_eq/r0", "T1_eq/mu", "T2_eq/mu"
+    );
+    for s in &sols {
+        println!(
+            "{:>7.3} {:>12.6} {:>10.5} {:>12.6} {:>10.3} {:>10.5} {:>10.5} {:>10.5} {:>10.5}",
+            s.alpha,
+            s.force,
+            s.liu_force(),
+            s.pressure,
+            s.contact_angle.to_degrees(),
+            s.contact_radius,
+            s.lateral_extension,
+            s.equator_t1,
+            s.equator_t2
+        );
+    }
+    if let Some(mu) = mu {
+        println!("# dimensional, μ = {mu:.4} N/m (from E h), r0 = {} µm", a.radius_um);
+        println!("{:>7} {:>12} {:>12} {:>12} {:>12}", "alpha", "force_mN", "pressure_kPa", "T2_eq_N/cm", "contact_um");
+        for s in &sols {
+            println!(
+                "{:>7.3} {:>12.5} {:>12.4} {:>12.5} {:>12.3}",
+                s.alpha,
+                s.force_newton(mu, r0) * 1e3,
+                s.pressure_pascal(mu, r0) / 1e3,
+                s.equator_t2 * mu / 100.0,
+                s.contact_radius_m(r0) * 1e6
+            );
+        }
+    }
+    if let Some(p) = &a.plot {
+        let curve: Vec<(f64, f64)> = sols.iter().map(|s| (s.alpha, s.force)).collect();
+        let mut profiles = vec![];
+        for frac in [0.0, 0.5, 1.0] {
+            let s = &sols[((sols.len() - 1) as f64 * frac).round() as usize];
+            let pts = solver.profile(s, 10, 60)?;
+            profiles.push(ProfileCurve { depth: s.alpha, points: pts.iter().map(|q| (q.rho, q.eta)).collect() });
+        }
+        let title = format!("capsule between plates, {} law, λs = {}", a.law, a.prestretch);
+        plot::compression_figure(p, a.force, &title, &curve, &profiles)?;
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn shear(a: ShearArgs) -> Result<()> {
+    use keyhole::shear::ShearCapsule;
+    check_writable(&a.plot, a.force)?;
+    if !(a.epsilon >= 0.0 && a.epsilon < 0.1) {
+        bail!("--epsilon {} is outside the small-deformation theory's range [0, 0.1)", a.epsilon);
+    }
+    if !(a.lambda >= 0.0 && a.lambda.is_finite()) {
+        bail!("--lambda must be a non-negative viscosity ratio, got {}", a.lambda);
+    }
+    let c = ShearCapsule::new(a.epsilon, a.lambda, a.psi);
+    let r = c.result();
+    println!("capsule in simple shear: ε = {}, λ = {}, Ψ′ = {}", a.epsilon, a.lambda, a.psi);
+    println!("Taylor deformation D = {:.6} (first order 25ε/4 = {:.6})", r.deformation, r.deformation_first_order);
+    println!(
+        "orientation {:.4}° (analytic), {:.4}° (profile)",
+        r.orientation.to_degrees(),
+        r.orientation_numeric.to_degrees()
+    );
+    println!("vorticity semi-axis {:.6}, tank-treading rate {} G", r.vorticity_axis, r.tank_treading_rate);
+    let profile = c.profile(a.points.max(4));
+    println!("{:>10} {:>10} {:>10} {:>10}", "theta_deg", "x1", "x2", "r");
+    for p in &profile {
+        println!("{:>10.2} {:>10.6} {:>10.6} {:>10.6}", p.theta.to_degrees(), p.x1, p.x2, p.r);
+    }
+    if let Some(path) = &a.plot {
+        let fine = c.profile(361);
+        let pts: Vec<(f64, f64)> = fine.iter().map(|p| (p.x1, p.x2)).collect();
+        let title = format!(
+            "capsule in shear, ε = {}, λ = {}: D = {:.4}, θ = {:.2}°",
+            a.epsilon,
+            a.lambda,
+            r.deformation,
+            r.orientation.to_degrees()
+        );
+        plot::shape_figure(path, a.force, &title, &pts)?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
 }

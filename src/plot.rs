@@ -193,3 +193,69 @@ pub fn fit_figure(path: &Path, overwrite: bool, fig: &FitFigure) -> Result<(), P
         Ok(())
     })
 }
+
+/// Force–approach curve (left) and deformed capsule meridians (right), like
+/// Liu et al.'s Figures 8–10.
+pub fn compression_figure(
+    path: &Path,
+    overwrite: bool,
+    title: &str,
+    curve: &[(f64, f64)],
+    profiles: &[ProfileCurve],
+) -> Result<(), PlotError> {
+    draw_png(path, overwrite, (1400, 600), |root| {
+        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+        let root = root.titled(title, ("sans-serif", 24)).map_err(e)?;
+        let (left, right) = root.split_horizontally(620);
+        let ((x0, x1), (y0, y1)) = bounds(curve.iter().copied());
+        let mut c = ChartBuilder::on(&left)
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .caption("plate force", ("sans-serif", 20))
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        c.configure_mesh().x_desc("approach α").y_desc("F / (μ r0)").draw().map_err(e)?;
+        c.draw_series(LineSeries::new(curve.iter().copied(), PALETTE[0].stroke_width(2))).map_err(e)?;
+        let all = profiles.iter().flat_map(|p| p.points.iter().copied()).chain([(0.0, 0.0)]);
+        let ((r0, r1), (z0, z1)) = bounds(all);
+        let mut c = ChartBuilder::on(&right)
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .caption("deformed meridian (upper half)", ("sans-serif", 20))
+            .build_cartesian_2d(r0.min(0.0)..r1, z0.min(0.0)..z1)
+            .map_err(e)?;
+        c.configure_mesh().x_desc("ρ / r0").y_desc("η / r0").draw().map_err(e)?;
+        for (k, p) in profiles.iter().enumerate() {
+            let col = PALETTE[k % PALETTE.len()];
+            c.draw_series(LineSeries::new(p.points.iter().copied(), col.stroke_width(2)))
+                .map_err(e)?
+                .label(format!("α = {:.2}", p.depth))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+        }
+        c.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(e)?;
+        Ok(())
+    })
+}
+
+/// A closed 2-D shape (e.g. a capsule's section in the shear plane) beside
+/// the undeformed unit circle.
+pub fn shape_figure(path: &Path, overwrite: bool, title: &str, points: &[(f64, f64)]) -> Result<(), PlotError> {
+    draw_png(path, overwrite, (700, 700), |root| {
+        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+        let root = root.titled(title, ("sans-serif", 18)).map_err(e)?;
+        let m = points.iter().map(|p| p.0.abs().max(p.1.abs())).fold(1.0, f64::max) * 1.1;
+        let mut c = ChartBuilder::on(&root)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-m..m, -m..m)
+            .map_err(e)?;
+        c.configure_mesh().x_desc("x1 (flow)").y_desc("x2 (gradient)").draw().map_err(e)?;
+        let circle: Vec<(f64, f64)> = (0..=360).map(|i| (i as f64).to_radians()).map(|t| (t.cos(), t.sin())).collect();
+        c.draw_series(LineSeries::new(circle, RGBColor(150, 150, 150))).map_err(e)?;
+        c.draw_series(LineSeries::new(points.iter().copied(), PALETTE[1].stroke_width(2))).map_err(e)?;
+        Ok(())
+    })
+}

@@ -207,3 +207,39 @@ fn mesh_engine_recording_fits_back_to_the_preset() {
     ]);
     assert!(!o.status.success() && stderr(&o).contains("possible values"));
 }
+
+#[test]
+fn compress_and_shear_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("c.png");
+    let o = keyhole(&[
+        "compress",
+        "--min-approach",
+        "0.25",
+        "--max-approach",
+        "0.4",
+        "--step",
+        "0.05",
+        "--thickness-um",
+        "2",
+        "--young-mpa",
+        "2.69",
+        "--plot",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    let row = out.lines().find(|l| l.trim_start().starts_with("0.400")).expect("row at 40 %");
+    let rho: f64 = row.split_whitespace().nth(6).unwrap().parse().unwrap();
+    assert!((rho - 1.12952).abs() < 1e-4, "{row}");
+    assert!(out.contains("dimensional") && is_png(&png));
+    let o = keyhole(&["compress", "--max-approach", "1.2"]);
+    assert!(!o.status.success() && stderr(&o).contains("approach"));
+    let o = keyhole(&["shear", "--epsilon", "0.005", "--lambda", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let line = stdout(&o).lines().find(|l| l.starts_with("Taylor deformation")).unwrap().to_string();
+    let d: f64 = line.split_whitespace().nth(4).unwrap().parse().unwrap();
+    assert!((d / (25.0 * 0.005 / 4.0) - 1.0).abs() < 0.01, "{line}");
+    let o = keyhole(&["shear", "--epsilon", "0.5"]);
+    assert!(!o.status.success() && stderr(&o).contains("small-deformation"));
+}

@@ -22,6 +22,11 @@
 //! gamma = 0.02
 //! offset_N = 0.004
 //!
+//! [interior]              # optional: 3-D Demiray interior (defaults otherwise)
+//! mu_N_per_mm2 = 0.002
+//! gamma = 2.0
+//! bulk_N_per_mm2 = 0.2
+//!
 //! [source]                # optional: provenance
 //! recording = "cap1.csv"
 //! ```
@@ -38,6 +43,11 @@ pub const MU_RANGE: (f64, f64) = (1e-6, 100.0);
 pub const GAMMA_RANGE: (f64, f64) = (0.0, 50.0);
 pub const BETA_RANGE: (f64, f64) = (0.0, 10.0);
 pub const OFFSET_RANGE_N: (f64, f64) = (-100.0, 100.0);
+/// Interior shear modulus (N/mm² = MPa): 10 Pa to 1 MPa covers soft tissue.
+pub const INTERIOR_MU_RANGE: (f64, f64) = (1e-5, 1.0);
+/// Interior bulk modulus over shear modulus: from compressible (ν ≈ 0.3) to
+/// nearly incompressible (ν ≈ 0.49995).
+pub const INTERIOR_BULK_RATIO_RANGE: (f64, f64) = (2.0, 1e4);
 
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
@@ -49,7 +59,7 @@ pub enum PresetError {
     WrongFormat { path: PathBuf, found: String },
     #[error("{path}: preset version {found} is not supported (this keyhole reads version {VERSION})")]
     UnsupportedVersion { path: PathBuf, found: u32 },
-    #[error("{path}: capsule.{field} = {value} is out of range [{lo}, {hi}]")]
+    #[error("{path}: {field} = {value} is out of range [{lo}, {hi}]")]
     OutOfRange { path: PathBuf, field: &'static str, value: f64, lo: f64, hi: f64 },
     #[error("{path}: the {law} law needs capsule.{field}")]
     MissingParameter { path: PathBuf, law: LawKind, field: &'static str },
@@ -67,8 +77,22 @@ pub struct Preset {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub created: Option<String>,
     pub capsule: Capsule,
+    /// Interior tissue (3-D Demiray law); absent means the documented
+    /// defaults of [`crate::tissue::interior::Demiray3d::spleen_default`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub interior: Option<InteriorParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
+}
+
+/// `[interior]`: the 3-D Demiray law `W = μ/(2γ)(exp(γ(Ī1 − 3)) − 1) + κ/2 (ln J)²`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InteriorParams {
+    #[serde(rename = "mu_N_per_mm2")]
+    pub mu: f64,
+    pub gamma: f64,
+    #[serde(rename = "bulk_N_per_mm2")]
+    pub bulk: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -130,7 +154,16 @@ impl Preset {
                 offset,
                 stderr: None,
             },
+            interior: None,
             source: None,
+        }
+    }
+
+    /// The interior law: the preset's `[interior]`, else the defaults.
+    pub fn interior(&self) -> Result<crate::tissue::interior::Demiray3d, MaterialError> {
+        match self.interior {
+            Some(i) => crate::tissue::interior::Demiray3d::new(i.mu, i.gamma, i.bulk),
+            None => Ok(crate::tissue::interior::Demiray3d::spleen_default()),
         }
     }
 
@@ -177,21 +210,36 @@ impl Preset {
                 Err(PresetError::OutOfRange { path: path_buf(), field, value, lo, hi })
             }
         };
-        range("mu_N_per_mm", c.mu, MU_RANGE)?;
-        range("offset_N", c.offset, OFFSET_RANGE_N)?;
+        range("capsule.mu_N_per_mm", c.mu, MU_RANGE)?;
+        range("capsule.offset_N", c.offset, OFFSET_RANGE_N)?;
         match c.law {
             LawKind::FungDemiray => {
                 let g =
                     c.gamma.ok_or(PresetError::MissingParameter { path: path_buf(), law: c.law, field: "gamma" })?;
-                range("gamma", g, GAMMA_RANGE)?;
+                range("capsule.gamma", g, GAMMA_RANGE)?;
             }
             LawKind::MooneyRivlin => {
                 let b = c.beta.ok_or(PresetError::MissingParameter { path: path_buf(), law: c.law, field: "beta" })?;
-                range("beta", b, BETA_RANGE)?;
+                range("capsule.beta", b, BETA_RANGE)?;
             }
             LawKind::NeoHookean => {}
         }
         self.law().map_err(|source| PresetError::Material { path: path_buf(), source })?;
+        if let Some(i) = self.interior {
+            range("interior.mu_N_per_mm2", i.mu, INTERIOR_MU_RANGE)?;
+            range("interior.gamma", i.gamma, GAMMA_RANGE)?;
+            let ratio = i.bulk / i.mu;
+            if !(ratio >= INTERIOR_BULK_RATIO_RANGE.0 && ratio <= INTERIOR_BULK_RATIO_RANGE.1) {
+                return Err(PresetError::OutOfRange {
+                    path: path_buf(),
+                    field: "interior.bulk_N_per_mm2 / mu_N_per_mm2",
+                    value: ratio,
+                    lo: INTERIOR_BULK_RATIO_RANGE.0,
+                    hi: INTERIOR_BULK_RATIO_RANGE.1,
+                });
+            }
+            self.interior().map_err(|source| PresetError::Material { path: path_buf(), source })?;
+        }
         Ok(())
     }
 
@@ -256,13 +304,21 @@ mod tests {
         let bad = text.replace("mu_N_per_mm = 0.174839", "mu_N_per_mm = -1.0");
         assert!(matches!(
             Preset::parse(&bad, Path::new("x.toml")),
-            Err(PresetError::OutOfRange { field: "mu_N_per_mm", .. })
+            Err(PresetError::OutOfRange { field: "capsule.mu_N_per_mm", .. })
         ));
         let bad = text.replace("gamma = 2.68764\n", "");
         assert!(matches!(Preset::parse(&bad, Path::new("x.toml")), Err(PresetError::MissingParameter { .. })));
         let bad = text.replace("keyhole-preset", "other");
         assert!(matches!(Preset::parse(&bad, Path::new("x.toml")), Err(PresetError::WrongFormat { .. })));
         assert!(matches!(Preset::parse("not toml [", Path::new("x.toml")), Err(PresetError::Parse { .. })));
+        // Interior parameters: defaults when absent, validated when present.
+        assert_eq!(q.interior().unwrap(), crate::tissue::interior::Demiray3d::spleen_default());
+        let with = format!("{text}\n[interior]\nmu_N_per_mm2 = 0.003\ngamma = 1.5\nbulk_N_per_mm2 = 0.3\n");
+        let p2 = Preset::parse(&with, Path::new("x.toml")).unwrap();
+        assert_eq!(p2.interior().unwrap().mu(), 0.003);
+        let soft = with.replace("bulk_N_per_mm2 = 0.3", "bulk_N_per_mm2 = 0.003");
+        let e = Preset::parse(&soft, Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("interior.bulk_N_per_mm2"), "{e}");
     }
 
     #[test]

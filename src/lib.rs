@@ -4,18 +4,19 @@
 //! Rooms of the library (each module's doc says what it owns):
 //! * [`material`] — membrane constitutive laws (Fung–Demiray, Mooney–Rivlin,
 //!   neo-Hookean) in stretch and Cauchy–Green form.
-//! * [`membrane`] — the axisymmetric probe-indentation boundary value problem
-//!   and its shooting solver.
+//! * [`membrane`] — axisymmetric membrane boundary value problems: probe
+//!   indentation (shooting solver) and the capsule between plates.
 //! * [`shear`] — small-deformation theory of a capsule in simple shear flow.
 //! * [`recording`] — the force–displacement recording format (read/write).
 //! * [`fit`] — least-squares identification of law parameters from recordings.
 //! * [`preset`] — tissue preset files written by the fitter.
 //! * [`plot`] — PNG figures of curves, profiles and fits.
 //! * [`tissue`] — finite elements of soft tissue (capsule membrane elements,
-//!   meshes, the implicit equilibrium solver).
+//!   interior tetrahedra, meshes and organs, the implicit solver).
 //! * [`instrument`] — laparoscopic instruments through trocar ports and their
 //!   contact with tissue (parry3d queries, penalties inside the implicit solve).
-//! * [`scene`] — assembled headless scenarios on the tissue engine.
+//! * [`scene`] — assembled headless scenarios on the tissue engine, the
+//!   stepped spleen simulation and the rapier3d rigid world.
 //!
 //! Nothing here depends on a window or a GPU.
 

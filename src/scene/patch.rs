@@ -63,7 +63,8 @@ pub struct PatchRun {
 }
 
 /// Indents the patch through `depths` (ascending, > 0) and returns the force
-/// at each, continuing from one depth to the next ([`predict`]).
+/// at each, continuing from one depth to the next (each start is the previous
+/// solution rescaled: `z ∝ d`, in-plane displacement `∝ d²`).
 pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     law: &L,
     geometry: Geometry,

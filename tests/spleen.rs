@@ -287,3 +287,33 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
     assert!(gap > -2.5, "the capsule node sits {gap} mm inside the ball");
     assert!(r.reactions[0].force.z > 0.0);
 }
+
+/// Parallel element loops sum in fixed chunks: two runs are bit-for-bit equal.
+#[test]
+fn stepping_is_reproducible_bit_for_bit() {
+    use keyhole::scene::spleen::Simulation;
+    let run = || {
+        let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let rest = organ.tets.vertices.clone();
+        let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
+        let p = rest[top];
+        let pose = |depth: f64| TrocarPose {
+            pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
+            direction: DVec3::NEG_Z,
+            insertion: 100.0 + depth,
+            roll: 0.0,
+            jaw: 0.0,
+        };
+        let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+        let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(0.0) };
+        let mut sim =
+            Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
+                .unwrap();
+        for s in 0..60 {
+            sim.set_instrument_pose(0, pose(0.05 * s as f64));
+            sim.step().unwrap();
+        }
+        sim.x
+    };
+    assert_eq!(run(), run());
+}

@@ -94,6 +94,11 @@ impl HessianSink<'_> {
     }
 }
 
+/// Elements per parallel chunk. Fixed chunks summed in order make every
+/// parallel sum independent of thread scheduling, so a run is bit-for-bit
+/// reproducible.
+const CHUNK: usize = 256;
+
 /// Element loops without a Hessian (energies, gradients) are the bulk of a
 /// time step once factorisations are reused; they run in parallel with
 /// rayon, each element writing its own slot of `scratch`, and the scatter
@@ -111,8 +116,15 @@ where
     use rayon::prelude::*;
     let mut buf = scratch.lock().unwrap_or_else(|e| e.into_inner());
     buf.resize(elements.len(), [[0.0; 3]; N]);
-    let energy =
-        elements.par_iter().zip(buf.par_iter_mut()).map(|(e, g)| eval(e, g)).try_reduce(|| 0.0, |a, b| Ok(a + b))?;
+    let partial: Vec<Result<f64, EngineError>> = elements
+        .par_chunks(CHUNK)
+        .zip(buf.par_chunks_mut(CHUNK))
+        .map(|(es, gs)| es.iter().zip(gs.iter_mut()).map(|(e, g)| eval(e, g)).sum())
+        .collect();
+    let mut energy = 0.0;
+    for p in partial {
+        energy += p?;
+    }
     for (e, g) in elements.iter().zip(buf.iter()) {
         for (k, &n) in nodes(e).iter().enumerate() {
             for i in 0..3 {
@@ -123,13 +135,19 @@ where
     Ok(energy)
 }
 
-/// Sum of per-element energies, in parallel.
+/// Sum of per-element energies, in parallel (deterministic, see [`CHUNK`]).
 pub fn parallel_energy<E: Sync>(
     elements: &[E],
     eval: impl Fn(&E) -> Result<f64, EngineError> + Sync + Send,
 ) -> Result<f64, EngineError> {
     use rayon::prelude::*;
-    elements.par_iter().map(eval).try_reduce(|| 0.0, |a, b| Ok(a + b))
+    let partial: Vec<Result<f64, EngineError>> =
+        elements.par_chunks(CHUNK).map(|es| es.iter().map(&eval).sum()).collect();
+    let mut energy = 0.0;
+    for p in partial {
+        energy += p?;
+    }
+    Ok(energy)
 }
 
 /// An energy term over the nodes of a [`System`].

@@ -52,11 +52,29 @@ pub trait ForwardModel {
     fn project(&self, theta: &mut [f64]);
 }
 
-/// A solved unit-modulus curve: the shape parameters, depths and forces.
-struct CurveCache {
-    shape: Vec<f64>,
-    x: Vec<f64>,
-    f: Vec<f64>,
+/// The last solved unit-modulus curve of a forward model, keyed by its shape
+/// parameters and abscissae: residuals and Jacobian are requested at the same
+/// θ, and solving the curve is the expensive part of both.
+#[derive(Debug, Default)]
+pub struct CurveCache(RefCell<Option<(Vec<f64>, Vec<f64>, Vec<f64>)>>);
+
+impl CurveCache {
+    /// The cached curve for `(shape, x)`, or `solve()` stored in its place.
+    pub fn get_or_solve(
+        &self,
+        shape: &[f64],
+        x: &[f64],
+        solve: impl FnOnce() -> Result<Vec<f64>, FitError>,
+    ) -> Result<Vec<f64>, FitError> {
+        if let Some((s, xs, f)) = self.0.borrow().as_ref() {
+            if s == shape && xs == x {
+                return Ok(f.clone());
+            }
+        }
+        let f = solve()?;
+        *self.0.borrow_mut() = Some((shape.to_vec(), x.to_vec(), f.clone()));
+        Ok(f)
+    }
 }
 
 /// Probe indentation of a clamped membrane with a force offset:
@@ -65,30 +83,23 @@ pub struct IndentationModel {
     pub law: LawKind,
     pub geometry: Geometry,
     pub options: SolverOptions,
-    /// Last unit-modulus curve `(shape, x, F)`: residuals and Jacobian are
-    /// requested at the same θ, and the curve is the expensive part.
-    cache: RefCell<Option<CurveCache>>,
+    cache: CurveCache,
 }
 
 impl IndentationModel {
     pub fn new(law: LawKind, geometry: Geometry, options: SolverOptions) -> Self {
-        Self { law, geometry, options, cache: RefCell::new(None) }
+        Self { law, geometry, options, cache: CurveCache::default() }
     }
 
     /// Membrane force per unit modulus, `F(d; shape) = 2π|Λ|/μ`.
     pub fn unit_curve(&self, shape: &[f64], x: &[f64]) -> Result<Vec<f64>, FitError> {
-        if let Some(c) = self.cache.borrow().as_ref() {
-            if c.shape == shape && c.x == x {
-                return Ok(c.f.clone());
-            }
-        }
-        let mut p = vec![1.0];
-        p.extend_from_slice(shape);
-        let law = self.law.build(&p)?;
-        let solver = IndentationSolver::new(&law, self.geometry, self.options)?;
-        let f: Vec<f64> = solver.solve_curve(x)?.iter().map(|s| s.force / law.modulus()).collect();
-        *self.cache.borrow_mut() = Some(CurveCache { shape: shape.to_vec(), x: x.to_vec(), f: f.clone() });
-        Ok(f)
+        self.cache.get_or_solve(shape, x, || {
+            let mut p = vec![1.0];
+            p.extend_from_slice(shape);
+            let law = self.law.build(&p)?;
+            let solver = IndentationSolver::new(&law, self.geometry, self.options)?;
+            Ok(solver.solve_curve(x)?.iter().map(|s| s.force / law.modulus()).collect())
+        })
     }
 
     fn n_law(&self) -> usize {

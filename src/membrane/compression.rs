@@ -100,7 +100,7 @@
 //! written autonomously (the independent variable carried as a state) for the
 //! reason documented on [`super`]'s `State`.
 
-use crate::fit::{FitError, ForwardModel};
+use crate::fit::{CurveCache, FitError, ForwardModel};
 use crate::material::{LawKind, MaterialError, MembraneLaw};
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use ode_solvers::dop853::Dop853;
@@ -1194,13 +1194,6 @@ pub fn modulus_for_young(kind: LawKind, shape: &[f64], young_pa: f64, thickness_
     Ok(young_pa * thickness_m / young_thickness_per_modulus(&unit)?)
 }
 
-/// A solved unit-modulus curve (shape, approaches, `F/μ` in metres).
-struct CurveCache {
-    shape: Vec<f64>,
-    x: Vec<f64>,
-    f: Vec<f64>,
-}
-
 /// Parallel-plate compression as a forward model for [`crate::fit`]:
 /// `x` = dimensionless approach `α`, `y` = plate force (N).
 ///
@@ -1223,12 +1216,13 @@ pub struct CompressionModel {
     pub options: CompressionOptions,
     fixed_shape: Option<Vec<f64>>,
     with_offset: bool,
-    cache: RefCell<Option<CurveCache>>,
+    /// Last unit-modulus curve (`F/μ` in metres).
+    cache: CurveCache,
 }
 
 impl CompressionModel {
     pub fn new(law: LawKind, capsule: Capsule, options: CompressionOptions) -> Self {
-        Self { law, capsule, options, fixed_shape: None, with_offset: true, cache: RefCell::new(None) }
+        Self { law, capsule, options, fixed_shape: None, with_offset: true, cache: CurveCache::default() }
     }
 
     /// Holds the shape parameters at the given values (not fitted).
@@ -1260,19 +1254,14 @@ impl CompressionModel {
 
     /// Force per unit modulus (m): `r0 F̂(α; shape)`.
     pub fn unit_curve(&self, shape: &[f64], x: &[f64]) -> Result<Vec<f64>, FitError> {
-        if let Some(c) = self.cache.borrow().as_ref() {
-            if c.shape == shape && c.x == x {
-                return Ok(c.f.clone());
-            }
-        }
-        let mut p = vec![1.0];
-        p.extend_from_slice(shape);
-        let law = self.law.build(&p)?;
-        let solver = CompressionSolver::new(&law, self.capsule, self.options).map_err(to_fit)?;
-        let r0 = self.capsule.radius;
-        let f: Vec<f64> = solver.solve_curve(x).map_err(to_fit)?.iter().map(|s| s.force * r0).collect();
-        *self.cache.borrow_mut() = Some(CurveCache { shape: shape.to_vec(), x: x.to_vec(), f: f.clone() });
-        Ok(f)
+        self.cache.get_or_solve(shape, x, || {
+            let mut p = vec![1.0];
+            p.extend_from_slice(shape);
+            let law = self.law.build(&p)?;
+            let solver = CompressionSolver::new(&law, self.capsule, self.options).map_err(to_fit)?;
+            let r0 = self.capsule.radius;
+            Ok(solver.solve_curve(x).map_err(to_fit)?.iter().map(|s| s.force * r0).collect())
+        })
     }
 
     fn shape_grid(&self) -> Vec<Vec<f64>> {

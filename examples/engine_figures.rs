@@ -32,23 +32,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for spacing in [10.0, 8.0, 6.0] {
         let organ = Organ::bundled_spleen(5, spacing, attachment)?;
         let rest = organ.tets.vertices.clone();
-        let top = *organ
-            .surface_nodes
-            .iter()
-            .filter(|&&k| rest[k][0].abs() < spacing && rest[k][1].abs() < spacing)
-            .max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2]))
-            .ok_or("no top node")?;
-        let p = rest[top];
-        let probe_at = |depth: f64| Instrument {
-            shape: TipShape::BallProbe { radius: 10.0 },
-            pose: TrocarPose {
-                pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
-                direction: DVec3::NEG_Z,
-                insertion: 100.0 + depth,
-                roll: 0.0,
-                jaw: 0.0,
-            },
-        };
+        let top = organ.top_node_near(0.0, 0.0, spacing).ok_or("no top node")?;
+        let p = DVec3::from_array(rest[top]);
+        let probe_at =
+            |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
         let set = instrument_set(vec![probe_at(2.0)]);
         let k = spleen::contact_stiffness(&capsule);
         let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None, vec![])?;

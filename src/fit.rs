@@ -56,7 +56,10 @@ pub trait ForwardModel {
 /// parameters and abscissae: residuals and Jacobian are requested at the same
 /// θ, and solving the curve is the expensive part of both.
 #[derive(Debug, Default)]
-pub struct CurveCache(RefCell<Option<(Vec<f64>, Vec<f64>, Vec<f64>)>>);
+pub struct CurveCache(RefCell<Option<CachedCurve>>);
+
+/// Shape parameters, abscissae and the curve solved for them.
+type CachedCurve = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 impl CurveCache {
     /// The cached curve for `(shape, x)`, or `solve()` stored in its place.

@@ -39,6 +39,12 @@ impl TrocarPose {
         self.pivot + self.direction * self.insertion
     }
 
+    /// A vertical port 100 mm above `point`, the tip `depth` mm below it
+    /// (negative: above it).
+    pub fn above(point: DVec3, depth: f64) -> Self {
+        Self { pivot: point + DVec3::Z * 100.0, direction: DVec3::NEG_Z, insertion: 100.0 + depth, roll: 0.0, jaw: 0.0 }
+    }
+
     /// The pose a handle at `handle` (outside the body) gives through the
     /// port: the shaft runs from the handle through the pivot, so the tip
     /// moves opposite to the handle (the fulcrum effect).

@@ -23,21 +23,12 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
     let rest = organ.tets.vertices.clone();
     for site_x in [-30.0, 0.0, 30.0] {
         // The highest capsule node near x = site_x is where the probe lands.
-        let top = *organ
-            .surface_nodes
-            .iter()
-            .filter(|&&k| (rest[k][0] - site_x).abs() < 8.0 && rest[k][1].abs() < 8.0)
-            .max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2]))
-            .unwrap();
-        let p = rest[top];
+        let top = organ.top_node_near(site_x, 0.0, 8.0).unwrap();
+        let p = DVec3::from_array(rest[top]);
         let mut x = rest.clone();
         let mut last_force = 0.0;
         for depth in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0] {
-            let pivot = DVec3::new(p[0], p[1], p[2] + 100.0);
-            let probe = Instrument {
-                shape: TipShape::BallProbe { radius: 10.0 },
-                pose: TrocarPose { pivot, direction: DVec3::NEG_Z, insertion: 100.0 + depth, roll: 0.0, jaw: 0.0 },
-            };
+            let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
             let (report, reactions) =
                 probe_static(&organ, &capsule, interior, Attachment::default(), vec![probe], &mut x).unwrap();
             assert!(x.iter().flatten().all(|v| v.is_finite()));
@@ -69,15 +60,9 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let interior = Demiray3d::spleen_default();
     let rest = organ.tets.vertices.clone();
-    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
-    let p = rest[top];
-    let pose_at = |lift: f64| TrocarPose {
-        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
-        direction: DVec3::NEG_Z,
-        insertion: 100.0 - lift,
-        roll: 0.0,
-        jaw: 0.0,
-    };
+    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
+    let p = DVec3::from_array(rest[top]);
+    let pose_at = |lift: f64| TrocarPose::above(p, -lift);
     let mut grasper = Grasper::laparoscopic(pose_at(0.0));
     grasper.reach = 5.0;
     assert!(grasper.is_closed());
@@ -108,11 +93,11 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
         eprintln!(
             "lift {lift:4.1} mm: holding force {:.4} N on {n} nodes, grasped node z − z0 = {:.3} mm",
             f.length(),
-            x[top][2] - p[2]
+            x[top][2] - p.z
         );
         assert!(f.z < 0.0, "the tissue must pull the jaws down");
         assert!(f.length() > last, "holding force not monotone in lift");
-        assert!((x[top][2] - p[2] - lift).abs() < 0.05 * lift, "the fold does not follow the jaws");
+        assert!((x[top][2] - p.z - lift).abs() < 0.05 * lift, "the fold does not follow the jaws");
         last = f.length();
         forces.push(f.length());
     }
@@ -146,15 +131,9 @@ fn stepped_simulation_reports_forces_and_recovers() {
 
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
-    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
-    let p = rest[top];
-    let pose = |depth: f64| TrocarPose {
-        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
-        direction: DVec3::NEG_Z,
-        insertion: 100.0 + depth,
-        roll: 0.0,
-        jaw: 0.0,
-    };
+    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
+    let p = DVec3::from_array(rest[top]);
+    let pose = |depth: f64| TrocarPose::above(p, depth);
     let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let mut sim =
@@ -256,15 +235,9 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
     use keyhole::scene::spleen::Simulation;
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
-    let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
-    let p = rest[top];
-    let pose = |depth: f64| TrocarPose {
-        pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
-        direction: DVec3::NEG_Z,
-        insertion: 100.0 + depth,
-        roll: 0.0,
-        jaw: 0.0,
-    };
+    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
+    let p = DVec3::from_array(rest[top]);
+    let pose = |depth: f64| TrocarPose::above(p, depth);
     let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let mut sim =
@@ -295,15 +268,9 @@ fn stepping_is_reproducible_bit_for_bit() {
     let run = || {
         let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
         let rest = organ.tets.vertices.clone();
-        let top = *organ.surface_nodes.iter().max_by(|&&a, &&b| rest[a][2].total_cmp(&rest[b][2])).unwrap();
-        let p = rest[top];
-        let pose = |depth: f64| TrocarPose {
-            pivot: DVec3::new(p[0], p[1], p[2] + 100.0),
-            direction: DVec3::NEG_Z,
-            insertion: 100.0 + depth,
-            roll: 0.0,
-            jaw: 0.0,
-        };
+        let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
+        let p = DVec3::from_array(rest[top]);
+        let pose = |depth: f64| TrocarPose::above(p, depth);
         let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
         let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(0.0) };
         let mut sim =

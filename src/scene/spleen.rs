@@ -83,6 +83,17 @@ impl Organ {
         Ok(Self { tets, mass, attached, surface_nodes })
     }
 
+    /// The highest capsule node (rest position) within `within` mm of
+    /// `(x, y)` in both coordinates: where a probe coming from above lands.
+    pub fn top_node_near(&self, x: f64, y: f64, within: f64) -> Option<usize> {
+        let rest = &self.tets.vertices;
+        self.surface_nodes
+            .iter()
+            .copied()
+            .filter(|&k| (rest[k][0] - x).abs() < within && (rest[k][1] - y).abs() < within)
+            .max_by(|&a, &b| rest[a][2].total_cmp(&rest[b][2]))
+    }
+
     pub fn capsule_mesh(&self) -> TriMesh {
         TriMesh { vertices: self.tets.vertices.clone(), triangles: self.tets.boundary.clone() }
     }

@@ -93,14 +93,28 @@ fn draw_png(
     })
 }
 
-/// Force–depth curve (left) and deformed profiles (right).
-pub fn indentation_figure(
+/// Axis texts of a curve-plus-profiles figure.
+struct Labels {
+    curve_caption: &'static str,
+    curve_x: &'static str,
+    curve_y: &'static str,
+    profile_caption: &'static str,
+    profile_x: &'static str,
+    profile_y: &'static str,
+    /// Legend entry of a profile from its parameter (depth or approach).
+    legend: fn(f64) -> String,
+}
+
+/// A force curve (left) and deformed meridians (right); with `probe_radius`
+/// each meridian also shows the probe face it is stuck to.
+fn curve_and_profiles(
     path: &Path,
     overwrite: bool,
     title: &str,
+    labels: &Labels,
     curve: &[(f64, f64)],
     profiles: &[ProfileCurve],
-    probe_radius: f64,
+    probe_radius: Option<f64>,
 ) -> Result<(), PlotError> {
     draw_png(path, overwrite, (1400, 600), |root| {
         let e = |e: DrawingAreaErrorKind<_>| e.to_string();
@@ -111,10 +125,10 @@ pub fn indentation_figure(
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(65)
-            .caption("probe force", ("sans-serif", 20))
+            .caption(labels.curve_caption, ("sans-serif", 20))
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
-        c.configure_mesh().x_desc("probe displacement d (mm)").y_desc("force (N)").draw().map_err(e)?;
+        c.configure_mesh().x_desc(labels.curve_x).y_desc(labels.curve_y).draw().map_err(e)?;
         c.draw_series(LineSeries::new(curve.iter().copied(), PALETTE[0].stroke_width(2))).map_err(e)?;
 
         let all = profiles.iter().flat_map(|p| p.points.iter().copied()).chain([(0.0, 0.0)]);
@@ -123,23 +137,44 @@ pub fn indentation_figure(
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(65)
-            .caption("deformed membrane (meridian)", ("sans-serif", 20))
+            .caption(labels.profile_caption, ("sans-serif", 20))
             .build_cartesian_2d(r0.min(0.0)..r1, z0..z1)
             .map_err(e)?;
-        c.configure_mesh().x_desc("r (mm)").y_desc("z (mm, into the membrane)").draw().map_err(e)?;
+        c.configure_mesh().x_desc(labels.profile_x).y_desc(labels.profile_y).draw().map_err(e)?;
         for (k, p) in profiles.iter().enumerate() {
             let col = PALETTE[k % PALETTE.len()];
             c.draw_series(LineSeries::new(p.points.iter().copied(), col.stroke_width(2)))
                 .map_err(e)?
-                .label(format!("d = {:.1} mm", p.depth))
+                .label((labels.legend)(p.depth))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-            // The probe face the membrane is stuck to.
-            c.draw_series(LineSeries::new([(0.0, p.depth), (probe_radius, p.depth)], BLACK.stroke_width(3)))
-                .map_err(e)?;
+            if let Some(a) = probe_radius {
+                c.draw_series(LineSeries::new([(0.0, p.depth), (a, p.depth)], BLACK.stroke_width(3))).map_err(e)?;
+            }
         }
         c.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(e)?;
         Ok(())
     })
+}
+
+/// Force–depth curve (left) and deformed profiles (right).
+pub fn indentation_figure(
+    path: &Path,
+    overwrite: bool,
+    title: &str,
+    curve: &[(f64, f64)],
+    profiles: &[ProfileCurve],
+    probe_radius: f64,
+) -> Result<(), PlotError> {
+    let labels = Labels {
+        curve_caption: "probe force",
+        curve_x: "probe displacement d (mm)",
+        curve_y: "force (N)",
+        profile_caption: "deformed membrane (meridian)",
+        profile_x: "r (mm)",
+        profile_y: "z (mm, into the membrane)",
+        legend: |d| format!("d = {d:.1} mm"),
+    };
+    curve_and_profiles(path, overwrite, title, &labels, curve, profiles, Some(probe_radius))
 }
 
 /// Data, points used and fitted curve (top), residuals (bottom).
@@ -203,40 +238,16 @@ pub fn compression_figure(
     curve: &[(f64, f64)],
     profiles: &[ProfileCurve],
 ) -> Result<(), PlotError> {
-    draw_png(path, overwrite, (1400, 600), |root| {
-        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
-        let root = root.titled(title, ("sans-serif", 24)).map_err(e)?;
-        let (left, right) = root.split_horizontally(620);
-        let ((x0, x1), (y0, y1)) = bounds(curve.iter().copied());
-        let mut c = ChartBuilder::on(&left)
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .caption("plate force", ("sans-serif", 20))
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        c.configure_mesh().x_desc("approach α").y_desc("F / (μ r0)").draw().map_err(e)?;
-        c.draw_series(LineSeries::new(curve.iter().copied(), PALETTE[0].stroke_width(2))).map_err(e)?;
-        let all = profiles.iter().flat_map(|p| p.points.iter().copied()).chain([(0.0, 0.0)]);
-        let ((r0, r1), (z0, z1)) = bounds(all);
-        let mut c = ChartBuilder::on(&right)
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .caption("deformed meridian (upper half)", ("sans-serif", 20))
-            .build_cartesian_2d(r0.min(0.0)..r1, z0.min(0.0)..z1)
-            .map_err(e)?;
-        c.configure_mesh().x_desc("ρ / r0").y_desc("η / r0").draw().map_err(e)?;
-        for (k, p) in profiles.iter().enumerate() {
-            let col = PALETTE[k % PALETTE.len()];
-            c.draw_series(LineSeries::new(p.points.iter().copied(), col.stroke_width(2)))
-                .map_err(e)?
-                .label(format!("α = {:.2}", p.depth))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
-        }
-        c.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.8)).draw().map_err(e)?;
-        Ok(())
-    })
+    let labels = Labels {
+        curve_caption: "plate force",
+        curve_x: "approach α",
+        curve_y: "F / (μ r0)",
+        profile_caption: "deformed meridian (upper half)",
+        profile_x: "ρ / r0",
+        profile_y: "η / r0",
+        legend: |a| format!("α = {a:.2}"),
+    };
+    curve_and_profiles(path, overwrite, title, &labels, curve, profiles, None)
 }
 
 /// A closed 2-D shape (e.g. a capsule's section in the shear plane) beside

@@ -347,6 +347,13 @@ mod tests {
                 assert!(excess.abs() < 2e4 * e * e * e, "ε {e} λ {lam} Ψ' {pp}: {excess:e}");
             }
         }
+        // The bound alone cannot tell ε² from ε³ over this range; the
+        // scaling can: doubling ε multiplies the excess by 2³.
+        for &(lam, pp) in &[(0.0, 0.0), (3.0, 0.0), (1.0, 1.0)] {
+            let excess = |e: f64| ShearCapsule::new(e, lam, pp).deformation() - 25.0 * e / 4.0;
+            let ratio = excess(8e-3) / excess(4e-3);
+            assert!((ratio - 8.0).abs() < 1.0, "λ {lam} Ψ' {pp}: excess ratio {ratio} (ε² would give 4)");
+        }
     }
 
     #[test]

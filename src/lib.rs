@@ -17,6 +17,14 @@
 //!   contact with tissue (parry3d queries, penalties inside the implicit solve).
 //! * [`scene`] — assembled headless scenarios on the tissue engine, the
 //!   stepped spleen simulation and the rapier3d rigid world.
+//! * [`presets`] — the simulator's bundled presets (cap1–cap3, default),
+//!   validated live edits, saving, the preset's curve and damage tension.
+//! * [`metrics`] — exercise metrics (path length, economy of motion, forces,
+//!   over-stress events) and their CSV/JSON/recording export.
+//! * [`controls`] — input state to instrument-handle and laparoscope commands
+//!   (fulcrum inversion, limits, the binding table).
+//! * [`runtime`] — the physics thread: the spleen scene stepped in real time
+//!   against commands, publishing snapshots without waiting on the UI.
 //!
 //! Nothing here depends on a window or a GPU.
 
@@ -26,6 +34,7 @@ pub mod material;
 pub mod membrane;
 pub mod plot;
 pub mod preset;
+pub mod presets;
 pub mod recording;
 pub mod scene;
 pub mod shear;

@@ -32,6 +32,7 @@ pub mod fit;
 pub mod instrument;
 pub mod material;
 pub mod membrane;
+pub mod metrics;
 pub mod plot;
 pub mod preset;
 pub mod presets;

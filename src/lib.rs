@@ -28,6 +28,7 @@
 //!
 //! Nothing here depends on a window or a GPU.
 
+pub mod controls;
 pub mod fit;
 pub mod instrument;
 pub mod material;

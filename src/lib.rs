@@ -38,6 +38,7 @@ pub mod plot;
 pub mod preset;
 pub mod presets;
 pub mod recording;
+pub mod runtime;
 pub mod scene;
 pub mod shear;
 pub mod tissue;

@@ -1,0 +1,190 @@
+//! The physics thread of the interactive simulator (`keyhole::runtime`): it
+//! starts, steps in real time and reports its real-time factor; live tissue
+//! edits change what an indenting probe feels; the grasper holds tissue;
+//! shutdown joins the thread and hands back the exercise.
+
+use glam::DVec3;
+use keyhole::instrument::TrocarPose;
+use keyhole::presets::Parameter;
+use keyhole::runtime::{Command, Pacing, Physics, Runtime, SceneConfig, Script, Snapshot};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Probe straight above the organ's top, `depth` mm into it (negative:
+/// above); grasper parked well away.
+fn poses(top: DVec3, depth: f64) -> [TrocarPose; 2] {
+    let park = TrocarPose::above(top + DVec3::new(60.0, 0.0, 40.0), 0.0);
+    [TrocarPose::above(top, depth), park]
+}
+
+fn organ_top() -> DVec3 {
+    let organ = keyhole::scene::spleen::Organ::bundled_spleen(4, 8.0, Default::default()).unwrap();
+    keyhole::runtime::top_of(&organ)
+}
+
+fn manual(top: DVec3) -> SceneConfig {
+    SceneConfig { pacing: Pacing::Manual, cavity: false, poses: Some(poses(top, -1.0)), ..Default::default() }
+}
+
+/// Waits until the thread has published a snapshot with at least `step` steps.
+fn wait_for(rt: &Runtime, step: u64) -> Arc<Snapshot> {
+    let t0 = Instant::now();
+    loop {
+        let s = rt.snapshot();
+        if s.step >= step {
+            return s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no snapshot at step {step} (at {})", s.step);
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn thread_steps_in_real_time_reports_its_rate_and_joins() {
+    let rt = Runtime::start(SceneConfig::default()).unwrap();
+    let surface = rt.surface();
+    assert!(surface.triangles.len() > 100);
+    assert!(surface.triangles.iter().flatten().all(|&i| (i as usize) < surface.rest.len()));
+    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_millis(700));
+    let s = rt.snapshot();
+    let wall = t0.elapsed().as_secs_f64();
+    eprintln!(
+        "after {wall:.2} s wall: {} steps, sim time {:.3} s, real-time factor {:.2}, behind {}, last step {:.2} ms",
+        s.step, s.time, s.real_time_factor, s.behind_real_time, s.step_ms
+    );
+    assert!(s.step > 10, "the physics thread barely stepped: {}", s.step);
+    assert!(s.time <= wall + 0.05, "simulated time ran ahead of the wall clock: {} s in {wall} s", s.time);
+    assert!(s.real_time_factor > 0.0 && s.real_time_factor.is_finite());
+    // A factor well below 1 must be flagged.
+    if s.real_time_factor < 0.8 {
+        assert!(s.behind_real_time);
+    }
+    assert_eq!(s.positions.len(), surface.rest.len());
+    assert_eq!(s.tension_ratio.len(), surface.triangles.len());
+    assert!(s.error.is_none(), "{:?}", s.error);
+    // Pause: stepping stops.
+    rt.send(Command::Pause(true)).unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    let a = rt.snapshot();
+    std::thread::sleep(Duration::from_millis(150));
+    let b = rt.snapshot();
+    assert!(a.paused && b.step == a.step, "stepped while paused: {} → {}", a.step, b.step);
+    let exercise = rt.shutdown().unwrap();
+    assert!(exercise.report().elapsed_s > 0.0);
+}
+
+#[test]
+fn live_capsule_and_interior_edits_change_the_probe_force() {
+    let top = organ_top();
+    let config = manual(top);
+    let start = config.poses.unwrap();
+    let rt = Runtime::start(config).unwrap();
+    // Press 4 mm in over 0.2 s, then hold.
+    let pressed = poses(top, 4.0);
+    rt.send(Command::Script(Script { keys: vec![(0.0, start), (0.2, pressed)] })).unwrap();
+    rt.send(Command::Step(250)).unwrap();
+    let base = wait_for(&rt, 250);
+    let f0 = base.instruments[0].force.z;
+    assert!(base.instruments[0].contacts > 0 && f0 > 0.01, "the probe does not press: {f0} N");
+    // Capsule four times stiffer: takes effect without a rebuild.
+    let mu = base.preset.capsule.mu;
+    rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 4.0 * mu }).unwrap();
+    rt.send(Command::Step(150)).unwrap();
+    let stiff = wait_for(&rt, 400);
+    let f1 = stiff.instruments[0].force.z;
+    assert_eq!(stiff.preset.capsule.mu, 4.0 * mu);
+    // Interior four times stiffer: the fields are rebuilt, state kept.
+    let i_mu = keyhole::presets::value(&stiff.preset, Parameter::InteriorMu).unwrap();
+    let bulk = keyhole::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
+    rt.send(Command::SetParameter { parameter: Parameter::InteriorBulk, value: 4.0 * bulk }).unwrap();
+    rt.send(Command::SetParameter { parameter: Parameter::InteriorMu, value: 4.0 * i_mu }).unwrap();
+    rt.send(Command::Step(150)).unwrap();
+    let firm = wait_for(&rt, 550);
+    let f2 = firm.instruments[0].force.z;
+    eprintln!("probe force at 4 mm: {f0:.4} N; capsule mu x4: {f1:.4} N; interior x4: {f2:.4} N");
+    assert!(f1 > 1.2 * f0, "capsule edit had no effect: {f0} → {f1}");
+    assert!(f2 > 1.2 * f1, "interior edit had no effect: {f1} → {f2}");
+    assert!((firm.time - 550.0 * 0.002).abs() < 1e-9, "time lost in the rebuild: {}", firm.time);
+    assert!(firm.error.is_none(), "{:?}", firm.error);
+    // A bad edit is refused, reported, and changes nothing.
+    rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: -1.0 }).unwrap();
+    rt.send(Command::Step(1)).unwrap();
+    let after = wait_for(&rt, 551);
+    assert!(after.error.as_deref().unwrap_or("").contains("capsule.mu_N_per_mm"), "{:?}", after.error);
+    assert_eq!(after.preset.capsule.mu, 4.0 * mu);
+    // The exercise saw the probe's trace from first contact.
+    let ex = rt.shutdown().unwrap();
+    let trace = ex.probe_trace();
+    assert!(trace.len() > 100);
+    let deepest = trace.depth_mm.iter().copied().fold(f64::MIN, f64::max);
+    assert!(deepest > 3.0 && deepest < 5.0, "deepest {deepest} mm");
+    assert!(ex.report().instruments[0].max_force_n >= f2 * 0.99);
+}
+
+#[test]
+fn grasper_takes_hold_on_closing_and_lets_go_on_opening() {
+    let top = organ_top();
+    let law = Physics::law_for(&SceneConfig::default()).unwrap();
+    // The probe parked, the grasper's jaws open just above the top.
+    let park = TrocarPose::above(top + DVec3::new(-60.0, 0.0, 40.0), 0.0);
+    let open = TrocarPose { jaw: 0.8, ..TrocarPose::above(top, 0.5) };
+    let config = SceneConfig { cavity: false, poses: Some([park, open]), ..Default::default() };
+    let mut p = Physics::new(&law, config).unwrap();
+    for _ in 0..20 {
+        p.step().unwrap();
+    }
+    assert_eq!(p.snapshot(1.0, false, false).instruments[1].held, 0);
+    // Close, then lift 5 mm over 0.25 s: tissue comes along.
+    let closed = TrocarPose { jaw: 0.0, ..open };
+    p.apply(Command::SetPose { index: 1, pose: closed }).unwrap();
+    p.step().unwrap();
+    let held = p.snapshot(1.0, false, false).instruments[1].held;
+    assert!(held > 0, "closing jaws on the capsule caught nothing");
+    let lifted = TrocarPose { insertion: closed.insertion - 5.0, ..closed };
+    p.apply(Command::Script(Script { keys: vec![(0.0, [park, closed]), (0.25, [park, lifted])] })).unwrap();
+    for _ in 0..150 {
+        p.step().unwrap();
+    }
+    let s = p.snapshot(1.0, false, false);
+    let k = p
+        .surface()
+        .nodes
+        .iter()
+        .position(|&n| n == p.simulation_ref().organ.top_node_near(top.x, top.y, 1e-6).unwrap());
+    let rise = k.map(|k| s.positions[k][2] as f64 - top.z);
+    eprintln!(
+        "grasp of {held} nodes, lift 5 mm: pull {:.3} N, top node rose {rise:?} mm",
+        s.instruments[1].force.length()
+    );
+    assert!(s.instruments[1].held > 0, "the grasp slipped at 5 mm");
+    assert!(s.instruments[1].force.z < -0.01, "held tissue pulls the jaws down: {}", s.instruments[1].force);
+    // Open: released, the pull goes.
+    p.apply(Command::StopScript).unwrap();
+    p.apply(Command::SetPose { index: 1, pose: TrocarPose { jaw: 0.8, ..lifted } }).unwrap();
+    for _ in 0..5 {
+        p.step().unwrap();
+    }
+    let s = p.snapshot(1.0, false, false);
+    assert_eq!(s.instruments[1].held, 0);
+}
+
+#[test]
+fn reset_returns_to_rest_and_a_new_exercise() {
+    let top = organ_top();
+    let law = Physics::law_for(&SceneConfig::default()).unwrap();
+    let mut p = Physics::new(&law, manual(top)).unwrap();
+    let rest = p.snapshot(1.0, false, false).positions;
+    p.apply(Command::SetPoses(poses(top, 3.0))).unwrap();
+    p.apply(Command::Step(50)).unwrap();
+    assert_ne!(p.snapshot(1.0, false, false).positions, rest);
+    p.apply(Command::Reset).unwrap();
+    let s = p.snapshot(1.0, false, false);
+    assert_eq!(s.positions, rest);
+    assert_eq!((s.step, s.time), (0, 0.0));
+    assert_eq!(s.metrics.elapsed_s, 0.0);
+    // Bad poses are refused.
+    let bad = TrocarPose { direction: DVec3::ZERO, ..poses(top, 0.0)[0] };
+    assert!(p.apply(Command::SetPose { index: 0, pose: bad }).is_err());
+    assert!(p.apply(Command::SetPose { index: 2, pose: poses(top, 0.0)[0] }).is_err());
+}

@@ -25,8 +25,12 @@
 //!   (fulcrum inversion, limits, the binding table).
 //! * [`runtime`] — the physics thread: the spleen scene stepped in real time
 //!   against commands, publishing snapshots without waiting on the UI.
+//! * [`render`] (feature `gui`) — the wgpu renderer of the laparoscopic view.
+//! * [`ui`] (feature `gui`) — the interactive simulator: window, panels,
+//!   physics thread.
 //!
-//! Nothing here depends on a window or a GPU.
+//! Nothing but [`render`] and [`ui`] depends on a window or a GPU; without the `gui`
+//! feature the library builds with no GPU stack at all.
 
 pub mod controls;
 pub mod fit;
@@ -38,7 +42,11 @@ pub mod plot;
 pub mod preset;
 pub mod presets;
 pub mod recording;
+#[cfg(feature = "gui")]
+pub mod render;
 pub mod runtime;
 pub mod scene;
 pub mod shear;
 pub mod tissue;
+#[cfg(feature = "gui")]
+pub mod ui;

@@ -17,9 +17,36 @@ use std::path::{Path, PathBuf};
     version,
     about = "Laparoscopic surgical-training simulator: membrane mechanics, tissue fitting, soft-tissue simulation"
 )]
+#[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// With no subcommand: open the interactive simulator.
+    #[cfg(feature = "gui")]
+    #[command(flatten)]
+    simulator: SimulatorArgs,
+}
+
+#[cfg(feature = "gui")]
+#[derive(Args)]
+struct SimulatorArgs {
+    /// Run the scripted exercise for N frames, print frame time and physics
+    /// real-time factor, and exit.
+    #[arg(long)]
+    frames: Option<u64>,
+    /// Write the exercise metrics (JSON) here on exit.
+    #[arg(long)]
+    metrics_out: Option<PathBuf>,
+    /// Tissue preset to start with: a bundled name (default, cap1, cap2, cap3) or a TOML file.
+    #[arg(long)]
+    preset: Option<String>,
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+    /// Overwrite an existing metrics file.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Subcommand)]
@@ -32,6 +59,36 @@ enum Command {
     Compress(CompressArgs),
     /// Small-deformation steady state of a capsule in simple shear flow (Barthès-Biesel).
     Shear(ShearArgs),
+    /// Render the default laparoscopic scene offscreen (no window) to a PNG.
+    #[cfg(feature = "gui")]
+    Render(RenderArgs),
+}
+
+#[cfg(feature = "gui")]
+#[derive(Args)]
+struct RenderArgs {
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 1280)]
+    width: u32,
+    #[arg(long, default_value_t = 720)]
+    height: u32,
+    /// Tissue preset: a bundled name (default, cap1, cap2, cap3) or a TOML file.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Probe tip depth past the top of the organ along the shaft (mm; negative: above it).
+    #[arg(long, default_value_t = -5.0, allow_negative_numbers = true)]
+    probe_depth: f64,
+    /// Colour the capsule by membrane tension relative to the damage threshold.
+    #[arg(long)]
+    tension: bool,
+    /// Flat colour per material (organ red, instruments green, cavity blue).
+    #[arg(long)]
+    mask: bool,
+    /// Overwrite an existing output file.
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args)]
@@ -209,15 +266,98 @@ struct FitArgs {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Indent(a) => indent(a),
-        Command::Fit(a) => fit_cmd(a),
-        Command::Compress(a) => compress(a),
-        Command::Shear(a) => shear(a),
+        Some(Command::Indent(a)) => indent(a),
+        Some(Command::Fit(a)) => fit_cmd(a),
+        Some(Command::Compress(a)) => compress(a),
+        Some(Command::Shear(a)) => shear(a),
+        #[cfg(feature = "gui")]
+        Some(Command::Render(a)) => render_cmd(a),
+        #[cfg(feature = "gui")]
+        None => simulator(cli.simulator),
+        #[cfg(not(feature = "gui"))]
+        None => {
+            Err(anyhow::anyhow!("this keyhole was built without the `gui` feature; name a subcommand (see --help)"))
+        }
     };
     if let Err(e) = result {
         eprintln!("keyhole: error: {e:#}");
         std::process::exit(1);
     }
+}
+
+#[cfg(feature = "gui")]
+fn simulator(a: SimulatorArgs) -> Result<()> {
+    let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    let opts = keyhole::ui::AppOptions {
+        frames: a.frames,
+        metrics_out: a.metrics_out,
+        force: a.force,
+        preset,
+        preset_file: a.preset.as_deref().map(PathBuf::from).filter(|p| p.exists()),
+        width: a.width,
+        height: a.height,
+    };
+    let s = keyhole::ui::run(opts)?;
+    if a.frames.is_some() {
+        eprintln!(
+            "{} frames at {}x{} on {}: frame time mean {:.1} ms (p95 {:.1} ms); physics {} steps, {:.2} s simulated, \
+             real-time factor {:.2} while rendering{}",
+            s.frames,
+            s.width,
+            s.height,
+            s.adapter,
+            s.frame_ms_mean,
+            s.frame_ms_p95,
+            s.physics_steps,
+            s.sim_time_s,
+            s.real_time_factor,
+            if s.behind_frames > 0 {
+                format!(" (behind real time in {} frames)", s.behind_frames)
+            } else {
+                String::new()
+            }
+        );
+    }
+    Ok(())
+}
+
+#[cfg(feature = "gui")]
+fn render_cmd(a: RenderArgs) -> Result<()> {
+    use keyhole::render::offscreen::{render_default_scene, RenderRequest};
+    use keyhole::render::Shading;
+    check_writable(&Some(a.out.clone()), a.force)?;
+    let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    let req = RenderRequest {
+        width: a.width,
+        height: a.height,
+        preset,
+        probe_depth: a.probe_depth,
+        tension: a.tension,
+        shading: if a.mask { Shading::Mask } else { Shading::Lit },
+    };
+    let started = std::time::Instant::now();
+    let r = render_default_scene(&req)?;
+    let bytes = png_bytes(&r.image)?;
+    keyhole::preset::write_new_file(&a.out, &bytes, a.force)
+        .map_err(|e| anyhow::anyhow!(keyhole::ui::write_error(&a.out, e)))?;
+    eprintln!(
+        "rendered {}x{} on {} in {:.2} s: probe force {:.3} N, max capsule tension {:.2} of the damage threshold -> {}",
+        a.width,
+        a.height,
+        r.adapter,
+        started.elapsed().as_secs_f64(),
+        r.probe_force.length(),
+        r.max_tension_ratio,
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(feature = "gui")]
+fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageOutputFormat::Png).context("encoding the PNG")?;
+    Ok(out.into_inner())
 }
 
 fn law_params(law: LawKind, mu: f64, gamma: Option<f64>, beta: Option<f64>) -> Result<Vec<f64>> {

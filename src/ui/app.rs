@@ -1,0 +1,553 @@
+//! The window, its event loop and the per-frame work: input to instrument
+//! commands, the latest physics snapshot to geometry, the scene and the
+//! egui panels drawn into the swap chain.
+
+use super::panels::Panels;
+use super::script;
+use crate::controls::{Controls, InputState, Key, KeySet};
+use crate::preset::Preset;
+use crate::render::camera::View;
+use crate::render::mesh::InstrumentLook;
+use crate::render::scene::{self, Layout};
+use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
+use crate::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
+use crate::scene::spleen::{Organ, SceneError};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::window::{Window, WindowId};
+
+/// How to run the simulator.
+#[derive(Debug, Clone)]
+pub struct AppOptions {
+    /// Run the scripted exercise for this many frames, then exit.
+    pub frames: Option<u64>,
+    /// Where to write the exercise metrics (JSON) at the end.
+    pub metrics_out: Option<PathBuf>,
+    /// Overwrite an existing metrics file.
+    pub force: bool,
+    pub preset: Option<Preset>,
+    /// The file the preset came from (to find its source recording).
+    pub preset_file: Option<PathBuf>,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Default for AppOptions {
+    fn default() -> Self {
+        Self {
+            frames: None,
+            metrics_out: None,
+            force: false,
+            preset: None,
+            preset_file: None,
+            width: 1280,
+            height: 720,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("cannot open a window: {0} (is DISPLAY or WAYLAND_DISPLAY set?)")]
+    Window(String),
+    #[error("cannot draw into the window: {0}")]
+    Surface(String),
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error("the physics: {0}")]
+    Physics(String),
+    #[error("{0}")]
+    Metrics(String),
+}
+
+/// Figures of a finished run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub frames: u64,
+    pub width: u32,
+    pub height: u32,
+    pub adapter: String,
+    pub wall_s: f64,
+    /// Mean and 95th percentile interval between presented frames (ms),
+    /// the first 10 frames (pipeline warm-up) left out.
+    pub frame_ms_mean: f64,
+    pub frame_ms_p95: f64,
+    pub physics_steps: u64,
+    pub sim_time_s: f64,
+    /// Simulated time over wall time while rendering.
+    pub real_time_factor: f64,
+    /// Frames during which the physics was behind real time.
+    pub behind_frames: u64,
+    /// The exercise metrics at the end.
+    pub metrics: crate::metrics::Report,
+}
+
+/// Opens the simulator window and runs it until closed (or for the scripted frames).
+pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
+    if let Some(p) = &opts.metrics_out {
+        if p.exists() && !opts.force {
+            return Err(AppError::Metrics(format!("{} exists; pass --force to overwrite it", p.display())));
+        }
+    }
+    let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;
+    let mut app = App { opts, running: None, error: None, summary: None };
+    event_loop.run_app(&mut app).map_err(|e| AppError::Window(e.to_string()))?;
+    if let Some(e) = app.error {
+        return Err(e);
+    }
+    let summary = app.summary.ok_or_else(|| AppError::Window("the window closed before the first frame".into()))?;
+    if let Some(p) = &app.opts.metrics_out {
+        let json = serde_json::to_string_pretty(&summary).map_err(|e| AppError::Metrics(e.to_string()))?;
+        crate::preset::write_new_file(p, json.as_bytes(), app.opts.force)
+            .map_err(|e| AppError::Metrics(write_error(p, e)))?;
+    }
+    Ok(summary)
+}
+
+/// What a failed [`crate::preset::write_new_file`] means, naming the file.
+pub fn write_error(path: &std::path::Path, e: crate::preset::WriteError) -> String {
+    match e {
+        crate::preset::WriteError::Exists => format!("{} exists; pass --force to overwrite it", path.display()),
+        crate::preset::WriteError::Io(e) => format!("writing {}: {e}", path.display()),
+    }
+}
+
+struct App {
+    opts: AppOptions,
+    running: Option<Running>,
+    error: Option<AppError>,
+    summary: Option<RunSummary>,
+}
+
+struct Running {
+    window: Arc<Window>,
+    gpu: Gpu,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+    renderer: Renderer,
+    egui_ctx: egui::Context,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
+    runtime: Runtime,
+    mesh: Arc<SurfaceMesh>,
+    looks: [InstrumentLook; 2],
+    layout: Layout,
+    controls: Controls,
+    panels: Panels,
+    input: InputState,
+    paused: bool,
+    frames: u64,
+    started: Instant,
+    last_frame: Instant,
+    intervals: Vec<f64>,
+    behind_frames: u64,
+    /// Simulated time and wall clock when the first step was seen.
+    first_step: Option<(f64, Instant)>,
+    /// Frames of the scripted exercise, if this is a scripted run.
+    scripted: Option<u64>,
+    cursor: Option<[f64; 2]>,
+    /// Probe tip radius and hilum attachment radius (mm), for the exported trace.
+    probe_radius: f64,
+    support_radius: f64,
+}
+
+/// The simulator's key for a winit key code.
+fn key(code: KeyCode) -> Option<Key> {
+    Some(match code {
+        KeyCode::KeyW => Key::W,
+        KeyCode::KeyA => Key::A,
+        KeyCode::KeyS => Key::S,
+        KeyCode::KeyD => Key::D,
+        KeyCode::KeyQ => Key::Q,
+        KeyCode::KeyE => Key::E,
+        KeyCode::KeyR => Key::R,
+        KeyCode::KeyF => Key::F,
+        KeyCode::Space => Key::Space,
+        KeyCode::Tab => Key::Tab,
+        KeyCode::Digit1 => Key::Digit1,
+        KeyCode::Digit2 => Key::Digit2,
+        KeyCode::KeyO => Key::O,
+        KeyCode::KeyH => Key::H,
+        KeyCode::KeyP => Key::P,
+        KeyCode::KeyT => Key::T,
+        KeyCode::Backspace => Key::Backspace,
+        KeyCode::ArrowUp => Key::Up,
+        KeyCode::ArrowDown => Key::Down,
+        KeyCode::ArrowLeft => Key::Left,
+        KeyCode::ArrowRight => Key::Right,
+        KeyCode::PageUp => Key::PageUp,
+        KeyCode::PageDown => Key::PageDown,
+        KeyCode::KeyZ => Key::Z,
+        KeyCode::KeyX => Key::X,
+        _ => return None,
+    })
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.running.is_some() {
+            return;
+        }
+        match Running::new(event_loop, &self.opts) {
+            Ok(r) => self.running = Some(r),
+            Err(e) => {
+                self.error = Some(e);
+                event_loop.exit();
+            }
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(r) = self.running.as_mut() else { return };
+        let consumed = r.egui_state.on_window_event(&r.window, &event).consumed;
+        match event {
+            WindowEvent::CloseRequested => {
+                self.summary = Some(r.summary());
+                event_loop.exit();
+            }
+            WindowEvent::Resized(size) => r.resize(size.width, size.height),
+            WindowEvent::RedrawRequested => match r.frame() {
+                Ok(()) => {
+                    if self.opts.frames.is_some_and(|n| r.frames >= n) {
+                        self.summary = Some(r.summary());
+                        event_loop.exit();
+                    }
+                }
+                Err(e) => {
+                    self.summary = Some(r.summary());
+                    self.error = Some(e);
+                    event_loop.exit();
+                }
+            },
+            WindowEvent::KeyboardInput { event, .. } => {
+                if let PhysicalKey::Code(code) = event.physical_key {
+                    if let Some(k) = key(code) {
+                        if event.state == ElementState::Released {
+                            r.input.held.remove(k);
+                        } else if !consumed {
+                            if !event.repeat {
+                                r.input.pressed.insert(k);
+                            }
+                            r.input.held.insert(k);
+                        }
+                    }
+                }
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                // Presses over a panel belong to egui; releases always count.
+                let down = state == ElementState::Pressed && !consumed;
+                match button {
+                    MouseButton::Left => r.input.mouse_left = down,
+                    MouseButton::Right => r.input.mouse_right = down,
+                    MouseButton::Middle => r.input.mouse_middle = down,
+                    _ => {}
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                let p = [position.x, position.y];
+                if let Some(last) = r.cursor {
+                    r.input.mouse_delta[0] += p[0] - last[0];
+                    r.input.mouse_delta[1] += p[1] - last[1];
+                }
+                r.cursor = Some(p);
+            }
+            WindowEvent::MouseWheel { delta, .. } if !consumed => {
+                r.input.wheel += match delta {
+                    MouseScrollDelta::LineDelta(_, y) => y as f64,
+                    MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+                };
+            }
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(r) = &self.running {
+            r.window.request_redraw();
+        }
+    }
+}
+
+impl Running {
+    fn new(event_loop: &ActiveEventLoop, opts: &AppOptions) -> Result<Running, AppError> {
+        let attrs = Window::default_attributes()
+            .with_title("keyhole — laparoscopic simulator")
+            .with_inner_size(winit::dpi::PhysicalSize::new(opts.width, opts.height));
+        let window = Arc::new(event_loop.create_window(attrs).map_err(|e| AppError::Window(e.to_string()))?);
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
+            event_loop.owned_display_handle(),
+        )));
+        let surface = instance.create_surface(window.clone()).map_err(|e| AppError::Surface(e.to_string()))?;
+        let gpu = Gpu::with_instance(instance, Some(&surface))?;
+        let size = window.inner_size();
+        let caps = surface.get_capabilities(&gpu.adapter);
+        let format = caps
+            .formats
+            .iter()
+            .copied()
+            .find(|f| f.is_srgb())
+            .or_else(|| caps.formats.first().copied())
+            .ok_or_else(|| AppError::Surface("the surface offers no colour format".into()))?;
+        // A scripted run measures frame time: do not wait for vertical sync.
+        let present_mode =
+            if opts.frames.is_some() { wgpu::PresentMode::AutoNoVsync } else { wgpu::PresentMode::AutoVsync };
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            color_space: wgpu::SurfaceColorSpace::Auto,
+            width: size.width.max(1),
+            height: size.height.max(1),
+            present_mode,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: caps.alpha_modes.first().copied().unwrap_or(wgpu::CompositeAlphaMode::Auto),
+            view_formats: vec![],
+        };
+        surface.configure(&gpu.device, &config);
+
+        let config_scene = SceneConfig {
+            preset: opts.preset.clone().unwrap_or_else(crate::presets::default_preset),
+            ..SceneConfig::default()
+        };
+        let organ =
+            Organ::bundled_spleen(config_scene.surface_resolution, config_scene.spacing, config_scene.attachment)?;
+        let layout = Layout::around(&organ);
+        let looks = scene::looks(&config_scene);
+        let probe_radius = config_scene.probe.size();
+        let support_radius = config_scene.attachment.radius;
+        let renderer = Renderer::new(&gpu.device, format, gpu.msaa_samples(format), &scene::cavity(&organ));
+        let egui_ctx = egui::Context::default();
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(gpu.device.limits().max_texture_dimension_2d as usize),
+        );
+        let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, format, Default::default());
+        let runtime = Runtime::start(config_scene).map_err(|e: RuntimeError| AppError::Physics(e.to_string()))?;
+        let mesh = runtime.surface();
+        let now = Instant::now();
+        Ok(Running {
+            controls: layout.controls.clone(),
+            window,
+            gpu,
+            surface,
+            config,
+            renderer,
+            egui_ctx,
+            egui_state,
+            egui_renderer,
+            runtime,
+            mesh,
+            looks,
+            layout,
+            panels: Panels::new(opts.preset_file.clone()),
+            input: InputState::default(),
+            paused: false,
+            frames: 0,
+            started: now,
+            last_frame: now,
+            intervals: vec![],
+            behind_frames: 0,
+            first_step: None,
+            scripted: opts.frames,
+            cursor: None,
+            probe_radius,
+            support_radius,
+        })
+    }
+
+    fn resize(&mut self, w: u32, h: u32) {
+        if w > 0 && h > 0 {
+            self.config.width = w;
+            self.config.height = h;
+            self.surface.configure(&self.gpu.device, &self.config);
+        }
+    }
+
+    fn send(&self, c: Command) -> Result<(), AppError> {
+        self.runtime.send(c).map_err(|e| AppError::Physics(e.to_string()))
+    }
+
+    /// This frame's instrument targets and camera: the script's in a
+    /// scripted run, else the trainee's input through the controls.
+    fn steer(&mut self, dt: f64) -> Result<View, AppError> {
+        let input = std::mem::take(&mut self.input);
+        // Held keys and buttons carry over to the next frame; one-shot input does not.
+        self.input = InputState {
+            held: input.held,
+            pressed: KeySet::default(),
+            mouse_left: input.mouse_left,
+            mouse_right: input.mouse_right,
+            mouse_middle: input.mouse_middle,
+            ..InputState::default()
+        };
+        if let Some(n) = self.scripted {
+            let s = self.frames as f64 / n.max(1) as f64;
+            self.send(Command::SetPoses(script::at(&self.layout, s)))?;
+            return Ok(View::from(&self.controls.camera));
+        }
+        let f = self.controls.update(&input, dt);
+        let e = f.events;
+        if e.toggle_help {
+            self.panels.help = !self.panels.help;
+        }
+        if e.toggle_tension_colours {
+            self.panels.tension_view = !self.panels.tension_view;
+        }
+        if e.toggle_pause {
+            self.paused = !self.paused;
+            self.send(Command::Pause(self.paused))?;
+        }
+        if e.reset {
+            self.controls = self.layout.controls.clone();
+            self.send(Command::Reset)?;
+        } else {
+            self.send(Command::SetPoses(f.poses))?;
+        }
+        Ok(View::from(&self.controls.camera))
+    }
+
+    fn frame(&mut self) -> Result<(), AppError> {
+        let now = Instant::now();
+        let dt = (now - self.last_frame).as_secs_f64();
+        if self.frames > 0 {
+            self.intervals.push(dt);
+        }
+        self.last_frame = now;
+        let view = self.steer(dt)?;
+        let snap = self.runtime.snapshot();
+        if let Some(e) = &snap.error {
+            // A scripted run must not hide an engine failure; a trainee sees it in the panel.
+            if self.scripted.is_some() {
+                return Err(AppError::Physics(e.clone()));
+            }
+        }
+        if snap.behind_real_time {
+            self.behind_frames += 1;
+        }
+        if self.first_step.is_none() && snap.step > 0 {
+            self.first_step = Some((snap.time, Instant::now()));
+        }
+        self.panels.record(&snap, &self.layout);
+        for c in self.panels.take_commands() {
+            self.send(c)?;
+        }
+
+        let surface_texture = match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => return Ok(()),
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(&self.gpu.device, &self.config);
+                return Ok(());
+            }
+            wgpu::CurrentSurfaceTexture::Validation => {
+                return Err(AppError::Surface("validation error acquiring the frame".into()))
+            }
+        };
+        let target = surface_texture.texture.create_view(&Default::default());
+        let size = (self.config.width, self.config.height);
+        let tension = self.panels.tension_view.then_some(snap.tension_ratio.as_slice());
+        let tools = [(snap.instruments[0].pose, self.looks[0]), (snap.instruments[1].pose, self.looks[1])];
+        let geometry: FrameGeometry = scene::frame(&snap.positions, &self.mesh.triangles, tension, &tools);
+        let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
+        self.renderer.draw(
+            &self.gpu.device,
+            &self.gpu.queue,
+            &mut encoder,
+            &target,
+            size,
+            &geometry,
+            &view,
+            Shading::Lit,
+        );
+
+        // egui on top of the scene.
+        let raw = self.egui_state.take_egui_input(&self.window);
+        let status = super::panels::Status {
+            active: self.controls.active,
+            optics: self.controls.camera.optics,
+            frame_ms: 1000.0 * dt,
+            scripted: self.scripted.is_some(),
+        };
+        let full = self.egui_ctx.run_ui(raw, |ui| self.panels.show(ui, &snap, &status));
+        self.egui_state.handle_platform_output(&self.window, full.platform_output);
+        if let Some(export) = self.panels.export.take() {
+            self.panels.message = match self.runtime.exercise(std::time::Duration::from_secs(2)) {
+                Ok(ex) => export.write(&ex, self.probe_radius, self.support_radius),
+                Err(e) => e.to_string(),
+            };
+        }
+        let jobs = self.egui_ctx.tessellate(full.shapes, full.pixels_per_point);
+        for (id, deltas) in &full.textures_delta.set {
+            for delta in deltas {
+                self.egui_renderer.update_texture(&self.gpu.device, &self.gpu.queue, *id, delta);
+            }
+        }
+        let screen =
+            egui_wgpu::ScreenDescriptor { size_in_pixels: [size.0, size.1], pixels_per_point: full.pixels_per_point };
+        let extra = self.egui_renderer.update_buffers(&self.gpu.device, &self.gpu.queue, &mut encoder, &jobs, &screen);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &target,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations { load: wgpu::LoadOp::Load, store: wgpu::StoreOp::Store },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            self.egui_renderer.render(&mut pass, &jobs, &screen);
+        }
+        for id in &full.textures_delta.free {
+            self.egui_renderer.free_texture(id);
+        }
+        self.gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
+        self.gpu.queue.present(surface_texture);
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn summary(&self) -> RunSummary {
+        let mut iv: Vec<f64> = self.intervals.iter().skip(10).copied().collect();
+        if iv.is_empty() {
+            iv = self.intervals.clone();
+        }
+        iv.sort_by(f64::total_cmp);
+        let mean = if iv.is_empty() { 0.0 } else { iv.iter().sum::<f64>() / iv.len() as f64 };
+        let p95 = iv.get(((iv.len() as f64 * 0.95) as usize).min(iv.len().saturating_sub(1))).copied().unwrap_or(0.0);
+        let snap = self.runtime.snapshot();
+        let rtf = match self.first_step {
+            Some((t0, w0)) if w0.elapsed().as_secs_f64() > 0.0 => (snap.time - t0) / w0.elapsed().as_secs_f64(),
+            _ => 0.0,
+        };
+        RunSummary {
+            frames: self.frames,
+            width: self.config.width,
+            height: self.config.height,
+            adapter: self.gpu.describe(),
+            wall_s: self.started.elapsed().as_secs_f64(),
+            frame_ms_mean: 1000.0 * mean,
+            frame_ms_p95: 1000.0 * p95,
+            physics_steps: snap.step,
+            sim_time_s: snap.time,
+            real_time_factor: rtf,
+            behind_frames: self.behind_frames,
+            metrics: snap.metrics.clone(),
+        }
+    }
+}

@@ -1,0 +1,338 @@
+//! The egui panels: trainee force gauges and plots, exercise metrics and
+//! their export, the help overlay, and the clinician's preset panel.
+
+use crate::controls::Optics;
+use crate::metrics::{ForceBand, Thresholds};
+use crate::preset::Preset;
+use crate::presets::{self, Parameter};
+use crate::render::scene::Layout;
+use crate::runtime::{Command, Snapshot};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use std::collections::VecDeque;
+use std::path::PathBuf;
+
+/// Seconds of force history in the force–time plot.
+const HISTORY_S: f64 = 10.0;
+/// Most points kept in the force–depth trace.
+const TRACE_POINTS: usize = 20_000;
+
+/// What the status line shows.
+pub struct Status {
+    pub active: usize,
+    pub optics: Optics,
+    pub frame_ms: f64,
+    pub scripted: bool,
+}
+
+/// Files to export the exercise to: `STEM.csv`, `STEM.json` and the probe
+/// trace as `STEM.recording.csv`.
+pub struct Export {
+    pub stem: String,
+    pub overwrite: bool,
+}
+
+impl Export {
+    /// Writes the metrics and the probe's force–depth trace (in the shared
+    /// recording format; the "clamp" radius is the hilum attachment's).
+    pub fn write(&self, exercise: &crate::metrics::Exercise, probe_radius: f64, support_radius: f64) -> String {
+        let (csv, json, rec) = (
+            PathBuf::from(format!("{}.csv", self.stem)),
+            PathBuf::from(format!("{}.json", self.stem)),
+            PathBuf::from(format!("{}.recording.csv", self.stem)),
+        );
+        if let Err(e) = exercise.report().write(Some(&csv), Some(&json), self.overwrite) {
+            return e.to_string();
+        }
+        match exercise.probe_trace().write_recording(&rec, probe_radius, support_radius, self.overwrite) {
+            Ok(()) => format!("wrote {}, {} and {}", csv.display(), json.display(), rec.display()),
+            Err(e) => format!("wrote {} and {}; probe trace: {e}", csv.display(), json.display()),
+        }
+    }
+}
+
+pub struct Panels {
+    pub tension_view: bool,
+    pub help: bool,
+    /// An export the trainee asked for (the app writes it: it needs the
+    /// exercise from the physics thread).
+    pub export: Option<Export>,
+    /// The last outcome shown under the panels.
+    pub message: String,
+    commands: Vec<Command>,
+    history: VecDeque<[f64; 3]>,
+    depth_trace: Vec<[f64; 2]>,
+    last_step: u64,
+    // Clinician panel.
+    preset_file: Option<PathBuf>,
+    load_path: String,
+    save_name: String,
+    save_path: String,
+    overwrite: bool,
+    export_stem: String,
+    /// The preset's indentation curve and its source recording, for the
+    /// preset they were computed for.
+    curve: Option<(Preset, Vec<[f64; 2]>, Option<Vec<[f64; 2]>>)>,
+}
+
+impl Panels {
+    pub fn new(preset_file: Option<PathBuf>) -> Self {
+        Self {
+            tension_view: false,
+            help: false,
+            export: None,
+            commands: vec![],
+            history: VecDeque::new(),
+            depth_trace: vec![],
+            last_step: 0,
+            preset_file,
+            load_path: String::new(),
+            save_name: "my-spleen".into(),
+            save_path: "my-spleen.toml".into(),
+            overwrite: false,
+            export_stem: "exercise".into(),
+            message: String::new(),
+            curve: None,
+        }
+    }
+
+    pub fn take_commands(&mut self) -> Vec<Command> {
+        std::mem::take(&mut self.commands)
+    }
+
+    /// Takes in the latest snapshot (once per physics step seen).
+    pub fn record(&mut self, s: &Snapshot, layout: &Layout) {
+        if s.step == self.last_step {
+            return;
+        }
+        self.last_step = s.step;
+        let f = [s.instruments[0].force.length(), s.instruments[1].force.length()];
+        self.history.push_back([s.time, f[0], f[1]]);
+        while self.history.front().is_some_and(|h| h[0] < s.time - HISTORY_S) {
+            self.history.pop_front();
+        }
+        self.depth_trace.push([layout.probe_depth(&s.instruments[0].pose), f[0]]);
+        if self.depth_trace.len() > TRACE_POINTS {
+            self.depth_trace.drain(..TRACE_POINTS / 2);
+        }
+    }
+
+    pub fn show(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
+        egui::Panel::right("trainee").default_size(340.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.trainee(ui, s, status));
+        });
+        egui::Panel::left("clinician").default_size(280.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.clinician(ui, s));
+        });
+        if self.help {
+            let ctx = ui.ctx().clone();
+            egui::Window::new("Controls").collapsible(false).show(&ctx, |ui| {
+                egui::Grid::new("help").striped(true).show(ui, |ui| {
+                    for (keys, what) in crate::controls::help_lines() {
+                        ui.monospace(keys);
+                        ui.label(what);
+                        ui.end_row();
+                    }
+                });
+            });
+        }
+    }
+
+    fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
+        let t = s.metrics.thresholds;
+        ui.heading("Tip forces");
+        for (k, name) in ["Probe", "Grasper"].iter().enumerate() {
+            let held = if k == 1 && s.instruments[1].held > 0 {
+                format!(" · holding {} nodes", s.instruments[1].held)
+            } else {
+                String::new()
+            };
+            gauge(ui, &format!("{name}{held}"), s.instruments[k].force.length(), &t, status.active == k);
+        }
+        let rtf = format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms);
+        if s.behind_real_time {
+            ui.colored_label(egui::Color32::from_rgb(230, 60, 40), format!("BEHIND REAL TIME — {rtf}"));
+        } else {
+            ui.label(rtf);
+        }
+        if let Some(e) = &s.error {
+            ui.colored_label(egui::Color32::from_rgb(230, 60, 40), format!("physics paused: {e}"));
+        }
+        ui.label(format!(
+            "frame {:.1} ms · optics {} · {}{}",
+            status.frame_ms,
+            if status.optics == Optics::Zero { "0°" } else { "30°" },
+            if s.paused { "paused" } else { "running" },
+            if status.scripted { " · scripted" } else { "" }
+        ));
+        ui.separator();
+        ui.label("Tip force against time (N)");
+        let probe: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[1]]).collect();
+        let grasper: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[2]]).collect();
+        Plot::new("force_time").height(130.0).include_y(0.0).include_y(t.limit_n).legend(Legend::default()).show(
+            ui,
+            |p| {
+                p.line(Line::new("probe", PlotPoints::new(probe)));
+                p.line(Line::new("grasper", PlotPoints::new(grasper)));
+            },
+        );
+        ui.label("Probe force against depth (N vs mm past the top)");
+        Plot::new("force_depth").height(130.0).include_y(0.0).show(ui, |p| {
+            p.points(Points::new("probe", PlotPoints::new(self.depth_trace.clone())).radius(1.0));
+        });
+        ui.separator();
+        ui.heading("Exercise");
+        let m = &s.metrics;
+        egui::Grid::new("metrics").striped(true).show(ui, |ui| {
+            ui.label("elapsed");
+            ui.label(format!("{:.1} s", m.elapsed_s));
+            ui.end_row();
+            for i in &m.instruments {
+                ui.label(format!("{} path", i.name));
+                let economy = i.economy_of_motion.map(|e| format!(" (economy {e:.2})")).unwrap_or_default();
+                ui.label(format!("{:.0} mm{economy}", i.path_length_mm));
+                ui.end_row();
+                ui.label(format!("{} max force", i.name));
+                ui.label(format!("{:.2} N, {:.1} s above {:.1} N", i.max_force_n, i.time_above_limit_s, t.limit_n));
+                ui.end_row();
+            }
+            ui.label("capsule over-stress");
+            ui.label(format!(
+                "{} events, {:.1} s (peak {:.2})",
+                m.over_stress_events, m.over_stress_time_s, m.peak_tension_ratio
+            ));
+            ui.end_row();
+        });
+        ui.horizontal(|ui| {
+            ui.label("export as");
+            ui.text_edit_singleline(&mut self.export_stem);
+        });
+        ui.checkbox(&mut self.overwrite, "overwrite existing files");
+        if ui.button("Export metrics (.csv, .json) and probe trace (.recording.csv)").clicked() {
+            let stem = self.export_stem.trim();
+            if stem.is_empty() {
+                self.message = "name the export first".into();
+            } else {
+                self.export = Some(Export { stem: stem.into(), overwrite: self.overwrite });
+            }
+        }
+        ui.horizontal(|ui| {
+            if ui.button("New exercise").clicked() {
+                self.commands.push(Command::RestartExercise);
+                self.history.clear();
+                self.depth_trace.clear();
+            }
+            ui.checkbox(&mut self.tension_view, "tension colours (T)");
+            ui.checkbox(&mut self.help, "help (H)");
+        });
+        if !self.message.is_empty() {
+            ui.label(&self.message);
+        }
+    }
+
+    fn clinician(&mut self, ui: &mut egui::Ui, s: &Snapshot) {
+        let preset = &s.preset;
+        ui.heading("Tissue preset");
+        ui.label(format!("current: {} ({})", preset.name, preset.capsule.law));
+        ui.horizontal_wrapped(|ui| {
+            for name in presets::bundled_names() {
+                if ui.selectable_label(preset.name == name, name).clicked() {
+                    match presets::bundled(name) {
+                        Ok(p) => {
+                            self.preset_file = None;
+                            self.commands.push(Command::SetPreset(Box::new(p)));
+                        }
+                        Err(e) => self.message = e.to_string(),
+                    }
+                }
+            }
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut self.load_path).hint_text("preset.toml").desired_width(170.0));
+            if ui.button("Load").clicked() {
+                let path = PathBuf::from(self.load_path.trim());
+                match presets::load(&path) {
+                    Ok(p) => {
+                        self.message = format!("loaded {}", p.name);
+                        self.preset_file = Some(path);
+                        self.commands.push(Command::SetPreset(Box::new(p)));
+                    }
+                    Err(e) => self.message = e.to_string(),
+                }
+            }
+        });
+        ui.separator();
+        ui.label("Live edits (take effect at once)");
+        let law = preset.capsule.law;
+        for p in Parameter::ALL.into_iter().filter(|p| p.applies_to(law)) {
+            let Some(mut v) = presets::value(preset, p) else { continue };
+            let (lo, hi) = p.range(law);
+            let log = lo > 0.0 && hi / lo > 100.0;
+            let label = p.key(law);
+            if ui.add(egui::Slider::new(&mut v, lo..=hi).logarithmic(log).text(label)).changed() {
+                self.commands.push(Command::SetParameter { parameter: p, value: v });
+            }
+        }
+        let mut damage = s.damage_tension;
+        if ui.add(egui::Slider::new(&mut damage, 1e-4..=10.0).logarithmic(true).text("damage tension N/mm")).changed() {
+            self.commands.push(Command::SetDamageTension(damage));
+        }
+        ui.separator();
+        ui.label("Save as a new preset");
+        ui.horizontal(|ui| {
+            ui.label("name");
+            ui.text_edit_singleline(&mut self.save_name);
+        });
+        ui.horizontal(|ui| {
+            ui.label("file");
+            ui.text_edit_singleline(&mut self.save_path);
+        });
+        if ui.button("Save").clicked() {
+            let path = PathBuf::from(self.save_path.trim());
+            self.message = match presets::save_as(preset, self.save_name.trim(), &path, self.overwrite) {
+                Ok(_) => format!("saved {}", path.display()),
+                Err(e) => e.to_string(),
+            };
+        }
+        ui.separator();
+        self.curve_plot(ui, preset);
+    }
+
+    /// The preset's indentation force curve on its rig beside the recording
+    /// it was fitted to (recomputed only when the preset changes).
+    fn curve_plot(&mut self, ui: &mut egui::Ui, preset: &Preset) {
+        if self.curve.as_ref().is_none_or(|(p, _, _)| p != preset) {
+            let curve = presets::indentation_curve(preset, presets::SEED_MAX_DEPTH_MM, 24)
+                .map(|c| c.depth_mm.iter().zip(&c.force_n).map(|(d, f)| [*d, *f]).collect())
+                .unwrap_or_default();
+            let recording = presets::source_recording(preset, self.preset_file.as_deref())
+                .ok()
+                .flatten()
+                .map(|r| r.displacement_mm.iter().zip(&r.force_n).map(|(d, f)| [*d, *f]).collect());
+            self.curve = Some((preset.clone(), curve, recording));
+        }
+        let Some((_, curve, recording)) = &self.curve else { return };
+        ui.label(format!(
+            "Indentation force (N) vs depth (mm){}",
+            if recording.is_some() { ": preset and its recording" } else { ": preset (no source recording found)" }
+        ));
+        let (curve, recording) = (curve.clone(), recording.clone());
+        Plot::new("preset_curve").height(150.0).include_y(0.0).legend(Legend::default()).show(ui, |p| {
+            p.line(Line::new("preset", PlotPoints::new(curve)));
+            if let Some(r) = recording {
+                p.points(Points::new("recording", PlotPoints::new(r)).radius(1.5));
+            }
+        });
+    }
+}
+
+/// A tip-force gauge coloured by band.
+fn gauge(ui: &mut egui::Ui, name: &str, force: f64, t: &Thresholds, active: bool) {
+    let (colour, band) = match t.band(force) {
+        ForceBand::Safe => (egui::Color32::from_rgb(60, 170, 80), "safe"),
+        ForceBand::Caution => (egui::Color32::from_rgb(230, 180, 40), "caution"),
+        ForceBand::Danger => (egui::Color32::from_rgb(220, 50, 40), "DANGER"),
+    };
+    let label = format!("{}{name}: {force:.2} N ({band})", if active { "▶ " } else { "" });
+    let full_scale = 1.5 * t.limit_n.max(1e-3);
+    ui.add(egui::ProgressBar::new((force / full_scale).clamp(0.0, 1.0) as f32).fill(colour).text(label));
+}

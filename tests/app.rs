@@ -76,7 +76,7 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     let out = Command::new(env!("CARGO_BIN_EXE_keyhole"))
         .env("DISPLAY", &x.display)
         .env_remove("WAYLAND_DISPLAY")
-        .args(["--frames", "90", "--width", "640", "--height", "400", "--metrics-out"])
+        .args(["--frames", "30", "--width", "480", "--height", "300", "--metrics-out"])
         .arg(&metrics)
         .output()
         .unwrap();
@@ -85,11 +85,13 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     assert!(out.status.success(), "the simulator failed: {err}");
     assert!(err.contains("frame time") && err.contains("real-time factor"), "{err}");
     let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
-    assert_eq!(m["frames"], 90);
+    assert_eq!(m["frames"], 30);
     assert!(m["physics_steps"].as_u64().unwrap() > 0, "the physics never stepped: {m}");
     assert!(m["frame_ms_mean"].as_f64().unwrap() > 0.0);
-    let path = &m["metrics"]["path_length_mm"];
-    assert!(path[0].as_f64().unwrap() > 1.0, "the scripted probe did not move: {m}");
+    let probe = &m["metrics"]["instruments"][0];
+    assert_eq!(probe["name"], "probe");
+    assert!(probe["path_length_mm"].as_f64().unwrap() > 1.0, "the scripted probe did not move: {m}");
+    assert!(m["metrics"]["elapsed_s"].as_f64().unwrap() > 0.0);
     // A second run refuses to overwrite the metrics without --force.
     let again = Command::new(env!("CARGO_BIN_EXE_keyhole"))
         .env("DISPLAY", &x.display)

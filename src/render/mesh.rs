@@ -48,7 +48,7 @@ impl Geometry {
 }
 
 /// Linear-space colour of spleen serosa (dark red-purple).
-pub const SPLEEN_COLOUR: [f32; 4] = [0.42, 0.07, 0.10, 1.0];
+pub const SPLEEN_COLOUR: [f32; 4] = [0.30, 0.035, 0.06, 1.0];
 
 /// Area-weighted vertex normals of a triangle surface: recomputed every
 /// frame from the deforming capsule so that lighting follows indentation.
@@ -301,7 +301,7 @@ pub fn cavity(lo: DVec3, hi: DVec3, surroundings: &[Solid]) -> Geometry {
             Solid::Ball { centre, radius } => {
                 sphere(centre, DVec3::splat(radius), 24, [0.30, 0.06, 0.05, 1.0], wall, false)
             }
-            Solid::Cuboid { centre, half, rotation } => cuboid(centre, half, rotation, [0.50, 0.25, 0.22, 1.0], wall),
+            Solid::Cuboid { centre, half, rotation } => cuboid(centre, half, rotation, [0.40, 0.16, 0.14, 1.0], wall),
         });
     }
     g

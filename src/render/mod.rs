@@ -85,6 +85,9 @@ impl Gpu {
     }
 }
 
+/// Intensity of the scope's light (the shader's fall-off is 1 at the lens).
+const LIGHT: f32 = 1.5;
+
 const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Shading mode of a frame.
@@ -326,7 +329,7 @@ impl Renderer {
             view_proj: view.view_proj(width as f64 / height as f64).to_cols_array_2d(),
             eye: eye.as_vec3().extend(1.0).to_array(),
             light: light.as_vec3().extend(1.0).to_array(),
-            params: [if shading == Shading::Mask { 1.0 } else { 0.0 }, 2.2, 0.0, 0.0],
+            params: [if shading == Shading::Mask { 1.0 } else { 0.0 }, LIGHT, 0.0, 0.0],
         };
         queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
         let targets = self.targets.as_ref().expect("targets were just made");

@@ -487,9 +487,11 @@ impl Running {
             };
         }
         let jobs = self.egui_ctx.tessellate(full.shapes, full.pixels_per_point);
-        for (id, deltas) in &full.textures_delta.set {
-            for delta in deltas {
-                self.egui_renderer.update_texture(&self.gpu.device, &self.gpu.queue, *id, delta);
+        // Every texture delta must be applied (egui checks that none is dropped).
+        let mut textures = full.textures_delta;
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                self.egui_renderer.update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
             }
         }
         let screen =
@@ -513,8 +515,8 @@ impl Running {
                 .forget_lifetime();
             self.egui_renderer.render(&mut pass, &jobs, &screen);
         }
-        for id in &full.textures_delta.free {
-            self.egui_renderer.free_texture(id);
+        for id in textures.free.drain() {
+            self.egui_renderer.free_texture(&id);
         }
         self.gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
         self.gpu.queue.present(surface_texture);

@@ -85,7 +85,7 @@ fn default_scene_shows_organ_and_instruments_in_plausible_proportions() {
     assert!(red / n as f64 > 10.0, "organ pixels are not reddish: mean R-B {}", red / n as f64);
 }
 
-/// Pressing the probe 12 mm in deforms the capsule and changes the picture;
+/// Pressing the probe 6 mm in deforms the capsule and changes the picture;
 /// the tension colours differ from the tissue colours, and more tension
 /// shows where the probe presses.
 #[test]
@@ -94,16 +94,13 @@ fn indented_and_tension_coloured_scenes_render_differently() {
         return;
     }
     let rest = render(-5.0, false, Shading::Lit);
-    let pressed = render(12.0, false, Shading::Lit);
+    let pressed = render(6.0, false, Shading::Lit);
     let d = mean_abs_difference(&rest.image, &pressed.image);
-    eprintln!(
-        "probe force at 12 mm: {:.3} N; rest vs indented: mean |difference| {d:.2}",
-        pressed.probe_force.length()
-    );
+    eprintln!("probe force at 6 mm: {:.3} N; rest vs indented: mean |difference| {d:.2}", pressed.probe_force.length());
     assert!(pressed.probe_force.length() > 0.05, "the probe did not press");
     assert!(rest.probe_force.length() < 1e-9);
     assert!(d > 0.5, "indenting changed only {d} grey levels on average");
-    let coloured = render(12.0, true, Shading::Lit);
+    let coloured = render(6.0, true, Shading::Lit);
     let d = mean_abs_difference(&pressed.image, &coloured.image);
     eprintln!("normal vs tension-coloured: {d:.2}; max tension ratio {:.3}", coloured.max_tension_ratio);
     assert!(d > 2.0, "tension colouring changed only {d} grey levels");

@@ -127,7 +127,7 @@ impl GpuMesh {
     fn new(device: &wgpu::Device, g: &Geometry) -> Self {
         // Never empty: wgpu rejects zero-sized vertex buffers in draws.
         let v: &[Vertex] = if g.vertices.is_empty() { &[Vertex::zeroed()] } else { &g.vertices };
-        let i: &[u32] = if g.indices.is_empty() { &[0, 0, 0, 0] } else { &g.indices };
+        let i: &[u32] = if g.indices.is_empty() { &[0, 0, 0] } else { &g.indices };
         let vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("vertices"),
             contents: bytemuck::cast_slice(v),
@@ -135,7 +135,7 @@ impl GpuMesh {
         });
         let indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("indices"),
-            contents: bytemuck::cast_slice(&pad4(i)),
+            contents: bytemuck::cast_slice(i),
             usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
         });
         Self { vertices, indices, count: g.indices.len() as u32 }
@@ -143,29 +143,18 @@ impl GpuMesh {
 
     fn update(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, g: &Geometry) {
         let vbytes = std::mem::size_of_val(g.vertices.as_slice()) as u64;
-        let ibytes = (pad4(&g.indices).len() * 4) as u64;
+        let ibytes = std::mem::size_of_val(g.indices.as_slice()) as u64;
         if g.vertices.is_empty() || vbytes > self.vertices.size() || ibytes > self.indices.size() {
             *self = Self::new(device, g);
             return;
         }
         queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&g.vertices));
-        queue.write_buffer(&self.indices, 0, bytemuck::cast_slice(&pad4(&g.indices)));
+        queue.write_buffer(&self.indices, 0, bytemuck::cast_slice(&g.indices));
         self.count = g.indices.len() as u32;
     }
 }
 
 use bytemuck::Zeroable;
-
-/// Index data padded to a multiple of 4 bytes' worth of u32 pairs (buffer
-/// writes must be 4-byte multiples; u32 indices always are, this keeps
-/// the length a multiple of two indices for safety on every backend).
-fn pad4(i: &[u32]) -> Vec<u32> {
-    let mut v = i.to_vec();
-    while v.len() % 2 != 0 {
-        v.push(0);
-    }
-    v
-}
 
 /// The scene pipeline and its buffers, for one colour format and sample count.
 pub struct Renderer {

@@ -10,7 +10,8 @@ use crate::runtime::{SceneConfig, TensionField};
 use crate::scene::spleen::{probe_static, Organ, SceneError};
 
 /// Probe depths `keyhole render` accepts (mm past the organ's top).
-pub const PROBE_DEPTH_RANGE: (f64, f64) = (-40.0, 20.0);
+/// (Deeper presses of the 10 mm ball pass through the 8 mm lattice's capsule.)
+pub const PROBE_DEPTH_RANGE: (f64, f64) = (-40.0, 8.0);
 
 /// What to render.
 #[derive(Debug, Clone)]
@@ -44,6 +45,11 @@ pub enum OffscreenError {
     Material(#[from] crate::material::MaterialError),
     #[error("--probe-depth {0} mm is out of range [{lo}, {hi}] mm", lo = PROBE_DEPTH_RANGE.0, hi = PROBE_DEPTH_RANGE.1)]
     ProbeDepth(f64),
+    #[error(
+        "at --probe-depth {0} mm the probe passed through the capsule between its nodes \
+         (node-on-surface contact on the coarse lattice); use a smaller depth"
+    )]
+    PassedThrough(f64),
 }
 
 /// What a render produced.
@@ -85,12 +91,22 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     let config = SceneConfig { preset: preset.clone(), ..SceneConfig::default() };
     let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?;
     let layout = Layout::around(&organ);
-    let instruments = vec![
-        Instrument { shape: config.probe, pose: layout.probe_pose(req.probe_depth) },
-        Instrument { shape: config.grasper_shape, pose: layout.grasper_pose() },
-    ];
+    let tools_at = |depth: f64| {
+        vec![
+            Instrument { shape: config.probe, pose: layout.probe_pose(depth) },
+            Instrument { shape: config.grasper_shape, pose: layout.grasper_pose() },
+        ]
+    };
+    // One static solve from rest. (A continuation in small steps lets the
+    // capsule node under the oblique probe slide off the ball, which then
+    // passes between the nodes of the coarse lattice: node-on-surface
+    // contact. That failure is reported below, never drawn as a result.)
     let mut x = organ.tets.vertices.clone();
-    let (_, reactions) = probe_static(&organ, &law, interior, config.attachment, instruments.clone(), &mut x)?;
+    let reactions = probe_static(&organ, &law, interior, config.attachment, tools_at(req.probe_depth), &mut x)?.1;
+    if req.probe_depth > 1.0 && (reactions[0].contacts == 0 || reactions[0].force.length() < 1e-3) {
+        return Err(OffscreenError::PassedThrough(req.probe_depth));
+    }
+    let instruments = tools_at(req.probe_depth);
     let ratios: Vec<f32> = TensionField::new(&organ.tets.vertices, &organ.tets.boundary)
         .tensions(&law, &x)
         .into_iter()

@@ -50,6 +50,14 @@ impl Export {
     }
 }
 
+/// The preset's indentation curve and its source recording (depth mm,
+/// force N), for the preset they were computed for.
+struct PresetCurve {
+    preset: Preset,
+    curve: Vec<[f64; 2]>,
+    recording: Option<Vec<[f64; 2]>>,
+}
+
 pub struct Panels {
     pub tension_view: bool,
     pub help: bool,
@@ -69,9 +77,7 @@ pub struct Panels {
     save_path: String,
     overwrite: bool,
     export_stem: String,
-    /// The preset's indentation curve and its source recording, for the
-    /// preset they were computed for.
-    curve: Option<(Preset, Vec<[f64; 2]>, Option<Vec<[f64; 2]>>)>,
+    curve: Option<PresetCurve>,
 }
 
 impl Panels {
@@ -300,7 +306,7 @@ impl Panels {
     /// The preset's indentation force curve on its rig beside the recording
     /// it was fitted to (recomputed only when the preset changes).
     fn curve_plot(&mut self, ui: &mut egui::Ui, preset: &Preset) {
-        if self.curve.as_ref().is_none_or(|(p, _, _)| p != preset) {
+        if self.curve.as_ref().is_none_or(|c| &c.preset != preset) {
             let curve = presets::indentation_curve(preset, presets::SEED_MAX_DEPTH_MM, 24)
                 .map(|c| c.depth_mm.iter().zip(&c.force_n).map(|(d, f)| [*d, *f]).collect())
                 .unwrap_or_default();
@@ -308,9 +314,9 @@ impl Panels {
                 .ok()
                 .flatten()
                 .map(|r| r.displacement_mm.iter().zip(&r.force_n).map(|(d, f)| [*d, *f]).collect());
-            self.curve = Some((preset.clone(), curve, recording));
+            self.curve = Some(PresetCurve { preset: preset.clone(), curve, recording });
         }
-        let Some((_, curve, recording)) = &self.curve else { return };
+        let Some(PresetCurve { curve, recording, .. }) = &self.curve else { return };
         ui.label(format!(
             "Indentation force (N) vs depth (mm){}",
             if recording.is_some() { ": preset and its recording" } else { ": preset (no source recording found)" }

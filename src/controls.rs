@@ -443,6 +443,10 @@ impl Default for PortLimits {
     }
 }
 
+/// Shaft length between handle and port (mm): about half of a standard
+/// 330 mm laparoscopic instrument is outside the abdominal wall.
+pub const DEFAULT_LEVER: f64 = 150.0;
+
 /// An instrument handle outside the body, its shaft through a trocar port.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Handle {
@@ -466,9 +470,25 @@ impl Handle {
     /// `insertion` mm inside. Its port axis is that direction.
     pub fn aimed(pivot: DVec3, target: DVec3, insertion: f64, limits: PortLimits) -> Option<Self> {
         let axis = (target - pivot).try_normalize()?;
-        let mut h = Self { pivot, axis, direction: axis, insertion, roll: 0.0, jaw: 0.0, lever: 150.0, limits };
+        let mut h = Self { pivot, axis, direction: axis, insertion, roll: 0.0, jaw: 0.0, lever: DEFAULT_LEVER, limits };
         h.clamp();
         Some(h)
+    }
+
+    /// A handle holding `pose`, its port axis the pose's shaft direction.
+    pub fn from_pose(pose: &TrocarPose, limits: PortLimits) -> Self {
+        let mut h = Self {
+            pivot: pose.pivot,
+            axis: pose.direction,
+            direction: pose.direction,
+            insertion: pose.insertion,
+            roll: pose.roll,
+            jaw: pose.jaw,
+            lever: DEFAULT_LEVER,
+            limits,
+        };
+        h.clamp();
+        h
     }
 
     pub fn pose(&self) -> TrocarPose {

@@ -407,6 +407,12 @@ pub enum Command {
         pose: TrocarPose,
     },
     SetPoses([TrocarPose; 2]),
+    /// Jaw opening of instrument `index` (rad; at or below the grasper's
+    /// `closed_below` the jaws are closed and take hold).
+    SetJaw {
+        index: usize,
+        jaw: f64,
+    },
     /// Live edit of one tissue parameter.
     SetParameter {
         parameter: Parameter,
@@ -430,6 +436,56 @@ pub enum Command {
     Exercise(mpsc::Sender<Exercise>),
     Shutdown,
 }
+
+/// What the front end needs to know about the scene once: where things are
+/// and what the instruments look like.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneInfo {
+    /// The highest point of the organ at rest (mm).
+    pub organ_top: DVec3,
+    /// Instrument poses at the start (and after a reset).
+    pub initial_poses: [TrocarPose; 2],
+    pub probe: TipShape,
+    pub grasper_shape: TipShape,
+    pub grasper: Grasper,
+    /// Radius of the hilum attachment holding the organ (mm): the support
+    /// radius of an exported probe recording.
+    pub attachment_radius: f64,
+    pub dt: f64,
+    pub nodes: usize,
+    pub tetrahedra: usize,
+}
+
+impl SceneInfo {
+    /// Controls whose handles start at the scene's initial poses, the
+    /// laparoscope as in [`Controls::around`] the organ's top.
+    pub fn controls(&self) -> Controls {
+        let mut c = Controls::around(self.organ_top, DEFAULT_STANDOFF);
+        let limits = c.handles[0].limits;
+        for (h, pose) in c.handles.iter_mut().zip(self.initial_poses) {
+            *h = crate::controls::Handle::from_pose(&pose, limits);
+        }
+        c.jaw_target = [self.initial_poses[0].jaw, self.initial_poses[1].jaw];
+        c
+    }
+
+    /// Writes the probe's force–depth trace of `exercise` as a recording
+    /// (probe radius: the probe tip's; support radius: the attachment's).
+    pub fn write_probe_recording(
+        &self,
+        exercise: &Exercise,
+        path: &std::path::Path,
+        overwrite: bool,
+    ) -> Result<(), RuntimeError> {
+        let radius = self.probe.size();
+        // The recording format needs probe < clamp radius.
+        let support = self.attachment_radius.max(2.0 * radius);
+        Ok(exercise.probe_trace().write_recording(path, radius, support, overwrite)?)
+    }
+}
+
+/// How far short of the organ's top the default instrument tips start (mm).
+pub const DEFAULT_STANDOFF: f64 = 15.0;
 
 /// The scene and everything the simulator adds to it, stepped by whoever
 /// owns it (the [`Runtime`] thread, or a test calling [`Physics::step`]).
@@ -476,7 +532,7 @@ fn copy_organ(o: &Organ) -> Organ {
 
 /// The default instrument poses: [`Controls::around`] the organ's top.
 pub fn default_poses(organ: &Organ) -> [TrocarPose; 2] {
-    let c = Controls::around(top_of(organ), 15.0);
+    let c = Controls::around(top_of(organ), DEFAULT_STANDOFF);
     [c.handles[0].pose(), c.handles[1].pose()]
 }
 
@@ -516,6 +572,14 @@ impl<'l> Physics<'l> {
         let sim = Self::simulation(law, organ, interior, &config, initial)?;
         let exercise = Exercise::new(&["probe", "grasper"], config.thresholds)?;
         let config_closed_below = config.grasper.closed_below;
+        // The damage tension is proportional to μ; see `damage_tension_of`.
+        let damage_per_mu = match config.damage_tension {
+            None => Some((
+                (config.preset.capsule.law, presets::value(&config.preset, Parameter::CapsuleShape).map(f64::to_bits)),
+                damage_tension / config.preset.capsule.mu,
+            )),
+            Some(_) => None,
+        };
         Ok(Self {
             law,
             sim,
@@ -535,7 +599,7 @@ impl<'l> Physics<'l> {
             held: 0,
             interior,
             interior_dirty: false,
-            damage_per_mu: None,
+            damage_per_mu,
             last_report: None,
             last_tensions: vec![],
             error: None,
@@ -562,6 +626,21 @@ impl<'l> Physics<'l> {
 
     pub fn surface(&self) -> &SurfaceMesh {
         &self.surface
+    }
+
+    pub fn info(&self) -> SceneInfo {
+        let organ = &self.template;
+        SceneInfo {
+            organ_top: top_of(organ),
+            initial_poses: self.initial,
+            probe: self.config.probe,
+            grasper_shape: self.config.grasper_shape,
+            grasper: self.config.grasper,
+            attachment_radius: self.config.attachment.radius,
+            dt: self.config.dt,
+            nodes: organ.tets.vertices.len(),
+            tetrahedra: organ.tets.tets.len(),
+        }
     }
 
     pub fn simulation_ref(&self) -> &Simulation<'l> {
@@ -600,6 +679,16 @@ impl<'l> Physics<'l> {
                     .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
                 check_pose(&pose)?;
                 *slot = pose;
+            }
+            Command::SetJaw { index, jaw } => {
+                let slot = self
+                    .targets
+                    .get_mut(index)
+                    .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
+                if !jaw.is_finite() || jaw < 0.0 {
+                    return Err(RuntimeError::BadCommand(format!("jaw opening must be finite and ≥ 0, got {jaw} rad")));
+                }
+                slot.jaw = jaw;
             }
             Command::SetPoses(poses) => {
                 poses.iter().try_for_each(check_pose)?;
@@ -887,6 +976,7 @@ pub struct Runtime {
     commands: mpsc::Sender<Command>,
     slot: Slot,
     surface: Arc<SurfaceMesh>,
+    info: SceneInfo,
     thread: Option<std::thread::JoinHandle<Exercise>>,
 }
 
@@ -896,7 +986,7 @@ impl Runtime {
     /// error that stopped it being built.
     pub fn start(config: SceneConfig) -> Result<Self, RuntimeError> {
         let (tx, rx) = mpsc::channel::<Command>();
-        let (ready_tx, ready_rx) = mpsc::channel::<Result<(Slot, SurfaceMesh), RuntimeError>>();
+        let (ready_tx, ready_rx) = mpsc::channel::<Result<(Slot, SurfaceMesh, SceneInfo), RuntimeError>>();
         let thread = std::thread::Builder::new()
             .name("keyhole-physics".into())
             .spawn(move || {
@@ -916,13 +1006,13 @@ impl Runtime {
                     }
                 };
                 let slot: Slot = Arc::new(Mutex::new(Arc::new(physics.snapshot(0.0, false, false))));
-                let _ = ready_tx.send(Ok((slot.clone(), physics.surface().clone())));
+                let _ = ready_tx.send(Ok((slot.clone(), physics.surface().clone(), physics.info())));
                 run_loop(physics, rx, slot, pacing)
             })
             .map_err(|e| RuntimeError::BadCommand(format!("cannot start the physics thread: {e}")))?;
         match ready_rx.recv() {
-            Ok(Ok((slot, surface))) => {
-                Ok(Self { commands: tx, slot, surface: Arc::new(surface), thread: Some(thread) })
+            Ok(Ok((slot, surface, info))) => {
+                Ok(Self { commands: tx, slot, surface: Arc::new(surface), info, thread: Some(thread) })
             }
             Ok(Err(e)) => {
                 let _ = thread.join();
@@ -948,6 +1038,11 @@ impl Runtime {
     /// The capsule's render mesh (fixed for the scene's life).
     pub fn surface(&self) -> Arc<SurfaceMesh> {
         self.surface.clone()
+    }
+
+    /// What the scene is made of (fixed for its life).
+    pub fn info(&self) -> &SceneInfo {
+        &self.info
     }
 
     /// A copy of the exercise so far (waits for the physics to answer,

@@ -42,6 +42,10 @@ fn wait_for(rt: &Runtime, step: u64) -> Arc<Snapshot> {
 #[test]
 fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     let rt = Runtime::start(SceneConfig::default()).unwrap();
+    // The front end's controls start where the physics' instruments are.
+    let info = rt.info().clone();
+    assert_eq!(info.controls().frame().poses, info.initial_poses);
+    assert_eq!(rt.snapshot().instruments.map(|i| i.pose), info.initial_poses);
     let surface = rt.surface();
     assert!(surface.triangles.len() > 100);
     assert!(surface.triangles.iter().flatten().all(|&i| (i as usize) < surface.rest.len()));
@@ -80,18 +84,18 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let config = manual(top);
     let start = config.poses.unwrap();
     let rt = Runtime::start(config).unwrap();
-    // Press 4 mm in over 0.2 s, then hold.
+    // Press 4 mm in over 0.1 s, then hold.
     let pressed = poses(top, 4.0);
-    rt.send(Command::Script(Script { keys: vec![(0.0, start), (0.2, pressed)] })).unwrap();
-    rt.send(Command::Step(250)).unwrap();
-    let base = wait_for(&rt, 250);
+    rt.send(Command::Script(Script { keys: vec![(0.0, start), (0.1, pressed)] })).unwrap();
+    rt.send(Command::Step(150)).unwrap();
+    let base = wait_for(&rt, 150);
     let f0 = base.instruments[0].force.z;
     assert!(base.instruments[0].contacts > 0 && f0 > 0.01, "the probe does not press: {f0} N");
     // Capsule four times stiffer: takes effect without a rebuild.
     let mu = base.preset.capsule.mu;
     rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 4.0 * mu }).unwrap();
-    rt.send(Command::Step(150)).unwrap();
-    let stiff = wait_for(&rt, 400);
+    rt.send(Command::Step(100)).unwrap();
+    let stiff = wait_for(&rt, 250);
     let f1 = stiff.instruments[0].force.z;
     assert_eq!(stiff.preset.capsule.mu, 4.0 * mu);
     // Interior four times stiffer: the fields are rebuilt, state kept.
@@ -99,27 +103,37 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let bulk = keyhole::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorBulk, value: 4.0 * bulk }).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorMu, value: 4.0 * i_mu }).unwrap();
-    rt.send(Command::Step(150)).unwrap();
-    let firm = wait_for(&rt, 550);
+    rt.send(Command::Step(100)).unwrap();
+    let firm = wait_for(&rt, 350);
     let f2 = firm.instruments[0].force.z;
     eprintln!("probe force at 4 mm: {f0:.4} N; capsule mu x4: {f1:.4} N; interior x4: {f2:.4} N");
     assert!(f1 > 1.2 * f0, "capsule edit had no effect: {f0} → {f1}");
     assert!(f2 > 1.2 * f1, "interior edit had no effect: {f1} → {f2}");
-    assert!((firm.time - 550.0 * 0.002).abs() < 1e-9, "time lost in the rebuild: {}", firm.time);
+    assert!((firm.time - 350.0 * 0.002).abs() < 1e-9, "time lost in the rebuild: {}", firm.time);
     assert!(firm.error.is_none(), "{:?}", firm.error);
     // A bad edit is refused, reported, and changes nothing.
     rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: -1.0 }).unwrap();
     rt.send(Command::Step(1)).unwrap();
-    let after = wait_for(&rt, 551);
+    let after = wait_for(&rt, 351);
     assert!(after.error.as_deref().unwrap_or("").contains("capsule.mu_N_per_mm"), "{:?}", after.error);
     assert_eq!(after.preset.capsule.mu, 4.0 * mu);
     // The exercise saw the probe's trace from first contact.
+    let info = rt.info().clone();
     let ex = rt.shutdown().unwrap();
     let trace = ex.probe_trace();
-    assert!(trace.len() > 100);
+    assert!(trace.len() > 100, "{} samples in contact", trace.len());
     let deepest = trace.depth_mm.iter().copied().fold(f64::MIN, f64::max);
     assert!(deepest > 3.0 && deepest < 5.0, "deepest {deepest} mm");
     assert!(ex.report().instruments[0].max_force_n >= f2 * 0.99);
+    // Exported at the end: metrics as CSV and JSON, the trace as a recording.
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, json, rec) = (dir.path().join("m.csv"), dir.path().join("m.json"), dir.path().join("probe.csv"));
+    ex.report().write(Some(&csv), Some(&json), false).unwrap();
+    info.write_probe_recording(&ex, &rec, false).unwrap();
+    let back = keyhole::recording::Recording::read(&rec).unwrap();
+    assert_eq!(back.len(), trace.len());
+    assert_eq!(back.probe_radius_mm, 5.0);
+    assert!(info.write_probe_recording(&ex, &rec, false).is_err(), "overwrote the recording");
 }
 
 #[test]

@@ -306,6 +306,9 @@ pub fn source_recording(preset: &Preset, preset_file: Option<&Path>) -> Result<O
 /// `preset`: the largest principal tension `max(t1, t2)` (seed 000
 /// eqs. (4.7)–(4.8)) in the seed's indentation test at its deepest depth,
 /// [`SEED_MAX_DEPTH_MM`] on the seed's rig, found with the shooting solver.
+/// The largest tension is at the probe edge, where `λ2 = r/R = 1` and `λ1`
+/// is the solution's `λ1*` (so no profile needs integrating; the unit test
+/// checks this against the integrated profile).
 ///
 /// Why this number: the seeds give no failure tension of spleen capsule
 /// (seed 000 only says it tears when clamped and pulled), but they show
@@ -316,17 +319,14 @@ pub fn source_recording(preset: &Preset, preset_file: Option<&Path>) -> Result<O
 /// for stiff and soft presets.
 pub fn damage_tension(preset: &Preset) -> Result<f64, PresetsError> {
     let name = preset.name.clone();
-    let law = preset.law().map_err(|e| PresetsError::Damage {
-        name: name.clone(),
-        source: SolveError::Material { depth: 0.0, source: e },
-    })?;
     let damage = |source| PresetsError::Damage { name: name.clone(), source };
-    let solver = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::default()).map_err(damage)?;
+    let law = preset.law().map_err(|e| damage(SolveError::Material { depth: 0.0, source: e }))?;
+    let solver = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::with_rtol(1e-8)).map_err(damage)?;
     let sol = solver.solve(SEED_MAX_DEPTH_MM).map_err(damage)?;
-    let profile = solver.profile(&sol, &solver.uniform_radii(200)).map_err(damage)?;
-    let t = profile.iter().map(|p| p.t1.max(p.t2)).fold(0.0, f64::max);
-    debug_assert!(law.modulus() > 0.0);
-    Ok(t)
+    let t = law
+        .tensions(sol.lambda1_probe, 1.0)
+        .map_err(|e| damage(SolveError::Material { depth: SEED_MAX_DEPTH_MM, source: e }))?;
+    Ok(t.t1.max(t.t2))
 }
 
 #[cfg(test)]
@@ -457,5 +457,15 @@ mod tests {
         let stiffer = with_parameter(&cap2, Parameter::CapsuleMu, 2.0 * cap2.capsule.mu).unwrap();
         let t2 = damage_tension(&stiffer).unwrap();
         assert!((t2 / t - 2.0).abs() < 1e-6, "{t2} vs {t}");
+        // The probe edge carries the largest tension of the whole profile.
+        let law = cap2.law().unwrap();
+        let solver = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::default()).unwrap();
+        let sol = solver.solve(SEED_MAX_DEPTH_MM).unwrap();
+        let profile = solver.profile(&sol, &solver.uniform_radii(100)).unwrap();
+        let peak = profile.iter().map(|p| p.t1.max(p.t2)).fold(0.0, f64::max);
+        assert!((peak - t).abs() < 1e-6 * t, "profile peak {peak} vs probe-edge {t}");
+        let started = std::time::Instant::now();
+        damage_tension(&bundled("cap1").unwrap()).unwrap();
+        eprintln!("damage tension solve: {:.1} ms", started.elapsed().as_secs_f64() * 1e3);
     }
 }

@@ -281,9 +281,13 @@ pub struct SceneConfig {
     pub dt: f64,
     /// Mass-proportional damping (1/s).
     pub damping: f64,
-    /// Tip of instrument 0, the probe.
+    /// Tip of instrument 0, the probe. Contact is between the tip shape and
+    /// the capsule's *nodes*, so a tip much smaller than the node spacing
+    /// slips between nodes into the organ: the default 10 mm ball suits the
+    /// default 8 mm spacing (the engine's tests use the same).
     pub probe: TipShape,
-    /// Contact shape of instrument 1, the grasper's closed jaws.
+    /// Contact shape of instrument 1, the grasper's closed jaws (5 mm: it
+    /// grasps rather than pushes, see [`SceneConfig::probe`] on size).
     pub grasper_shape: TipShape,
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
@@ -319,8 +323,8 @@ impl Default for SceneConfig {
             cavity: true,
             dt: 0.002,
             damping: 50.0,
-            probe: TipShape::BallProbe { radius: 5.0 },
-            grasper_shape: TipShape::BallProbe { radius: 2.5 },
+            probe: TipShape::BallProbe { radius: 10.0 },
+            grasper_shape: TipShape::BallProbe { radius: 5.0 },
             grasper: Grasper::laparoscopic(TrocarPose::above(DVec3::ZERO, 0.0)),
             poses: None,
             thresholds: Thresholds::default(),
@@ -484,6 +488,10 @@ impl SceneInfo {
     }
 }
 
+/// Least wall-clock time between two rebuilds of the force fields for
+/// interior edits in real time (each costs about one scene construction).
+pub const REBUILD_INTERVAL: Duration = Duration::from_millis(250);
+
 /// How far short of the organ's top the default instrument tips start (mm).
 pub const DEFAULT_STANDOFF: f64 = 15.0;
 
@@ -513,6 +521,9 @@ pub struct Physics<'l> {
     /// for it before the next step.
     interior: Demiray3d,
     interior_dirty: bool,
+    last_rebuild: Option<Instant>,
+    /// The damage tension must be re-solved for a new capsule law.
+    damage_dirty: bool,
     /// Damage tension per unit μ for a law kind and shape parameter.
     damage_per_mu: Option<((LawKind, Option<u64>), f64)>,
     last_report: Option<StepReport>,
@@ -599,6 +610,8 @@ impl<'l> Physics<'l> {
             held: 0,
             interior,
             interior_dirty: false,
+            last_rebuild: None,
+            damage_dirty: false,
             damage_per_mu,
             last_report: None,
             last_tensions: vec![],
@@ -729,24 +742,37 @@ impl<'l> Physics<'l> {
     }
 
     /// The tissue of `p` from now on: the capsule law changes in place at
-    /// once; a different interior rebuilds the force fields (state kept) at
-    /// the next step, so a burst of edits (a dragged slider) rebuilds once.
-    /// The damage tension follows the new capsule unless it was set
-    /// explicitly.
+    /// once. A different interior rebuilds the force fields (state kept)
+    /// and a new law shape re-solves the damage tension, both before the
+    /// next step, so a burst of edits (a dragged slider) costs one of each;
+    /// in real time a rebuild happens at most every [`REBUILD_INTERVAL`].
     fn set_preset(&mut self, p: Preset) -> Result<(), RuntimeError> {
         let law = p.law().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
-        let damage = match self.config.damage_tension {
-            Some(t) => t,
-            None => self.damage_tension_of(&p)?,
-        };
         let interior = p.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
         if interior != self.interior {
             self.interior = interior;
             self.interior_dirty = true;
         }
         self.law.set(law);
-        self.damage_tension = damage;
+        self.damage_dirty = self.config.damage_tension.is_none();
         self.preset = p;
+        Ok(())
+    }
+
+    /// Pending rebuild and damage tension, before a step.
+    fn settle_edits(&mut self) -> Result<(), RuntimeError> {
+        if self.damage_dirty {
+            self.damage_dirty = false;
+            let p = self.preset.clone();
+            self.damage_tension = self.damage_tension_of(&p)?;
+        }
+        let due =
+            self.config.pacing == Pacing::Manual || self.last_rebuild.is_none_or(|t| t.elapsed() >= REBUILD_INTERVAL);
+        if self.interior_dirty && due {
+            self.rebuild(self.interior, false)?;
+            self.interior_dirty = false;
+            self.last_rebuild = Some(Instant::now());
+        }
         Ok(())
     }
 
@@ -827,9 +853,8 @@ impl<'l> Physics<'l> {
     /// state is as before it) and the error is kept for the snapshot.
     pub fn step(&mut self) -> Result<&StepReport, RuntimeError> {
         let started = Instant::now();
-        if self.interior_dirty {
-            self.rebuild(self.interior, false)?;
-            self.interior_dirty = false;
+        if let Err(e) = self.settle_edits() {
+            self.error = Some(e.to_string());
         }
         if let Some((t0, script)) = &self.script {
             self.targets = script.poses_at(self.time() + self.sim.dt - t0);

@@ -132,7 +132,7 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     info.write_probe_recording(&ex, &rec, false).unwrap();
     let back = keyhole::recording::Recording::read(&rec).unwrap();
     assert_eq!(back.len(), trace.len());
-    assert_eq!(back.probe_radius_mm, 5.0);
+    assert_eq!(back.probe_radius_mm, info.probe.size());
     assert!(info.write_probe_recording(&ex, &rec, false).is_err(), "overwrote the recording");
 }
 

@@ -202,3 +202,41 @@ fn reset_returns_to_rest_and_a_new_exercise() {
     assert!(p.apply(Command::SetPose { index: 0, pose: bad }).is_err());
     assert!(p.apply(Command::SetPose { index: 2, pose: poses(top, 0.0)[0] }).is_err());
 }
+
+/// The over-stress metric on the real scene: with the damage tension set
+/// below what a 4 mm press produces, each press-and-release is one episode,
+/// however many steps the tension ratio spends above 1.
+#[test]
+fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
+    let top = organ_top();
+    let law = Physics::law_for(&SceneConfig::default()).unwrap();
+    let mut p = Physics::new(&law, manual(top)).unwrap();
+    let start = poses(top, -1.0);
+    // Press 5 mm beyond the start (to 4 mm) and back, twice, 0.3 s each.
+    p.apply(Command::Script(Script::probe_press(start, 5.0, 0.3, 2))).unwrap();
+    let mut peak_tension = 0.0f64;
+    for _ in 0..75 {
+        p.step().unwrap();
+        let s = p.snapshot(1.0, false, false);
+        peak_tension = peak_tension.max(s.max_tension_ratio * s.damage_tension);
+    }
+    // Damage tension at 70 % of the first press's peak tension: the ratio
+    // goes above 1 near the bottom of each press and well below 0.9 between.
+    p.apply(Command::Reset).unwrap();
+    p.apply(Command::SetDamageTension(0.7 * peak_tension)).unwrap();
+    p.apply(Command::Script(Script::probe_press(start, 5.0, 0.3, 2))).unwrap();
+    let mut above = 0;
+    for _ in 0..300 {
+        p.step().unwrap();
+        above += usize::from(p.snapshot(1.0, false, false).max_tension_ratio > 1.0);
+    }
+    let r = p.exercise().report();
+    eprintln!(
+        "peak tension {peak_tension:.4} N/mm; {above} steps above the damage tension, {} episodes, peak ratio {:.2}",
+        r.over_stress_events, r.peak_tension_ratio
+    );
+    assert!(above > 4, "the ratio was above 1 for only {above} steps");
+    assert_eq!(r.over_stress_events, 2);
+    assert!(r.peak_tension_ratio > 1.2 && r.peak_tension_ratio < 1.6, "{}", r.peak_tension_ratio);
+    assert!(p.apply(Command::SetDamageTension(0.0)).is_err());
+}

@@ -741,9 +741,9 @@ impl Controls {
     }
 
     /// The standard layout around `target` (e.g. the top of the organ): the
-    /// scope's port above it, the two instrument ports left and right of it
-    /// (a triangulated set-up), each shaft aimed at the target with the tip
-    /// `standoff` mm short of it.
+    /// scope's port above it, the two instrument ports left (the probe, no
+    /// jaws) and right (the grasper) of it (a triangulated set-up), each
+    /// shaft aimed at the target with the tip `standoff` mm short of it.
     pub fn around(target: DVec3, standoff: f64) -> Self {
         let limits = PortLimits::default();
         let port = |offset: DVec3| {
@@ -752,7 +752,10 @@ impl Controls {
             Handle::aimed(pivot, target, (dist - standoff).max(limits.insertion.0), limits)
                 .expect("ports are away from the target")
         };
-        let left = port(DVec3::new(-90.0, -60.0, 120.0));
+        let mut left = port(DVec3::new(-90.0, -60.0, 120.0));
+        // The left instrument is the probe: it has no jaws.
+        left.limits.jaw = (0.0, 0.0);
+        left.jaw = 0.0;
         let right = port(DVec3::new(90.0, -60.0, 120.0));
         let scope_port = target + DVec3::new(0.0, -110.0, 140.0);
         let camera = Laparoscope::aimed(scope_port, target, 0.6 * (scope_port - target).length())
@@ -931,20 +934,24 @@ mod tests {
             c.update(&InputState { held: keys(&[Key::F]), ..Default::default() }, 0.05);
         }
         assert_eq!(c.handles[0].insertion, c.handles[0].limits.insertion.0);
-        // Jaw: toggled open it rises at its rate to the upper limit, then back.
+        // Jaw: the probe has none; the grasper's, toggled open, rises at its
+        // rate to the upper limit, then back.
         let space = InputState { pressed: keys(&[Key::Space]), ..Default::default() };
+        c.update(&space, 0.1);
+        assert_eq!(c.handles[0].jaw, 0.0);
+        c.update(&InputState { pressed: keys(&[Key::Digit2]), ..Default::default() }, 0.0);
         let f = c.update(&space, 0.1);
         assert!(f.events.jaw_toggled);
-        assert!((c.handles[0].jaw - 0.2).abs() < 1e-12);
+        assert!((c.handles[1].jaw - 0.2).abs() < 1e-12);
         for _ in 0..100 {
             c.update(&InputState::default(), 0.1);
         }
-        assert_eq!(c.handles[0].jaw, c.handles[0].limits.jaw.1);
+        assert_eq!(c.handles[1].jaw, c.handles[1].limits.jaw.1);
         c.update(&space, 0.1);
         for _ in 0..100 {
             c.update(&InputState::default(), 0.1);
         }
-        assert_eq!(c.handles[0].jaw, 0.0);
+        assert_eq!(c.handles[1].jaw, 0.0);
         // Garbage time steps do nothing.
         let before = c.clone();
         c.update(&all, f64::NAN);

@@ -424,7 +424,9 @@ pub enum Command {
     },
     /// Switch to another preset (tissue changes in place, the scene stays).
     SetPreset(Box<Preset>),
-    SetDamageTension(f64),
+    /// Damage tension (N/mm) the tension ratio is relative to; None: the
+    /// preset's ([`presets::damage_tension`]), following its edits.
+    SetDamageTension(Option<f64>),
     SetThresholds(Thresholds),
     /// Back to the rest state with the initial poses; a new exercise.
     Reset,
@@ -465,9 +467,8 @@ impl SceneInfo {
     /// laparoscope as in [`Controls::around`] the organ's top.
     pub fn controls(&self) -> Controls {
         let mut c = Controls::around(self.organ_top, DEFAULT_STANDOFF);
-        let limits = c.handles[0].limits;
         for (h, pose) in c.handles.iter_mut().zip(self.initial_poses) {
-            *h = crate::controls::Handle::from_pose(&pose, limits);
+            *h = crate::controls::Handle::from_pose(&pose, h.limits);
         }
         c.jaw_target = [self.initial_poses[0].jaw, self.initial_poses[1].jaw];
         c
@@ -581,7 +582,7 @@ impl<'l> Physics<'l> {
         let surface = SurfaceMesh::new(&organ);
         let tension = TensionField::new(&organ.tets.vertices, &organ.tets.boundary);
         let sim = Self::simulation(law, organ, interior, &config, initial)?;
-        let exercise = Exercise::new(&["probe", "grasper"], config.thresholds)?;
+        let exercise = new_exercise(config.thresholds)?;
         let config_closed_below = config.grasper.closed_below;
         // The damage tension is proportional to μ; see `damage_tension_of`.
         let damage_per_mu = match config.damage_tension {
@@ -715,9 +716,17 @@ impl<'l> Physics<'l> {
                 p.validate(std::path::Path::new("<preset>"))?;
                 self.set_preset(*p)?;
             }
-            Command::SetDamageTension(t) => self.damage_tension = positive_tension(t)?,
+            Command::SetDamageTension(Some(t)) => {
+                self.damage_tension = positive_tension(t)?;
+                self.config.damage_tension = Some(t);
+            }
+            Command::SetDamageTension(None) => {
+                self.config.damage_tension = None;
+                let p = self.preset.clone();
+                self.damage_tension = self.damage_tension_of(&p)?;
+            }
             Command::SetThresholds(t) => {
-                let fresh = Exercise::new(&["probe", "grasper"], t)?;
+                let fresh = new_exercise(t)?;
                 self.config.thresholds = t;
                 self.exercise = fresh;
             }
@@ -732,7 +741,7 @@ impl<'l> Physics<'l> {
                 self.script = Some((self.time(), s));
             }
             Command::StopScript => self.script = None,
-            Command::RestartExercise => self.exercise = Exercise::new(&["probe", "grasper"], self.config.thresholds)?,
+            Command::RestartExercise => self.exercise = new_exercise(self.config.thresholds)?,
             Command::Exercise(reply) => {
                 let _ = reply.send(self.exercise.clone());
             }
@@ -829,7 +838,7 @@ impl<'l> Physics<'l> {
         self.last_report = None;
         self.last_tensions.clear();
         self.error = None;
-        self.exercise = Exercise::new(&["probe", "grasper"], self.config.thresholds)?;
+        self.exercise = new_exercise(self.config.thresholds)?;
         Ok(())
     }
 
@@ -857,7 +866,12 @@ impl<'l> Physics<'l> {
             self.error = Some(e.to_string());
         }
         if let Some((t0, script)) = &self.script {
-            self.targets = script.poses_at(self.time() + self.sim.dt - t0);
+            let t = self.time() + self.sim.dt - t0;
+            self.targets = script.poses_at(t);
+            if t >= script.duration() {
+                // Done: the instruments stay at the last keyframe.
+                self.script = None;
+            }
         }
         for (i, pose) in self.targets.into_iter().enumerate() {
             self.sim.set_instrument_pose(i, pose);
@@ -938,6 +952,11 @@ impl<'l> Physics<'l> {
             metrics: self.exercise.report(),
         }
     }
+}
+
+/// The exercise of the two instruments.
+fn new_exercise(thresholds: Thresholds) -> Result<Exercise, crate::metrics::MetricsError> {
+    Exercise::new(&["probe", "grasper"], thresholds)
 }
 
 fn check_pose(p: &TrocarPose) -> Result<(), RuntimeError> {

@@ -424,9 +424,12 @@ pub enum Command {
     },
     /// Switch to another preset (tissue changes in place, the scene stays).
     SetPreset(Box<Preset>),
-    /// Damage tension (N/mm) the tension ratio is relative to; None: the
-    /// preset's ([`presets::damage_tension`]), following its edits.
-    SetDamageTension(Option<f64>),
+    /// Damage tension (N/mm) the tension ratio is relative to, kept through
+    /// preset edits until [`Command::UsePresetDamageTension`].
+    SetDamageTension(f64),
+    /// Back to the preset's damage tension ([`presets::damage_tension`]),
+    /// following its edits.
+    UsePresetDamageTension,
     SetThresholds(Thresholds),
     /// Back to the rest state with the initial poses; a new exercise.
     Reset,
@@ -716,11 +719,11 @@ impl<'l> Physics<'l> {
                 p.validate(std::path::Path::new("<preset>"))?;
                 self.set_preset(*p)?;
             }
-            Command::SetDamageTension(Some(t)) => {
+            Command::SetDamageTension(t) => {
                 self.damage_tension = positive_tension(t)?;
                 self.config.damage_tension = Some(t);
             }
-            Command::SetDamageTension(None) => {
+            Command::UsePresetDamageTension => {
                 self.config.damage_tension = None;
                 let p = self.preset.clone();
                 self.damage_tension = self.damage_tension_of(&p)?;

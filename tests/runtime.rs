@@ -223,7 +223,7 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     // Damage tension at 70 % of the first press's peak tension: the ratio
     // goes above 1 near the bottom of each press and well below 0.9 between.
     p.apply(Command::Reset).unwrap();
-    p.apply(Command::SetDamageTension(Some(0.7 * peak_tension))).unwrap();
+    p.apply(Command::SetDamageTension(0.7 * peak_tension)).unwrap();
     p.apply(Command::Script(Script::probe_press(start, 5.0, 0.3, 2))).unwrap();
     let mut above = 0;
     for _ in 0..300 {
@@ -238,12 +238,12 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     assert!(above > 4, "the ratio was above 1 for only {above} steps");
     assert_eq!(r.over_stress_events, 2);
     assert!(r.peak_tension_ratio > 1.2 && r.peak_tension_ratio < 1.6, "{}", r.peak_tension_ratio);
-    assert!(p.apply(Command::SetDamageTension(Some(0.0))).is_err());
-    // An explicit damage tension survives preset edits; None returns to the preset's.
+    assert!(p.apply(Command::SetDamageTension(0.0)).is_err());
+    // An explicit damage tension survives preset edits until the preset's is asked for.
     p.apply(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 0.05 }).unwrap();
     p.step().unwrap();
     assert_eq!(p.damage_tension(), 0.7 * peak_tension);
-    p.apply(Command::SetDamageTension(None)).unwrap();
+    p.apply(Command::UsePresetDamageTension).unwrap();
     let own = keyhole::presets::damage_tension(p.preset()).unwrap();
     assert!((p.damage_tension() - own).abs() < 1e-9 * own);
 }

@@ -441,6 +441,12 @@ pub enum Command {
     StopScript,
     /// Start a new exercise (metrics cleared).
     RestartExercise,
+    /// The exercise's ideal tip path for instrument `index` (mm), which the
+    /// economy of motion is measured against (see [`crate::metrics`]).
+    SetIdealPath {
+        index: usize,
+        mm: f64,
+    },
     /// A copy of the exercise so far (metrics and probe trace).
     Exercise(mpsc::Sender<Exercise>),
     Shutdown,
@@ -745,6 +751,7 @@ impl<'l> Physics<'l> {
             }
             Command::StopScript => self.script = None,
             Command::RestartExercise => self.exercise = new_exercise(self.config.thresholds)?,
+            Command::SetIdealPath { index, mm } => self.exercise.set_ideal_path(index, mm)?,
             Command::Exercise(reply) => {
                 let _ = reply.send(self.exercise.clone());
             }

@@ -230,7 +230,18 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
         p.step().unwrap();
         above += usize::from(p.snapshot(1.0, false, false).max_tension_ratio > 1.0);
     }
+    p.apply(Command::SetIdealPath { index: 0, mm: 20.0 }).unwrap();
+    assert!(p.apply(Command::SetIdealPath { index: 0, mm: -1.0 }).is_err());
     let r = p.exercise().report();
+    // Two 5 mm presses in and out: 20 mm of probe path, less the first
+    // step's 0.07 mm (the exercise's first sample is the end of step one).
+    let first_step = 5.0 / 0.15 * 0.002;
+    assert!(
+        (r.instruments[0].path_length_mm - (20.0 - first_step)).abs() < 1e-6,
+        "{}",
+        r.instruments[0].path_length_mm
+    );
+    assert!((r.instruments[0].economy_of_motion.unwrap() - 1.0).abs() < 1e-6);
     eprintln!(
         "peak tension {peak_tension:.4} N/mm; {above} steps above the damage tension, {} episodes, peak ratio {:.2}",
         r.over_stress_events, r.peak_tension_ratio

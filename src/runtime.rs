@@ -325,7 +325,10 @@ impl Default for SceneConfig {
             damping: 50.0,
             probe: TipShape::BallProbe { radius: 10.0 },
             grasper_shape: TipShape::BallProbe { radius: 5.0 },
-            grasper: Grasper::laparoscopic(TrocarPose::above(DVec3::ZERO, 0.0)),
+            // Reach 5 mm (the engine's grasp test uses the same): with the
+            // default 3 mm, jaws closed between the 8 mm-spaced capsule
+            // nodes often catch none.
+            grasper: Grasper { reach: 5.0, ..Grasper::laparoscopic(TrocarPose::above(DVec3::ZERO, 0.0)) },
             poses: None,
             thresholds: Thresholds::default(),
             damage_tension: None,

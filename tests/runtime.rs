@@ -69,8 +69,15 @@ fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     assert!(s.error.is_none(), "{:?}", s.error);
     // Pause: stepping stops.
     rt.send(Command::Pause(true)).unwrap();
-    std::thread::sleep(Duration::from_millis(50));
-    let a = rt.snapshot();
+    let t0 = Instant::now();
+    let a = loop {
+        let a = rt.snapshot();
+        if a.paused {
+            break a;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "the pause never arrived");
+        std::thread::sleep(Duration::from_millis(5));
+    };
     std::thread::sleep(Duration::from_millis(150));
     let b = rt.snapshot();
     assert!(a.paused && b.step == a.step, "stepped while paused: {} → {}", a.step, b.step);

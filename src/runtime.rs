@@ -16,9 +16,10 @@
 //! [`LiveLaw`], the law object the capsule elements hold: its parameters
 //! are atomics the physics thread changes between steps. An interior edit
 //! rebuilds the force fields on the same organ (about as long as one
-//! `Simulation::new`), keeping positions, velocities, instruments, grasp and
-//! time. Engine errors never panic: the step is undone, the physics pauses
-//! and the snapshot carries the message.
+//! `Simulation::new`, at most every [`REBUILD_INTERVAL`] in real time),
+//! keeping positions, velocities, instruments, grasp and time. Engine
+//! errors never panic: the step is undone, the physics pauses and the
+//! snapshot carries the message.
 //!
 //! The tension ratio of a capsule triangle is its largest principal tension
 //! (seed 000 eqs. (4.7)–(4.8): `t_α = ∂w/∂λ_α`, N per mm of reference
@@ -693,9 +694,10 @@ impl<'l> Physics<'l> {
         self.damage_tension
     }
 
-    /// Applies one command (Shutdown, Step and Exercise are the runtime's
-    /// business and ignored here, except Step, which steps). Bad commands
-    /// leave the state as it was and are reported.
+    /// Applies one command: `Step(n)` steps here, `Exercise` replies with a
+    /// copy; `Pause` and `Shutdown` are the [`Runtime`] loop's and do
+    /// nothing here. Bad commands leave the state as it was and are
+    /// reported.
     pub fn apply(&mut self, command: Command) -> Result<(), RuntimeError> {
         match command {
             Command::SetPose { index, pose } => {

@@ -36,7 +36,7 @@ use crate::preset::Preset;
 use crate::presets::{self, Parameter};
 use crate::scene::spleen::{Attachment, Organ, SceneError, Simulation, StepReport};
 use crate::tissue::interior::Demiray3d;
-use crate::tissue::solver::V3;
+use crate::tissue::solver::{NewtonOptions, V3};
 use glam::DVec3;
 use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
 use std::sync::mpsc;
@@ -282,6 +282,8 @@ pub struct SceneConfig {
     pub dt: f64,
     /// Mass-proportional damping (1/s).
     pub damping: f64,
+    /// Accuracy and effort limit of each step's Newton solve.
+    pub newton: NewtonOptions,
     /// Tip of instrument 0, the probe. Contact is between the tip shape and
     /// the capsule's *nodes*, so a tip much smaller than the node spacing
     /// slips between nodes into the organ: the default 10 mm ball suits the
@@ -324,6 +326,7 @@ impl Default for SceneConfig {
             cavity: true,
             dt: 0.002,
             damping: 50.0,
+            newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             probe: TipShape::BallProbe { radius: 10.0 },
             grasper_shape: TipShape::BallProbe { radius: 5.0 },
             // Reach 5 mm (the engine's grasp test uses the same): with the
@@ -648,6 +651,7 @@ impl<'l> Physics<'l> {
         let mut sim = Simulation::new(organ, law, interior, config.attachment, instruments, config.cavity)?;
         sim.dt = config.dt;
         sim.damping = config.damping;
+        sim.newton = config.newton;
         Ok(sim)
     }
 
@@ -821,7 +825,6 @@ impl<'l> Physics<'l> {
     fn rebuild(&mut self, interior: Demiray3d, rest: bool) -> Result<(), RuntimeError> {
         let poses = if rest { self.initial } else { self.targets };
         let mut fresh = Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, poses)?;
-        fresh.newton = self.sim.newton;
         fresh.gravity = self.sim.gravity;
         if !rest {
             fresh.x.clone_from(&self.sim.x);

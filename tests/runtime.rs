@@ -265,3 +265,37 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     let own = keyhole::presets::damage_tension(p.preset()).unwrap();
     assert!((p.damage_tension() - own).abs() < 1e-9 * own);
 }
+
+/// An engine failure (here: Newton allowed one iteration, so a press cannot
+/// converge) is no panic: the step is undone, the thread pauses and the
+/// snapshot says what happened; a reset recovers.
+#[test]
+fn engine_errors_arrive_in_the_snapshot_and_pause_the_thread() {
+    use keyhole::tissue::solver::NewtonOptions;
+    let top = organ_top();
+    let config = SceneConfig { newton: NewtonOptions { force_tol: 1e-9, max_iterations: 1 }, ..manual(top) };
+    let rt = Runtime::start(config).unwrap();
+    let rest = rt.snapshot().positions.clone();
+    rt.send(Command::SetPoses(poses(top, 6.0))).unwrap();
+    rt.send(Command::Step(5)).unwrap();
+    let t0 = Instant::now();
+    let s = loop {
+        let s = rt.snapshot();
+        if s.error.is_some() {
+            break s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no error reported (step {})", s.step);
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let msg = s.error.clone().unwrap();
+    eprintln!("{msg}");
+    assert!(msg.contains("failed and was undone"), "{msg}");
+    assert!(s.paused);
+    assert_eq!(s.step, 0);
+    assert_eq!(s.positions, rest, "the failed step was not undone");
+    rt.send(Command::Reset).unwrap();
+    rt.send(Command::Step(3)).unwrap();
+    let s = wait_for(&rt, 3);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    rt.shutdown().unwrap();
+}

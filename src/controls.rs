@@ -443,6 +443,10 @@ impl Default for PortLimits {
     }
 }
 
+/// Shaft length between handle and port (mm): about half of a standard
+/// 330 mm laparoscopic instrument is outside the abdominal wall.
+pub const DEFAULT_LEVER: f64 = 150.0;
+
 /// An instrument handle outside the body, its shaft through a trocar port.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Handle {
@@ -466,9 +470,25 @@ impl Handle {
     /// `insertion` mm inside. Its port axis is that direction.
     pub fn aimed(pivot: DVec3, target: DVec3, insertion: f64, limits: PortLimits) -> Option<Self> {
         let axis = (target - pivot).try_normalize()?;
-        let mut h = Self { pivot, axis, direction: axis, insertion, roll: 0.0, jaw: 0.0, lever: 150.0, limits };
+        let mut h = Self { pivot, axis, direction: axis, insertion, roll: 0.0, jaw: 0.0, lever: DEFAULT_LEVER, limits };
         h.clamp();
         Some(h)
+    }
+
+    /// A handle holding `pose`, its port axis the pose's shaft direction.
+    pub fn from_pose(pose: &TrocarPose, limits: PortLimits) -> Self {
+        let mut h = Self {
+            pivot: pose.pivot,
+            axis: pose.direction,
+            direction: pose.direction,
+            insertion: pose.insertion,
+            roll: pose.roll,
+            jaw: pose.jaw,
+            lever: DEFAULT_LEVER,
+            limits,
+        };
+        h.clamp();
+        h
     }
 
     pub fn pose(&self) -> TrocarPose {
@@ -721,9 +741,9 @@ impl Controls {
     }
 
     /// The standard layout around `target` (e.g. the top of the organ): the
-    /// scope's port above it, the two instrument ports left and right of it
-    /// (a triangulated set-up), each shaft aimed at the target with the tip
-    /// `standoff` mm short of it.
+    /// scope's port above it, the two instrument ports left (the probe, no
+    /// jaws) and right (the grasper) of it (a triangulated set-up), each
+    /// shaft aimed at the target with the tip `standoff` mm short of it.
     pub fn around(target: DVec3, standoff: f64) -> Self {
         let limits = PortLimits::default();
         let port = |offset: DVec3| {
@@ -732,7 +752,10 @@ impl Controls {
             Handle::aimed(pivot, target, (dist - standoff).max(limits.insertion.0), limits)
                 .expect("ports are away from the target")
         };
-        let left = port(DVec3::new(-90.0, -60.0, 120.0));
+        let mut left = port(DVec3::new(-90.0, -60.0, 120.0));
+        // The left instrument is the probe: it has no jaws.
+        left.limits.jaw = (0.0, 0.0);
+        left.jaw = 0.0;
         let right = port(DVec3::new(90.0, -60.0, 120.0));
         let scope_port = target + DVec3::new(0.0, -110.0, 140.0);
         let camera = Laparoscope::aimed(scope_port, target, 0.6 * (scope_port - target).length())
@@ -911,20 +934,24 @@ mod tests {
             c.update(&InputState { held: keys(&[Key::F]), ..Default::default() }, 0.05);
         }
         assert_eq!(c.handles[0].insertion, c.handles[0].limits.insertion.0);
-        // Jaw: toggled open it rises at its rate to the upper limit, then back.
+        // Jaw: the probe has none; the grasper's, toggled open, rises at its
+        // rate to the upper limit, then back.
         let space = InputState { pressed: keys(&[Key::Space]), ..Default::default() };
+        c.update(&space, 0.1);
+        assert_eq!(c.handles[0].jaw, 0.0);
+        c.update(&InputState { pressed: keys(&[Key::Digit2]), ..Default::default() }, 0.0);
         let f = c.update(&space, 0.1);
         assert!(f.events.jaw_toggled);
-        assert!((c.handles[0].jaw - 0.2).abs() < 1e-12);
+        assert!((c.handles[1].jaw - 0.2).abs() < 1e-12);
         for _ in 0..100 {
             c.update(&InputState::default(), 0.1);
         }
-        assert_eq!(c.handles[0].jaw, c.handles[0].limits.jaw.1);
+        assert_eq!(c.handles[1].jaw, c.handles[1].limits.jaw.1);
         c.update(&space, 0.1);
         for _ in 0..100 {
             c.update(&InputState::default(), 0.1);
         }
-        assert_eq!(c.handles[0].jaw, 0.0);
+        assert_eq!(c.handles[1].jaw, 0.0);
         // Garbage time steps do nothing.
         let before = c.clone();
         c.update(&all, f64::NAN);

@@ -16,9 +16,10 @@
 //! [`LiveLaw`], the law object the capsule elements hold: its parameters
 //! are atomics the physics thread changes between steps. An interior edit
 //! rebuilds the force fields on the same organ (about as long as one
-//! `Simulation::new`), keeping positions, velocities, instruments, grasp and
-//! time. Engine errors never panic: the step is undone, the physics pauses
-//! and the snapshot carries the message.
+//! `Simulation::new`, at most every [`REBUILD_INTERVAL`] in real time),
+//! keeping positions, velocities, instruments, grasp and time. Engine
+//! errors never panic: the step is undone, the physics pauses and the
+//! snapshot carries the message.
 //!
 //! The tension ratio of a capsule triangle is its largest principal tension
 //! (seed 000 eqs. (4.7)–(4.8): `t_α = ∂w/∂λ_α`, N per mm of reference
@@ -35,7 +36,7 @@ use crate::preset::Preset;
 use crate::presets::{self, Parameter};
 use crate::scene::spleen::{Attachment, Organ, SceneError, Simulation, StepReport};
 use crate::tissue::interior::Demiray3d;
-use crate::tissue::solver::V3;
+use crate::tissue::solver::{NewtonOptions, V3};
 use glam::DVec3;
 use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
 use std::sync::mpsc;
@@ -281,9 +282,15 @@ pub struct SceneConfig {
     pub dt: f64,
     /// Mass-proportional damping (1/s).
     pub damping: f64,
-    /// Tip of instrument 0, the probe.
+    /// Accuracy and effort limit of each step's Newton solve.
+    pub newton: NewtonOptions,
+    /// Tip of instrument 0, the probe. Contact is between the tip shape and
+    /// the capsule's *nodes*, so a tip much smaller than the node spacing
+    /// slips between nodes into the organ: the default 10 mm ball suits the
+    /// default 8 mm spacing (the engine's tests use the same).
     pub probe: TipShape,
-    /// Contact shape of instrument 1, the grasper's closed jaws.
+    /// Contact shape of instrument 1, the grasper's closed jaws (5 mm: it
+    /// grasps rather than pushes, see [`SceneConfig::probe`] on size).
     pub grasper_shape: TipShape,
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
@@ -319,9 +326,13 @@ impl Default for SceneConfig {
             cavity: true,
             dt: 0.002,
             damping: 50.0,
-            probe: TipShape::BallProbe { radius: 5.0 },
-            grasper_shape: TipShape::BallProbe { radius: 2.5 },
-            grasper: Grasper::laparoscopic(TrocarPose::above(DVec3::ZERO, 0.0)),
+            newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
+            probe: TipShape::BallProbe { radius: 10.0 },
+            grasper_shape: TipShape::BallProbe { radius: 5.0 },
+            // Reach 5 mm (the engine's grasp test uses the same): with the
+            // default 3 mm, jaws closed between the 8 mm-spaced capsule
+            // nodes often catch none.
+            grasper: Grasper { reach: 5.0, ..Grasper::laparoscopic(TrocarPose::above(DVec3::ZERO, 0.0)) },
             poses: None,
             thresholds: Thresholds::default(),
             damage_tension: None,
@@ -407,6 +418,12 @@ pub enum Command {
         pose: TrocarPose,
     },
     SetPoses([TrocarPose; 2]),
+    /// Jaw opening of instrument `index` (rad; at or below the grasper's
+    /// `closed_below` the jaws are closed and take hold).
+    SetJaw {
+        index: usize,
+        jaw: f64,
+    },
     /// Live edit of one tissue parameter.
     SetParameter {
         parameter: Parameter,
@@ -414,7 +431,12 @@ pub enum Command {
     },
     /// Switch to another preset (tissue changes in place, the scene stays).
     SetPreset(Box<Preset>),
+    /// Damage tension (N/mm) the tension ratio is relative to, kept through
+    /// preset edits until [`Command::UsePresetDamageTension`].
     SetDamageTension(f64),
+    /// Back to the preset's damage tension ([`presets::damage_tension`]),
+    /// following its edits.
+    UsePresetDamageTension,
     SetThresholds(Thresholds),
     /// Back to the rest state with the initial poses; a new exercise.
     Reset,
@@ -426,10 +448,69 @@ pub enum Command {
     StopScript,
     /// Start a new exercise (metrics cleared).
     RestartExercise,
+    /// The exercise's ideal tip path for instrument `index` (mm), which the
+    /// economy of motion is measured against (see [`crate::metrics`]).
+    SetIdealPath {
+        index: usize,
+        mm: f64,
+    },
     /// A copy of the exercise so far (metrics and probe trace).
     Exercise(mpsc::Sender<Exercise>),
     Shutdown,
 }
+
+/// What the front end needs to know about the scene once: where things are
+/// and what the instruments look like.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneInfo {
+    /// The highest point of the organ at rest (mm).
+    pub organ_top: DVec3,
+    /// Instrument poses at the start (and after a reset).
+    pub initial_poses: [TrocarPose; 2],
+    pub probe: TipShape,
+    pub grasper_shape: TipShape,
+    pub grasper: Grasper,
+    /// Radius of the hilum attachment holding the organ (mm): the support
+    /// radius of an exported probe recording.
+    pub attachment_radius: f64,
+    pub dt: f64,
+    pub nodes: usize,
+    pub tetrahedra: usize,
+}
+
+impl SceneInfo {
+    /// Controls whose handles start at the scene's initial poses, the
+    /// laparoscope as in [`Controls::around`] the organ's top.
+    pub fn controls(&self) -> Controls {
+        let mut c = Controls::around(self.organ_top, DEFAULT_STANDOFF);
+        for (h, pose) in c.handles.iter_mut().zip(self.initial_poses) {
+            *h = crate::controls::Handle::from_pose(&pose, h.limits);
+        }
+        c.jaw_target = [self.initial_poses[0].jaw, self.initial_poses[1].jaw];
+        c
+    }
+
+    /// Writes the probe's force–depth trace of `exercise` as a recording
+    /// (probe radius: the probe tip's; support radius: the attachment's).
+    pub fn write_probe_recording(
+        &self,
+        exercise: &Exercise,
+        path: &std::path::Path,
+        overwrite: bool,
+    ) -> Result<(), RuntimeError> {
+        let radius = self.probe.size();
+        // The recording format needs probe < clamp radius.
+        let support = self.attachment_radius.max(2.0 * radius);
+        Ok(exercise.probe_trace().write_recording(path, radius, support, overwrite)?)
+    }
+}
+
+/// Least wall-clock time between two rebuilds of the force fields for
+/// interior edits in real time (each costs about one scene construction).
+pub const REBUILD_INTERVAL: Duration = Duration::from_millis(250);
+
+/// How far short of the organ's top the default instrument tips start (mm).
+pub const DEFAULT_STANDOFF: f64 = 15.0;
 
 /// The scene and everything the simulator adds to it, stepped by whoever
 /// owns it (the [`Runtime`] thread, or a test calling [`Physics::step`]).
@@ -457,6 +538,9 @@ pub struct Physics<'l> {
     /// for it before the next step.
     interior: Demiray3d,
     interior_dirty: bool,
+    last_rebuild: Option<Instant>,
+    /// The damage tension must be re-solved for a new capsule law.
+    damage_dirty: bool,
     /// Damage tension per unit μ for a law kind and shape parameter.
     damage_per_mu: Option<((LawKind, Option<u64>), f64)>,
     last_report: Option<StepReport>,
@@ -476,7 +560,7 @@ fn copy_organ(o: &Organ) -> Organ {
 
 /// The default instrument poses: [`Controls::around`] the organ's top.
 pub fn default_poses(organ: &Organ) -> [TrocarPose; 2] {
-    let c = Controls::around(top_of(organ), 15.0);
+    let c = Controls::around(top_of(organ), DEFAULT_STANDOFF);
     [c.handles[0].pose(), c.handles[1].pose()]
 }
 
@@ -514,8 +598,16 @@ impl<'l> Physics<'l> {
         let surface = SurfaceMesh::new(&organ);
         let tension = TensionField::new(&organ.tets.vertices, &organ.tets.boundary);
         let sim = Self::simulation(law, organ, interior, &config, initial)?;
-        let exercise = Exercise::new(&["probe", "grasper"], config.thresholds)?;
+        let exercise = new_exercise(config.thresholds)?;
         let config_closed_below = config.grasper.closed_below;
+        // The damage tension is proportional to μ; see `damage_tension_of`.
+        let damage_per_mu = match config.damage_tension {
+            None => Some((
+                (config.preset.capsule.law, presets::value(&config.preset, Parameter::CapsuleShape).map(f64::to_bits)),
+                damage_tension / config.preset.capsule.mu,
+            )),
+            Some(_) => None,
+        };
         Ok(Self {
             law,
             sim,
@@ -535,7 +627,9 @@ impl<'l> Physics<'l> {
             held: 0,
             interior,
             interior_dirty: false,
-            damage_per_mu: None,
+            last_rebuild: None,
+            damage_dirty: false,
+            damage_per_mu,
             last_report: None,
             last_tensions: vec![],
             error: None,
@@ -557,11 +651,27 @@ impl<'l> Physics<'l> {
         let mut sim = Simulation::new(organ, law, interior, config.attachment, instruments, config.cavity)?;
         sim.dt = config.dt;
         sim.damping = config.damping;
+        sim.newton = config.newton;
         Ok(sim)
     }
 
     pub fn surface(&self) -> &SurfaceMesh {
         &self.surface
+    }
+
+    pub fn info(&self) -> SceneInfo {
+        let organ = &self.template;
+        SceneInfo {
+            organ_top: top_of(organ),
+            initial_poses: self.initial,
+            probe: self.config.probe,
+            grasper_shape: self.config.grasper_shape,
+            grasper: self.config.grasper,
+            attachment_radius: self.config.attachment.radius,
+            dt: self.config.dt,
+            nodes: organ.tets.vertices.len(),
+            tetrahedra: organ.tets.tets.len(),
+        }
     }
 
     pub fn simulation_ref(&self) -> &Simulation<'l> {
@@ -588,9 +698,10 @@ impl<'l> Physics<'l> {
         self.damage_tension
     }
 
-    /// Applies one command (Shutdown, Step and Exercise are the runtime's
-    /// business and ignored here, except Step, which steps). Bad commands
-    /// leave the state as it was and are reported.
+    /// Applies one command: `Step(n)` steps here, `Exercise` replies with a
+    /// copy; `Pause` and `Shutdown` are the [`Runtime`] loop's and do
+    /// nothing here. Bad commands leave the state as it was and are
+    /// reported.
     pub fn apply(&mut self, command: Command) -> Result<(), RuntimeError> {
         match command {
             Command::SetPose { index, pose } => {
@@ -600,6 +711,16 @@ impl<'l> Physics<'l> {
                     .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
                 check_pose(&pose)?;
                 *slot = pose;
+            }
+            Command::SetJaw { index, jaw } => {
+                let slot = self
+                    .targets
+                    .get_mut(index)
+                    .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
+                if !jaw.is_finite() || jaw < 0.0 {
+                    return Err(RuntimeError::BadCommand(format!("jaw opening must be finite and ≥ 0, got {jaw} rad")));
+                }
+                slot.jaw = jaw;
             }
             Command::SetPoses(poses) => {
                 poses.iter().try_for_each(check_pose)?;
@@ -613,9 +734,17 @@ impl<'l> Physics<'l> {
                 p.validate(std::path::Path::new("<preset>"))?;
                 self.set_preset(*p)?;
             }
-            Command::SetDamageTension(t) => self.damage_tension = positive_tension(t)?,
+            Command::SetDamageTension(t) => {
+                self.damage_tension = positive_tension(t)?;
+                self.config.damage_tension = Some(t);
+            }
+            Command::UsePresetDamageTension => {
+                self.config.damage_tension = None;
+                let p = self.preset.clone();
+                self.damage_tension = self.damage_tension_of(&p)?;
+            }
             Command::SetThresholds(t) => {
-                let fresh = Exercise::new(&["probe", "grasper"], t)?;
+                let fresh = new_exercise(t)?;
                 self.config.thresholds = t;
                 self.exercise = fresh;
             }
@@ -630,7 +759,8 @@ impl<'l> Physics<'l> {
                 self.script = Some((self.time(), s));
             }
             Command::StopScript => self.script = None,
-            Command::RestartExercise => self.exercise = Exercise::new(&["probe", "grasper"], self.config.thresholds)?,
+            Command::RestartExercise => self.exercise = new_exercise(self.config.thresholds)?,
+            Command::SetIdealPath { index, mm } => self.exercise.set_ideal_path(index, mm)?,
             Command::Exercise(reply) => {
                 let _ = reply.send(self.exercise.clone());
             }
@@ -640,24 +770,37 @@ impl<'l> Physics<'l> {
     }
 
     /// The tissue of `p` from now on: the capsule law changes in place at
-    /// once; a different interior rebuilds the force fields (state kept) at
-    /// the next step, so a burst of edits (a dragged slider) rebuilds once.
-    /// The damage tension follows the new capsule unless it was set
-    /// explicitly.
+    /// once. A different interior rebuilds the force fields (state kept)
+    /// and a new law shape re-solves the damage tension, both before the
+    /// next step, so a burst of edits (a dragged slider) costs one of each;
+    /// in real time a rebuild happens at most every [`REBUILD_INTERVAL`].
     fn set_preset(&mut self, p: Preset) -> Result<(), RuntimeError> {
         let law = p.law().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
-        let damage = match self.config.damage_tension {
-            Some(t) => t,
-            None => self.damage_tension_of(&p)?,
-        };
         let interior = p.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
         if interior != self.interior {
             self.interior = interior;
             self.interior_dirty = true;
         }
         self.law.set(law);
-        self.damage_tension = damage;
+        self.damage_dirty = self.config.damage_tension.is_none();
         self.preset = p;
+        Ok(())
+    }
+
+    /// Pending rebuild and damage tension, before a step.
+    fn settle_edits(&mut self) -> Result<(), RuntimeError> {
+        if self.damage_dirty {
+            self.damage_dirty = false;
+            let p = self.preset.clone();
+            self.damage_tension = self.damage_tension_of(&p)?;
+        }
+        let due =
+            self.config.pacing == Pacing::Manual || self.last_rebuild.is_none_or(|t| t.elapsed() >= REBUILD_INTERVAL);
+        if self.interior_dirty && due {
+            self.rebuild(self.interior, false)?;
+            self.interior_dirty = false;
+            self.last_rebuild = Some(Instant::now());
+        }
         Ok(())
     }
 
@@ -682,7 +825,6 @@ impl<'l> Physics<'l> {
     fn rebuild(&mut self, interior: Demiray3d, rest: bool) -> Result<(), RuntimeError> {
         let poses = if rest { self.initial } else { self.targets };
         let mut fresh = Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, poses)?;
-        fresh.newton = self.sim.newton;
         fresh.gravity = self.sim.gravity;
         if !rest {
             fresh.x.clone_from(&self.sim.x);
@@ -714,7 +856,7 @@ impl<'l> Physics<'l> {
         self.last_report = None;
         self.last_tensions.clear();
         self.error = None;
-        self.exercise = Exercise::new(&["probe", "grasper"], self.config.thresholds)?;
+        self.exercise = new_exercise(self.config.thresholds)?;
         Ok(())
     }
 
@@ -738,12 +880,16 @@ impl<'l> Physics<'l> {
     /// state is as before it) and the error is kept for the snapshot.
     pub fn step(&mut self) -> Result<&StepReport, RuntimeError> {
         let started = Instant::now();
-        if self.interior_dirty {
-            self.rebuild(self.interior, false)?;
-            self.interior_dirty = false;
+        if let Err(e) = self.settle_edits() {
+            self.error = Some(e.to_string());
         }
         if let Some((t0, script)) = &self.script {
-            self.targets = script.poses_at(self.time() + self.sim.dt - t0);
+            let t = self.time() + self.sim.dt - t0;
+            self.targets = script.poses_at(t);
+            if t >= script.duration() {
+                // Done: the instruments stay at the last keyframe.
+                self.script = None;
+            }
         }
         for (i, pose) in self.targets.into_iter().enumerate() {
             self.sim.set_instrument_pose(i, pose);
@@ -826,6 +972,11 @@ impl<'l> Physics<'l> {
     }
 }
 
+/// The exercise of the two instruments.
+fn new_exercise(thresholds: Thresholds) -> Result<Exercise, crate::metrics::MetricsError> {
+    Exercise::new(&["probe", "grasper"], thresholds)
+}
+
 fn check_pose(p: &TrocarPose) -> Result<(), RuntimeError> {
     let ok = p.pivot.is_finite()
         && p.insertion.is_finite()
@@ -887,6 +1038,7 @@ pub struct Runtime {
     commands: mpsc::Sender<Command>,
     slot: Slot,
     surface: Arc<SurfaceMesh>,
+    info: SceneInfo,
     thread: Option<std::thread::JoinHandle<Exercise>>,
 }
 
@@ -896,7 +1048,7 @@ impl Runtime {
     /// error that stopped it being built.
     pub fn start(config: SceneConfig) -> Result<Self, RuntimeError> {
         let (tx, rx) = mpsc::channel::<Command>();
-        let (ready_tx, ready_rx) = mpsc::channel::<Result<(Slot, SurfaceMesh), RuntimeError>>();
+        let (ready_tx, ready_rx) = mpsc::channel::<Result<(Slot, SurfaceMesh, SceneInfo), RuntimeError>>();
         let thread = std::thread::Builder::new()
             .name("keyhole-physics".into())
             .spawn(move || {
@@ -916,13 +1068,13 @@ impl Runtime {
                     }
                 };
                 let slot: Slot = Arc::new(Mutex::new(Arc::new(physics.snapshot(0.0, false, false))));
-                let _ = ready_tx.send(Ok((slot.clone(), physics.surface().clone())));
+                let _ = ready_tx.send(Ok((slot.clone(), physics.surface().clone(), physics.info())));
                 run_loop(physics, rx, slot, pacing)
             })
             .map_err(|e| RuntimeError::BadCommand(format!("cannot start the physics thread: {e}")))?;
         match ready_rx.recv() {
-            Ok(Ok((slot, surface))) => {
-                Ok(Self { commands: tx, slot, surface: Arc::new(surface), thread: Some(thread) })
+            Ok(Ok((slot, surface, info))) => {
+                Ok(Self { commands: tx, slot, surface: Arc::new(surface), info, thread: Some(thread) })
             }
             Ok(Err(e)) => {
                 let _ = thread.join();
@@ -948,6 +1100,11 @@ impl Runtime {
     /// The capsule's render mesh (fixed for the scene's life).
     pub fn surface(&self) -> Arc<SurfaceMesh> {
         self.surface.clone()
+    }
+
+    /// What the scene is made of (fixed for its life).
+    pub fn info(&self) -> &SceneInfo {
+        &self.info
     }
 
     /// A copy of the exercise so far (waits for the physics to answer,

@@ -42,6 +42,10 @@ fn wait_for(rt: &Runtime, step: u64) -> Arc<Snapshot> {
 #[test]
 fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     let rt = Runtime::start(SceneConfig::default()).unwrap();
+    // The front end's controls start where the physics' instruments are.
+    let info = rt.info().clone();
+    assert_eq!(info.controls().frame().poses, info.initial_poses);
+    assert_eq!(rt.snapshot().instruments.map(|i| i.pose), info.initial_poses);
     let surface = rt.surface();
     assert!(surface.triangles.len() > 100);
     assert!(surface.triangles.iter().flatten().all(|&i| (i as usize) < surface.rest.len()));
@@ -65,8 +69,15 @@ fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     assert!(s.error.is_none(), "{:?}", s.error);
     // Pause: stepping stops.
     rt.send(Command::Pause(true)).unwrap();
-    std::thread::sleep(Duration::from_millis(50));
-    let a = rt.snapshot();
+    let t0 = Instant::now();
+    let a = loop {
+        let a = rt.snapshot();
+        if a.paused {
+            break a;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(30), "the pause never arrived");
+        std::thread::sleep(Duration::from_millis(5));
+    };
     std::thread::sleep(Duration::from_millis(150));
     let b = rt.snapshot();
     assert!(a.paused && b.step == a.step, "stepped while paused: {} → {}", a.step, b.step);
@@ -80,18 +91,18 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let config = manual(top);
     let start = config.poses.unwrap();
     let rt = Runtime::start(config).unwrap();
-    // Press 4 mm in over 0.2 s, then hold.
+    // Press 4 mm in over 0.1 s, then hold.
     let pressed = poses(top, 4.0);
-    rt.send(Command::Script(Script { keys: vec![(0.0, start), (0.2, pressed)] })).unwrap();
-    rt.send(Command::Step(250)).unwrap();
-    let base = wait_for(&rt, 250);
+    rt.send(Command::Script(Script { keys: vec![(0.0, start), (0.1, pressed)] })).unwrap();
+    rt.send(Command::Step(150)).unwrap();
+    let base = wait_for(&rt, 150);
     let f0 = base.instruments[0].force.z;
     assert!(base.instruments[0].contacts > 0 && f0 > 0.01, "the probe does not press: {f0} N");
     // Capsule four times stiffer: takes effect without a rebuild.
     let mu = base.preset.capsule.mu;
     rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 4.0 * mu }).unwrap();
-    rt.send(Command::Step(150)).unwrap();
-    let stiff = wait_for(&rt, 400);
+    rt.send(Command::Step(100)).unwrap();
+    let stiff = wait_for(&rt, 250);
     let f1 = stiff.instruments[0].force.z;
     assert_eq!(stiff.preset.capsule.mu, 4.0 * mu);
     // Interior four times stiffer: the fields are rebuilt, state kept.
@@ -99,27 +110,37 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let bulk = keyhole::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorBulk, value: 4.0 * bulk }).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorMu, value: 4.0 * i_mu }).unwrap();
-    rt.send(Command::Step(150)).unwrap();
-    let firm = wait_for(&rt, 550);
+    rt.send(Command::Step(100)).unwrap();
+    let firm = wait_for(&rt, 350);
     let f2 = firm.instruments[0].force.z;
     eprintln!("probe force at 4 mm: {f0:.4} N; capsule mu x4: {f1:.4} N; interior x4: {f2:.4} N");
     assert!(f1 > 1.2 * f0, "capsule edit had no effect: {f0} → {f1}");
     assert!(f2 > 1.2 * f1, "interior edit had no effect: {f1} → {f2}");
-    assert!((firm.time - 550.0 * 0.002).abs() < 1e-9, "time lost in the rebuild: {}", firm.time);
+    assert!((firm.time - 350.0 * 0.002).abs() < 1e-9, "time lost in the rebuild: {}", firm.time);
     assert!(firm.error.is_none(), "{:?}", firm.error);
     // A bad edit is refused, reported, and changes nothing.
     rt.send(Command::SetParameter { parameter: Parameter::CapsuleMu, value: -1.0 }).unwrap();
     rt.send(Command::Step(1)).unwrap();
-    let after = wait_for(&rt, 551);
+    let after = wait_for(&rt, 351);
     assert!(after.error.as_deref().unwrap_or("").contains("capsule.mu_N_per_mm"), "{:?}", after.error);
     assert_eq!(after.preset.capsule.mu, 4.0 * mu);
     // The exercise saw the probe's trace from first contact.
+    let info = rt.info().clone();
     let ex = rt.shutdown().unwrap();
     let trace = ex.probe_trace();
-    assert!(trace.len() > 100);
+    assert!(trace.len() > 100, "{} samples in contact", trace.len());
     let deepest = trace.depth_mm.iter().copied().fold(f64::MIN, f64::max);
     assert!(deepest > 3.0 && deepest < 5.0, "deepest {deepest} mm");
     assert!(ex.report().instruments[0].max_force_n >= f2 * 0.99);
+    // Exported at the end: metrics as CSV and JSON, the trace as a recording.
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, json, rec) = (dir.path().join("m.csv"), dir.path().join("m.json"), dir.path().join("probe.csv"));
+    ex.report().write(Some(&csv), Some(&json), false).unwrap();
+    info.write_probe_recording(&ex, &rec, false).unwrap();
+    let back = keyhole::recording::Recording::read(&rec).unwrap();
+    assert_eq!(back.len(), trace.len());
+    assert_eq!(back.probe_radius_mm, info.probe.size());
+    assert!(info.write_probe_recording(&ex, &rec, false).is_err(), "overwrote the recording");
 }
 
 #[test]
@@ -187,4 +208,94 @@ fn reset_returns_to_rest_and_a_new_exercise() {
     let bad = TrocarPose { direction: DVec3::ZERO, ..poses(top, 0.0)[0] };
     assert!(p.apply(Command::SetPose { index: 0, pose: bad }).is_err());
     assert!(p.apply(Command::SetPose { index: 2, pose: poses(top, 0.0)[0] }).is_err());
+}
+
+/// The over-stress metric on the real scene: with the damage tension set
+/// below what a 4 mm press produces, each press-and-release is one episode,
+/// however many steps the tension ratio spends above 1.
+#[test]
+fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
+    let top = organ_top();
+    let law = Physics::law_for(&SceneConfig::default()).unwrap();
+    let mut p = Physics::new(&law, manual(top)).unwrap();
+    let start = poses(top, -1.0);
+    // Press 5 mm beyond the start (to 4 mm) and back, twice, 0.3 s each.
+    p.apply(Command::Script(Script::probe_press(start, 5.0, 0.3, 2))).unwrap();
+    let mut peak_tension = 0.0f64;
+    for _ in 0..75 {
+        p.step().unwrap();
+        let s = p.snapshot(1.0, false, false);
+        peak_tension = peak_tension.max(s.max_tension_ratio * s.damage_tension);
+    }
+    // Damage tension at 70 % of the first press's peak tension: the ratio
+    // goes above 1 near the bottom of each press and well below 0.9 between.
+    p.apply(Command::Reset).unwrap();
+    p.apply(Command::SetDamageTension(0.7 * peak_tension)).unwrap();
+    p.apply(Command::Script(Script::probe_press(start, 5.0, 0.3, 2))).unwrap();
+    let mut above = 0;
+    for _ in 0..300 {
+        p.step().unwrap();
+        above += usize::from(p.snapshot(1.0, false, false).max_tension_ratio > 1.0);
+    }
+    p.apply(Command::SetIdealPath { index: 0, mm: 20.0 }).unwrap();
+    assert!(p.apply(Command::SetIdealPath { index: 0, mm: -1.0 }).is_err());
+    let r = p.exercise().report();
+    // Two 5 mm presses in and out: 20 mm of probe path, less the first
+    // step's 0.07 mm (the exercise's first sample is the end of step one).
+    let first_step = 5.0 / 0.15 * 0.002;
+    assert!(
+        (r.instruments[0].path_length_mm - (20.0 - first_step)).abs() < 1e-6,
+        "{}",
+        r.instruments[0].path_length_mm
+    );
+    assert!((r.instruments[0].economy_of_motion.unwrap() - 1.0).abs() < 1e-6);
+    eprintln!(
+        "peak tension {peak_tension:.4} N/mm; {above} steps above the damage tension, {} episodes, peak ratio {:.2}",
+        r.over_stress_events, r.peak_tension_ratio
+    );
+    assert!(above > 4, "the ratio was above 1 for only {above} steps");
+    assert_eq!(r.over_stress_events, 2);
+    assert!(r.peak_tension_ratio > 1.2 && r.peak_tension_ratio < 1.6, "{}", r.peak_tension_ratio);
+    assert!(p.apply(Command::SetDamageTension(0.0)).is_err());
+    // An explicit damage tension survives preset edits until the preset's is asked for.
+    p.apply(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 0.05 }).unwrap();
+    p.step().unwrap();
+    assert_eq!(p.damage_tension(), 0.7 * peak_tension);
+    p.apply(Command::UsePresetDamageTension).unwrap();
+    let own = keyhole::presets::damage_tension(p.preset()).unwrap();
+    assert!((p.damage_tension() - own).abs() < 1e-9 * own);
+}
+
+/// An engine failure (here: Newton allowed one iteration, so a press cannot
+/// converge) is no panic: the step is undone, the thread pauses and the
+/// snapshot says what happened; a reset recovers.
+#[test]
+fn engine_errors_arrive_in_the_snapshot_and_pause_the_thread() {
+    use keyhole::tissue::solver::NewtonOptions;
+    let top = organ_top();
+    let config = SceneConfig { newton: NewtonOptions { force_tol: 1e-9, max_iterations: 1 }, ..manual(top) };
+    let rt = Runtime::start(config).unwrap();
+    let rest = rt.snapshot().positions.clone();
+    rt.send(Command::SetPoses(poses(top, 6.0))).unwrap();
+    rt.send(Command::Step(5)).unwrap();
+    let t0 = Instant::now();
+    let s = loop {
+        let s = rt.snapshot();
+        if s.error.is_some() {
+            break s;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(60), "no error reported (step {})", s.step);
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let msg = s.error.clone().unwrap();
+    eprintln!("{msg}");
+    assert!(msg.contains("failed and was undone"), "{msg}");
+    assert!(s.paused);
+    assert_eq!(s.step, 0);
+    assert_eq!(s.positions, rest, "the failed step was not undone");
+    rt.send(Command::Reset).unwrap();
+    rt.send(Command::Step(3)).unwrap();
+    let s = wait_for(&rt, 3);
+    assert!(s.error.is_none(), "{:?}", s.error);
+    rt.shutdown().unwrap();
 }

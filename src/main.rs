@@ -7,7 +7,7 @@ use keyhole::material::{LawKind, MembraneLaw};
 use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::plot::{self, FitFigure, ProfileCurve};
 use keyhole::preset::Preset;
-use keyhole::recording::Recording;
+use keyhole::recording::{Recording, Rig};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -69,6 +69,10 @@ struct CompressArgs {
     /// Write a PNG of the force curve and deformed profiles.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Write the dimensional force–approach curve as a compression recording
+    /// (needs --young-mpa and --thickness-um); `keyhole fit` reads it back.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
@@ -201,9 +205,34 @@ struct FitArgs {
     /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Which experiment the recording is (default: what the recording says,
+    /// `# geometry:`); naming one checks the recording against it.
+    #[arg(long, value_enum)]
+    geometry: Option<FitGeometry>,
+    /// Compression: hold the Mooney–Rivlin β at this value instead of fitting it
+    /// (Liu et al. use 0.1).
+    #[arg(long)]
+    beta: Option<f64>,
+    /// Compression: hold the Fung–Demiray γ at this value instead of fitting it.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Compression: leave out points below this dimensionless approach α
+    /// (default 0.22 for an unstressed capsule, whose wrinkle-free model has no
+    /// state below α ≈ 0.206; 0.005 for a pre-inflated one).
+    #[arg(long)]
+    min_approach: Option<f64>,
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
+}
+
+/// The experiment a recording comes from.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FitGeometry {
+    /// Probe indentation of a clamped membrane (seed 000).
+    Indentation,
+    /// A liquid-filled capsule between parallel plates (seed 001).
+    Compression,
 }
 
 fn main() {
@@ -437,6 +466,22 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
     for w in &rec.warnings {
         eprintln!("keyhole: warning: {w}");
     }
+    let is_compression = matches!(rec.rig, Rig::Compression { .. });
+    match (a.geometry, is_compression) {
+        (Some(FitGeometry::Compression), false) => bail!(
+            "{}: --geometry compression, but the recording is an indentation recording (it has no `# geometry: compression` line)",
+            a.recording.display()
+        ),
+        (Some(FitGeometry::Indentation), true) => bail!(
+            "{}: --geometry indentation, but the recording says `# geometry: compression`",
+            a.recording.display()
+        ),
+        (_, true) => return fit_compression(a, rec),
+        (_, false) => {}
+    }
+    if a.beta.is_some() || a.gamma.is_some() || a.min_approach.is_some() {
+        bail!("--beta, --gamma and --min-approach apply to compression fits only");
+    }
     let geometry = Geometry::new(rec.probe_radius_mm, rec.clamp_radius_mm)?;
     let subset = match a.paper_subset {
         Some(m) => Subset::Paper { m, min_depth: a.min_depth },
@@ -523,6 +568,144 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
     Ok(())
 }
 
+/// `keyhole fit` on a compression recording: the modulus (and unless held,
+/// the law's shape parameter) and a force offset, by the compression forward
+/// model of seed 001 ([`keyhole::membrane::compression::CompressionModel`]).
+fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
+    use keyhole::membrane::compression::{
+        young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions,
+    };
+    let Rig::Compression { capsule_radius_mm, prestretch } = rec.rig else { unreachable!("compression recording") };
+    if a.paper_subset.is_some() {
+        bail!("--paper-subset is the indentation paper's rule; it does not apply to a compression recording");
+    }
+    let fixed: Option<Vec<f64>> = match (a.law, a.beta, a.gamma) {
+        (LawKind::MooneyRivlin, Some(b), None) => Some(vec![b]),
+        (LawKind::FungDemiray, None, Some(g)) => Some(vec![g]),
+        (_, None, None) => None,
+        (LawKind::NeoHookean, _, _) => bail!("the neo-hookean law has no shape parameter to hold (--beta/--gamma)"),
+        _ => bail!("--beta goes with --law mooney-rivlin, --gamma with --law fung-demiray"),
+    };
+    if let Some(shape) = &fixed {
+        let mut p = vec![1.0];
+        p.extend_from_slice(shape);
+        a.law.build(&p).with_context(|| format!("the held shape parameter {shape:?}"))?;
+    }
+    let min_alpha = a.min_approach.unwrap_or(if prestretch < 1.02 { 0.22 } else { 0.005 });
+    if !(min_alpha > 0.0 && min_alpha < 1.0) {
+        bail!("--min-approach must lie strictly between 0 and 1, got {min_alpha}");
+    }
+    let alpha = rec.approach().expect("compression recording");
+    let used: Vec<usize> = (0..alpha.len()).filter(|&i| alpha[i] >= min_alpha).collect();
+    if used.len() < 4 {
+        bail!(
+            "{}: only {} points at approach α >= {min_alpha} (α = displacement/(2 r0 λs)); the fit needs at least 4",
+            a.recording.display(),
+            used.len()
+        );
+    }
+    let x: Vec<f64> = used.iter().map(|&i| alpha[i]).collect();
+    let y: Vec<f64> = used.iter().map(|&i| rec.force_n[i]).collect();
+    let capsule = Capsule::new(capsule_radius_mm * 1e-3, prestretch)?;
+    let mut model = CompressionModel::new(a.law, capsule, CompressionOptions::with_rtol(a.rtol.clamp(1e-13, 1e-11)));
+    if let Some(shape) = &fixed {
+        model = model.fix_shape(shape);
+    }
+    let bar = progress_bar(a.json, "fitting");
+    let started = std::time::Instant::now();
+    let res = fit::fit_model(&model, &x, &y, Some(&bar)).with_context(|| format!("fitting {}", a.recording.display()))?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let mu = res.values[0];
+    let shape: Vec<f64> = match &fixed {
+        Some(s) => s.clone(),
+        None => res.values[1..1 + a.law.shape_names().len()].to_vec(),
+    };
+    let offset = res.value("offset_N").unwrap_or(0.0);
+    let mut unit = vec![1.0];
+    unit.extend_from_slice(&shape);
+    let eh_per_mu = young_thickness_per_modulus(&a.law.build(&unit)?)?;
+    if a.json {
+        let mut report = json_report(a.law, &res, &a.recording, elapsed);
+        report["geometry"] = serde_json::json!("compression");
+        report["capsule_radius_mm"] = serde_json::json!(capsule_radius_mm);
+        report["prestretch"] = serde_json::json!(prestretch);
+        report["min_approach"] = serde_json::json!(min_alpha);
+        report["held_shape"] = serde_json::json!(fixed);
+        report["Eh_N_per_m"] = serde_json::json!(mu * eh_per_mu);
+        report["Eh_stderr_N_per_m"] = serde_json::json!(finite_or_null(res.stderr[0] * eh_per_mu));
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "compression: capsule r0 = {capsule_radius_mm} mm, λs = {prestretch}, {} of {} points at α >= {min_alpha}{}",
+            used.len(),
+            alpha.len(),
+            fixed.as_ref().map(|s| format!(", shape held at {s:?}")).unwrap_or_default()
+        );
+        print_report(a.law, &res, &a.recording, elapsed);
+        println!(
+            "modulus μ = {mu:.6} N/m (C1 h = μ/2 = {:.6} N/m), small-strain E h = {:.6} ± {:.2e} N/m",
+            mu / 2.0,
+            mu * eh_per_mu,
+            res.stderr[0] * eh_per_mu
+        );
+    }
+    if let Some(p) = &a.plot {
+        let data: Vec<(f64, f64)> = rec.displacement_mm.iter().copied().zip(rec.force_n.iter().copied()).collect();
+        let pts: Vec<(f64, f64)> = used.iter().map(|&i| data[i]).collect();
+        let (lo, hi) = x.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        let grid: Vec<f64> = (0..=100).map(|i| lo + (hi - lo) * i as f64 / 100.0).collect();
+        let unit_curve = model.unit_curve(&shape, &grid)?;
+        let to_mm = 2.0 * capsule_radius_mm * prestretch;
+        let curve: Vec<(f64, f64)> = grid.iter().zip(&unit_curve).map(|(g, f)| (g * to_mm, mu * f + offset)).collect();
+        let residuals: Vec<(f64, f64)> = pts.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
+        let title = format!(
+            "{}: {} fit between plates, {}, rms {:.3e} N",
+            rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
+            a.law,
+            res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
+            res.rms
+        );
+        plot::fit_figure(p, a.force, &FitFigure { title, data: &data, used: &pts, model: &curve, residuals: &residuals })?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if let Some(p) = &a.preset_out {
+        let name = rec
+            .sample
+            .clone()
+            .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+        // Presets hold μ in N/mm (engine units).
+        let mut params = vec![mu * 1e-3];
+        params.extend_from_slice(&shape);
+        let mut preset = Preset::new(&name, a.law, &params, offset);
+        let shape_err = |k: LawKind| {
+            (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] })
+        };
+        preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
+            mu: res.stderr[0] * 1e-3,
+            gamma: shape_err(LawKind::FungDemiray),
+            beta: shape_err(LawKind::MooneyRivlin),
+            offset: res.error("offset_N").unwrap_or(0.0),
+        });
+        preset.source = Some(keyhole::preset::Source {
+            recording: a.recording.display().to_string(),
+            sample: rec.sample.clone(),
+            n_points: Some(res.n_points),
+            rms: Some(res.rms),
+            probe_radius_mm: None,
+            clamp_radius_mm: None,
+        });
+        preset.validate(p)?;
+        preset.save(p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
 fn progress_bar(quiet: bool, msg: &str) -> indicatif::ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
@@ -586,6 +769,7 @@ fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
 fn compress(a: CompressArgs) -> Result<()> {
     use keyhole::membrane::compression::{modulus_for_young, Capsule, CompressionOptions, CompressionSolver};
     check_writable(&a.plot, a.force)?;
+    check_writable(&a.out, a.force)?;
     let shape: Vec<f64> = match a.law {
         LawKind::FungDemiray => vec![a.gamma.context("the fung-demiray law needs --gamma")?],
         LawKind::MooneyRivlin => vec![a.beta],
@@ -611,6 +795,9 @@ fn compress(a: CompressArgs) -> Result<()> {
         (None, None) => None,
         _ => bail!("dimensional output needs both --young-mpa and --thickness-um"),
     };
+    if a.out.is_some() && mu.is_none() {
+        bail!("--out writes forces in newtons: it needs --young-mpa and --thickness-um");
+    }
     println!(
         "# {} law (shape {:?}), λs = {}, dimensionless: force F/(μ r0), pressure P r0/μ, tensions T/μ",
         a.law, shape, a.prestretch
@@ -646,6 +833,15 @@ fn compress(a: CompressArgs) -> Result<()> {
                 s.contact_radius_m(r0) * 1e6
             );
         }
+    }
+    if let (Some(path), Some(mu)) = (&a.out, mu) {
+        let r0_mm = a.radius_um * 1e-3;
+        let approach: Vec<f64> = sols.iter().map(|s| 2.0 * r0_mm * a.prestretch * s.alpha).collect();
+        let force: Vec<f64> = sols.iter().map(|s| s.force_newton(mu, r0)).collect();
+        let mut rec = Recording::new_compression(r0_mm, a.prestretch, approach, force);
+        rec.set_meta("source", format!("keyhole compress, {} law, E = {:?} MPa, h = {:?} µm", a.law, a.young_mpa, a.thickness_um));
+        rec.write(path, a.force)?;
+        eprintln!("wrote {}", path.display());
     }
     if let Some(p) = &a.plot {
         let curve: Vec<(f64, f64)> = sols.iter().map(|s| (s.alpha, s.force)).collect();

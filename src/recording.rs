@@ -14,6 +14,13 @@
 //! 0.00,0.000,0.0000
 //! ```
 //!
+//! Project extension (documented in `docs/recording-format.md`): a
+//! recording of a capsule squeezed between parallel plates says so with
+//! `# geometry: compression` and gives `# capsule_radius_mm` (and optionally
+//! `# prestretch`) instead of the probe and clamp radii; its
+//! `displacement_mm` is the total plate approach and `force_N` the force on
+//! one plate ([`Rig::Compression`]).
+//!
 //! The reader rejects bad input with a [`RecordingError`] whose message names
 //! the file and, where it applies, the 1-based line and the column; it never
 //! panics. The writer ([`Recording::write`]) only writes what the reader
@@ -37,8 +44,35 @@ const KEY_PROBE: &str = "probe_radius_mm";
 const KEY_CLAMP: &str = "clamp_radius_mm";
 const KEY_SAMPLE: &str = "sample";
 const KEY_RATE: &str = "rate_mm_per_s";
+/// Project extension: which experiment (`indentation`, the default, or `compression`).
+const KEY_GEOMETRY: &str = "geometry";
+const KEY_CAPSULE: &str = "capsule_radius_mm";
+const KEY_PRESTRETCH: &str = "prestretch";
+const GEOMETRY_INDENTATION: &str = "indentation";
+const GEOMETRY_COMPRESSION: &str = "compression";
 /// Keys the writer takes from the typed fields, in the order it writes them.
-const TYPED_KEYS: [&str; 5] = [KEY_VERSION, KEY_PROBE, KEY_CLAMP, KEY_SAMPLE, KEY_RATE];
+const TYPED_KEYS: [&str; 8] =
+    [KEY_VERSION, KEY_GEOMETRY, KEY_CAPSULE, KEY_PRESTRETCH, KEY_PROBE, KEY_CLAMP, KEY_SAMPLE, KEY_RATE];
+
+/// The experiment a recording comes from (`# geometry:`, a project
+/// extension of the shared format; absent means indentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rig {
+    /// Probe indentation of a clamped membrane (the shared format): the
+    /// radii are in [`Recording::probe_radius_mm`] and
+    /// [`Recording::clamp_radius_mm`].
+    Indentation,
+    /// A liquid-filled capsule between parallel plates (seed 001):
+    /// `displacement_mm` is the total plate approach (the reduction of the
+    /// gap from first contact, `2 r0 λs α`) and `force_N` the force on one
+    /// plate. The probe and clamp radii do not apply (0).
+    Compression {
+        /// Radius `r0` of the stress-free capsule.
+        capsule_radius_mm: f64,
+        /// Pre-inflation stretch `λs` (1: stress free at first contact).
+        prestretch: f64,
+    },
+}
 
 /// One force–displacement recording (format v1).
 ///
@@ -58,6 +92,8 @@ pub struct Recording {
     pub displacement_mm: Vec<f64>,
     pub force_n: Vec<f64>,
     pub cycle: Option<Vec<u32>>,
+    /// Which experiment (indentation unless `# geometry: compression`).
+    pub rig: Rig,
     /// Things the reader ignored but a user may want to know (unknown columns).
     pub warnings: Vec<String>,
 }
@@ -104,6 +140,12 @@ pub enum RecordingError {
     ColumnLengthMismatch { file: String, column: String, len: usize, expected: usize },
     #[error("{}: file exists; refusing to overwrite it", path.display())]
     WouldOverwrite { path: PathBuf },
+    #[error("{file}:{line}: key `geometry`: unknown geometry `{value}` (known: indentation, compression)")]
+    UnknownGeometry { file: String, line: usize, value: String },
+    #[error("{file}:{line}: key `prestretch`: a pre-inflation stretch must lie in [1, 3), got {value}")]
+    BadPrestretch { file: String, line: usize, value: f64 },
+    #[error("{file}:{line}: column `{column}`: plate approach {value} mm is not less than the capsule's diameter {diameter} mm")]
+    ApproachBeyondDiameter { file: String, line: usize, column: String, value: f64, diameter: f64 },
 }
 
 impl Recording {
@@ -131,10 +173,25 @@ impl Recording {
             file: file.to_string(),
             reason: "no header row after the metadata lines".into(),
         })?;
-        let (probe_radius_mm, clamp_radius_mm) = read_radii(&preamble.metadata, file)?;
+        let rig = read_rig(&preamble.metadata, file)?;
+        let (probe_radius_mm, clamp_radius_mm) = match rig {
+            Rig::Indentation => read_radii(&preamble.metadata, file)?,
+            Rig::Compression { .. } => (0.0, 0.0),
+        };
         let rate_mm_per_s = optional_number(&preamble.metadata, KEY_RATE, file)?;
         let sample = find_meta(&preamble.metadata, KEY_SAMPLE).map(|m| m.value.clone());
-        let columns = read_columns(&text[header.offset..], header.line, file)?;
+        let max_displacement = match rig {
+            Rig::Indentation => None,
+            Rig::Compression { capsule_radius_mm, prestretch } => Some(2.0 * capsule_radius_mm * prestretch),
+        };
+        let mut columns = read_columns(&text[header.offset..], header.line, file, max_displacement)?;
+        if matches!(rig, Rig::Compression { .. }) {
+            for key in [KEY_PROBE, KEY_CLAMP] {
+                if let Some(m) = find_meta(&preamble.metadata, key) {
+                    columns.warnings.push(format!("{file}:{}: key `{}` ignored: a compression recording has no probe or clamp", m.line, m.key));
+                }
+            }
+        }
         Ok(Recording {
             metadata: preamble.metadata.into_iter().map(|m| (m.key, m.value)).collect(),
             probe_radius_mm,
@@ -145,8 +202,40 @@ impl Recording {
             displacement_mm: columns.displacement,
             force_n: columns.force,
             cycle: columns.cycle,
+            rig,
             warnings: columns.warnings,
         })
+    }
+
+    /// New compression recording (`# geometry: compression`): capsule radius
+    /// `r0` (mm), pre-inflation `λs`, total plate approach (mm) and plate
+    /// force (N).
+    pub fn new_compression(
+        capsule_radius_mm: f64,
+        prestretch: f64,
+        approach_mm: Vec<f64>,
+        force_n: Vec<f64>,
+    ) -> Recording {
+        let mut rec = Recording::new(0.0, 0.0, approach_mm, force_n);
+        rec.metadata = vec![
+            (KEY_VERSION.to_string(), FORMAT_VERSION.to_string()),
+            (KEY_GEOMETRY.to_string(), GEOMETRY_COMPRESSION.to_string()),
+            (KEY_CAPSULE.to_string(), format_float(capsule_radius_mm)),
+            (KEY_PRESTRETCH.to_string(), format_float(prestretch)),
+        ];
+        rec.rig = Rig::Compression { capsule_radius_mm, prestretch };
+        rec
+    }
+
+    /// For a compression recording, the dimensionless approach of each row,
+    /// `α = d/(2 r0 λs)`; `None` for indentation.
+    pub fn approach(&self) -> Option<Vec<f64>> {
+        match self.rig {
+            Rig::Indentation => None,
+            Rig::Compression { capsule_radius_mm, prestretch } => {
+                Some(self.displacement_mm.iter().map(|d| d / (2.0 * capsule_radius_mm * prestretch)).collect())
+            }
+        }
     }
 
     /// Number of data rows.
@@ -194,6 +283,7 @@ impl Recording {
             displacement_mm,
             force_n,
             cycle: None,
+            rig: Rig::Indentation,
             warnings: Vec::new(),
         }
     }
@@ -245,17 +335,30 @@ impl Recording {
             self.clamp_radius_mm = number.unwrap_or(self.clamp_radius_mm);
         } else if same_key(key, KEY_RATE) {
             self.rate_mm_per_s = number.or(self.rate_mm_per_s);
+        } else if let Rig::Compression { capsule_radius_mm, prestretch } = &mut self.rig {
+            if same_key(key, KEY_CAPSULE) {
+                *capsule_radius_mm = number.unwrap_or(*capsule_radius_mm);
+            } else if same_key(key, KEY_PRESTRETCH) {
+                *prestretch = number.unwrap_or(*prestretch);
+            }
         }
     }
 
     /// Metadata in writing order: typed keys from the fields, then the rest
     /// of `metadata` in its own order.
     fn ordered_metadata(&self) -> Vec<(String, String)> {
-        let mut lines = vec![
-            (KEY_VERSION.to_string(), FORMAT_VERSION.to_string()),
-            (KEY_PROBE.to_string(), format_float(self.probe_radius_mm)),
-            (KEY_CLAMP.to_string(), format_float(self.clamp_radius_mm)),
-        ];
+        let mut lines = vec![(KEY_VERSION.to_string(), FORMAT_VERSION.to_string())];
+        match self.rig {
+            Rig::Indentation => {
+                lines.push((KEY_PROBE.to_string(), format_float(self.probe_radius_mm)));
+                lines.push((KEY_CLAMP.to_string(), format_float(self.clamp_radius_mm)));
+            }
+            Rig::Compression { capsule_radius_mm, prestretch } => {
+                lines.push((KEY_GEOMETRY.to_string(), GEOMETRY_COMPRESSION.to_string()));
+                lines.push((KEY_CAPSULE.to_string(), format_float(capsule_radius_mm)));
+                lines.push((KEY_PRESTRETCH.to_string(), format_float(prestretch)));
+            }
+        }
         if let Some(sample) = &self.sample {
             lines.push((KEY_SAMPLE.to_string(), sample.clone()));
         }
@@ -400,6 +503,35 @@ fn same_key(a: &str, b: &str) -> bool {
     a.trim().eq_ignore_ascii_case(b.trim())
 }
 
+/// The experiment: `# geometry:` absent or `indentation`, or `compression`
+/// with a positive `capsule_radius_mm` and an optional `prestretch` in [1, 3).
+fn read_rig(metadata: &[MetaLine], file: &str) -> Result<Rig, RecordingError> {
+    let Some(entry) = find_meta(metadata, KEY_GEOMETRY) else { return Ok(Rig::Indentation) };
+    let value = entry.value.trim().to_ascii_lowercase();
+    if value == GEOMETRY_INDENTATION {
+        return Ok(Rig::Indentation);
+    }
+    if value != GEOMETRY_COMPRESSION {
+        return Err(RecordingError::UnknownGeometry {
+            file: file.to_string(),
+            line: entry.line,
+            value: entry.value.clone(),
+        });
+    }
+    let (capsule_radius_mm, _) = positive_radius(metadata, KEY_CAPSULE, file)?;
+    let prestretch = match find_meta(metadata, KEY_PRESTRETCH) {
+        None => 1.0,
+        Some(m) => {
+            let v = parse_finite(&m.value, file, m.line, &key_field(&m.key))?;
+            if !(1.0..3.0).contains(&v) {
+                return Err(RecordingError::BadPrestretch { file: file.to_string(), line: m.line, value: v });
+            }
+            v
+        }
+    };
+    Ok(Rig::Compression { capsule_radius_mm, prestretch })
+}
+
 /// The probe and clamp radii: present, finite, positive, probe < clamp.
 fn read_radii(metadata: &[MetaLine], file: &str) -> Result<(f64, f64), RecordingError> {
     let probe = positive_radius(metadata, KEY_PROBE, file)?;
@@ -532,7 +664,14 @@ struct Columns {
 
 /// Reads the header row and the data rows. `data` starts at the header row,
 /// which is line `header_line` of the file.
-fn read_columns(data: &str, header_line: usize, file: &str) -> Result<Columns, RecordingError> {
+/// `max_displacement`: displacements must stay below it (a compression
+/// recording's capsule diameter).
+fn read_columns(
+    data: &str,
+    header_line: usize,
+    file: &str,
+    max_displacement: Option<f64>,
+) -> Result<Columns, RecordingError> {
     // Flexible so that we report wrong cell counts ourselves, with the line;
     // `#` lines among the rows are comments, as in the preamble.
     let mut reader = csv::ReaderBuilder::new()
@@ -562,6 +701,17 @@ fn read_columns(data: &str, header_line: usize, file: &str) -> Result<Columns, R
             continue;
         }
         read_row(&record, line, &layout, file, &mut columns)?;
+        if let (Some(max), Some(&d)) = (max_displacement, columns.displacement.last()) {
+            if d >= max {
+                return Err(RecordingError::ApproachBeyondDiameter {
+                    file: file.to_string(),
+                    line,
+                    column: layout.name_of(Column::Displacement),
+                    value: d,
+                    diameter: max,
+                });
+            }
+        }
     }
     if columns.displacement.len() < MIN_ROWS {
         return Err(RecordingError::TooFewRows { file: file.to_string(), rows: columns.displacement.len() });
@@ -1150,5 +1300,68 @@ mod tests {
         assert!(matches!(err, RecordingError::NotARecording { .. }), "{err}");
         assert!(err.to_string().contains("cap1-profile-d6.csv"));
         assert!(err.to_string().contains("profile"));
+    }
+
+    const COMPRESSION_HEAD: &str = "# keyhole-recording: 1\n# geometry: compression\n# capsule_radius_mm: 0.0325\n";
+
+    #[test]
+    fn compression_recording_reads_without_probe_and_clamp() {
+        let text = format!("{COMPRESSION_HEAD}# prestretch: 1.05\ndisplacement_mm,force_N\n0.01,1e-4\n0.02,3e-4\n0.03,7e-4\n");
+        let rec = Recording::parse(&text, "c.csv").unwrap();
+        assert_eq!(rec.rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.05 });
+        let alpha = rec.approach().unwrap();
+        assert!((alpha[1] - 0.02 / (2.0 * 0.0325 * 1.05)).abs() < 1e-15);
+        assert!(rec.warnings.is_empty());
+        // Prestretch defaults to 1; `indentation` is the shared format.
+        let plain = format!("{COMPRESSION_HEAD}displacement_mm,force_N\n0.01,1\n0.02,2\n0.03,3\n");
+        assert_eq!(Recording::parse(&plain, "c.csv").unwrap().rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.0 });
+        let ind = format!("# geometry: Indentation\n{}", text_with("displacement_mm,force_N", &three_rows()));
+        assert_eq!(Recording::parse(&ind, "i.csv").unwrap().rig, Rig::Indentation);
+        assert_eq!(Recording::parse(&ind, "i.csv").unwrap().approach(), None);
+    }
+
+    #[test]
+    fn compression_recording_bad_input_is_named() {
+        let rows = "displacement_mm,force_N\n0.01,1\n0.02,2\n0.03,3\n";
+        let e = parse_err(&format!("# keyhole-recording: 1\n# geometry: tension\n{rows}"));
+        assert!(matches!(e, RecordingError::UnknownGeometry { line: 2, .. }), "{e}");
+        assert!(e.to_string().contains("t.csv:2") && e.to_string().contains("tension"), "{e}");
+        let e = parse_err(&format!("# keyhole-recording: 1\n# geometry: compression\n{rows}"));
+        assert!(matches!(&e, RecordingError::MissingKey { key, .. } if key == "capsule_radius_mm"), "{e}");
+        let e = parse_err(&format!("# keyhole-recording: 1\n# geometry: compression\n# capsule_radius_mm: -1\n{rows}"));
+        assert!(matches!(e, RecordingError::NegativeRadius { line: 3, .. }), "{e}");
+        let e = parse_err(&format!("{COMPRESSION_HEAD}# prestretch: 0.9\n{rows}"));
+        assert!(matches!(e, RecordingError::BadPrestretch { line: 4, .. }), "{e}");
+        let e = parse_err(&format!("{COMPRESSION_HEAD}# prestretch: lots\n{rows}"));
+        assert!(matches!(e, RecordingError::NotNumeric { line: 4, .. }), "{e}");
+        // An approach of a whole diameter (0.065 mm) or more is impossible.
+        let e = parse_err(&format!("{COMPRESSION_HEAD}displacement_mm,force_N\n0.01,1\n0.065,2\n0.03,3\n"));
+        assert!(matches!(e, RecordingError::ApproachBeyondDiameter { line: 6, .. }), "{e}");
+        assert!(e.to_string().contains("diameter"), "{e}");
+        // The shared format's rules still hold in a compression recording.
+        let e = parse_err(&format!("{COMPRESSION_HEAD}displacement_mm,force_N\n0.01,1\n0.02,nan\n0.03,3\n"));
+        assert!(matches!(e, RecordingError::NotFinite { line: 6, .. }), "{e}");
+        let e = parse_err(&format!("{COMPRESSION_HEAD}force_N\n1\n2\n3\n"));
+        assert!(matches!(e, RecordingError::MissingColumn { .. }), "{e}");
+        // Probe and clamp keys do not apply: kept, warned about.
+        let rec = Recording::parse(&format!("{COMPRESSION_HEAD}# probe_radius_mm: 2\n{rows}"), "t.csv").unwrap();
+        assert_eq!(rec.warnings.len(), 1);
+        assert!(rec.warnings[0].contains("probe_radius_mm"), "{:?}", rec.warnings);
+    }
+
+    #[test]
+    fn compression_recording_round_trips() {
+        let mut rec = Recording::new_compression(0.0325, 1.02, vec![0.0, 0.01, 0.03], vec![0.0, 1e-4, 9e-4]);
+        rec.set_meta("sample", "liu");
+        rec.set_meta("prestretch", "1.03");
+        assert_eq!(rec.rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.03 });
+        let text = rec.to_csv_string();
+        assert!(text.starts_with("# keyhole-recording: 1\n# geometry: compression\n# capsule_radius_mm: 0.0325\n# prestretch: 1.03\n"), "{text}");
+        assert!(!text.contains("probe_radius_mm"));
+        assert_eq!(Recording::parse(&text, "c.csv").unwrap(), rec);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.csv");
+        rec.write(&path, false).unwrap();
+        assert!(matches!(rec.write(&path, false), Err(RecordingError::WouldOverwrite { .. })));
     }
 }

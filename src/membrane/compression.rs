@@ -86,13 +86,29 @@
 //! # Limits found
 //! * For a stress-free capsule (`λs = 1`) the centre of the contact disc is in
 //!   compression (`λ0 < 1`, `T1, T2 < 0` there) for moderate approaches, and
-//!   the meridional tension at the contact edge falls to zero as `α` decreases
-//!   to `α* ≈ 0.236` (Mooney–Rivlin β = 0.1; similar for the other laws). Below
-//!   `α*` the wrinkle-free membrane equations of the paper have no solution
-//!   with a taut free surface and the solver returns
-//!   [`CompressionError::NoConvergence`]. A slight pre-inflation (`λs ≳ 1.02`)
-//!   removes the limit. The paper's Table I value at 20 % is therefore not
-//!   reproduced; at 40 % we get `ρ̄/r0 = 1.1295` against its 1.150.
+//!   the meridional tension at the contact edge falls to zero as `α`
+//!   decreases: the independent reference solver
+//!   (`shared/data/reference-compression`) puts that limit at `α* = 0.2061`
+//!   (Mooney–Rivlin β = 0.1) and 0.2069 (neo-Hookean). Below `α*` the
+//!   wrinkle-free membrane equations of the paper have no solution. Our
+//!   continuation stops converging a little earlier, near `α ≈ 0.237` (MR)
+//!   and 0.243 (NH), where `T1(Γ)/μ ≈ 0.002` and the meridian turns sharply
+//!   at the contact edge; there the solver returns
+//!   [`CompressionError::NoConvergence`]. Where it converges it agrees with
+//!   the reference to 1e-8 (tests/compression.rs). A slight pre-inflation
+//!   (`λs ≳ 1.02`) removes the limit.
+//! * **Table I.** With `λs = 1` the paper's 20 % row has no state and at
+//!   40 % we get `ρ̄/r0 = 1.1295` against its 1.150. Hypotheses tested
+//!   (test `table_one_is_a_capsule_pre_inflated_by_ten_percent`): another
+//!   definition of the percentage (over the radius, or any one rescaling or
+//!   shift of `α`: the model reaches 1.045 at `α = 0.2555` and 1.150 at
+//!   0.4241, ratios 1.28 and 1.06) — no; the C1–E relation (cannot enter
+//!   `ρ̄/r0`) or β (1.1292–1.1308 for β = 0…1) — no; a toroidal geometric
+//!   estimate (1.067, 1.174) — no; **a capsule pre-inflated by `λs = 1.1`
+//!   with `ρ̄` given over the radius at first contact `r0 λs`: 1.0447 and
+//!   1.1513, both within 0.11 % of Table I** (λs = 1.05: 1.0392, 1.1451;
+//!   1.15: 1.0474, 1.1545). So Table I is reproduced by `λs ≈ 1.1`, a value
+//!   the text does not state for that table.
 //! * The free-region shooting has an exponentially growing mode (gain ~10⁴
 //!   across the meridian for `λs = 1`), hence the tight default tolerance.
 //!

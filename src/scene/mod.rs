@@ -5,5 +5,7 @@
 //! instruments and surroundings.
 
 pub mod patch;
+pub mod plates;
+pub mod shear_flow;
 pub mod spleen;
 pub mod world;

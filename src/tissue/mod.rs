@@ -14,3 +14,4 @@ pub mod interior;
 pub mod mesh;
 pub mod organ;
 pub mod solver;
+pub mod volume;

@@ -193,7 +193,8 @@ struct FitArgs {
     /// Smallest displacement the paper's subset rule uses (mm).
     #[arg(long, default_value_t = 6.0)]
     min_depth: f64,
-    /// Relative tolerance of the forward solver.
+    /// Relative tolerance of the forward solver (compression fits use at most
+    /// 1e-12: the plate shooting has a fast-growing mode and needs it).
     #[arg(long, default_value_t = 1e-8)]
     rtol: f64,
     /// Write a PNG of data, fit and residuals.
@@ -572,9 +573,7 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
 /// the law's shape parameter) and a force offset, by the compression forward
 /// model of seed 001 ([`keyhole::membrane::compression::CompressionModel`]).
 fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
-    use keyhole::membrane::compression::{
-        young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions,
-    };
+    use keyhole::membrane::compression::{young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions};
     let Rig::Compression { capsule_radius_mm, prestretch } = rec.rig else { unreachable!("compression recording") };
     if a.paper_subset.is_some() {
         bail!("--paper-subset is the indentation paper's rule; it does not apply to a compression recording");
@@ -607,13 +606,14 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
     let x: Vec<f64> = used.iter().map(|&i| alpha[i]).collect();
     let y: Vec<f64> = used.iter().map(|&i| rec.force_n[i]).collect();
     let capsule = Capsule::new(capsule_radius_mm * 1e-3, prestretch)?;
-    let mut model = CompressionModel::new(a.law, capsule, CompressionOptions::with_rtol(a.rtol.clamp(1e-13, 1e-11)));
+    let mut model = CompressionModel::new(a.law, capsule, CompressionOptions::with_rtol(a.rtol.clamp(1e-13, 1e-12)));
     if let Some(shape) = &fixed {
         model = model.fix_shape(shape);
     }
     let bar = progress_bar(a.json, "fitting");
     let started = std::time::Instant::now();
-    let res = fit::fit_model(&model, &x, &y, Some(&bar)).with_context(|| format!("fitting {}", a.recording.display()))?;
+    let res =
+        fit::fit_model(&model, &x, &y, Some(&bar)).with_context(|| format!("fitting {}", a.recording.display()))?;
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
     let mu = res.values[0];
@@ -666,7 +666,11 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
             res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
             res.rms
         );
-        plot::fit_figure(p, a.force, &FitFigure { title, data: &data, used: &pts, model: &curve, residuals: &residuals })?;
+        plot::fit_figure(
+            p,
+            a.force,
+            &FitFigure { title, data: &data, used: &pts, model: &curve, residuals: &residuals },
+        )?;
         if !a.json {
             eprintln!("wrote {}", p.display());
         }
@@ -680,9 +684,7 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         let mut params = vec![mu * 1e-3];
         params.extend_from_slice(&shape);
         let mut preset = Preset::new(&name, a.law, &params, offset);
-        let shape_err = |k: LawKind| {
-            (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] })
-        };
+        let shape_err = |k: LawKind| (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] });
         preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
             mu: res.stderr[0] * 1e-3,
             gamma: shape_err(LawKind::FungDemiray),
@@ -839,7 +841,10 @@ fn compress(a: CompressArgs) -> Result<()> {
         let approach: Vec<f64> = sols.iter().map(|s| 2.0 * r0_mm * a.prestretch * s.alpha).collect();
         let force: Vec<f64> = sols.iter().map(|s| s.force_newton(mu, r0)).collect();
         let mut rec = Recording::new_compression(r0_mm, a.prestretch, approach, force);
-        rec.set_meta("source", format!("keyhole compress, {} law, E = {:?} MPa, h = {:?} µm", a.law, a.young_mpa, a.thickness_um));
+        rec.set_meta(
+            "source",
+            format!("keyhole compress, {} law, E = {:?} MPa, h = {:?} µm", a.law, a.young_mpa, a.thickness_um),
+        );
         rec.write(path, a.force)?;
         eprintln!("wrote {}", path.display());
     }

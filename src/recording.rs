@@ -188,7 +188,10 @@ impl Recording {
         if matches!(rig, Rig::Compression { .. }) {
             for key in [KEY_PROBE, KEY_CLAMP] {
                 if let Some(m) = find_meta(&preamble.metadata, key) {
-                    columns.warnings.push(format!("{file}:{}: key `{}` ignored: a compression recording has no probe or clamp", m.line, m.key));
+                    columns.warnings.push(format!(
+                        "{file}:{}: key `{}` ignored: a compression recording has no probe or clamp",
+                        m.line, m.key
+                    ));
                 }
             }
         }
@@ -1306,7 +1309,8 @@ mod tests {
 
     #[test]
     fn compression_recording_reads_without_probe_and_clamp() {
-        let text = format!("{COMPRESSION_HEAD}# prestretch: 1.05\ndisplacement_mm,force_N\n0.01,1e-4\n0.02,3e-4\n0.03,7e-4\n");
+        let text =
+            format!("{COMPRESSION_HEAD}# prestretch: 1.05\ndisplacement_mm,force_N\n0.01,1e-4\n0.02,3e-4\n0.03,7e-4\n");
         let rec = Recording::parse(&text, "c.csv").unwrap();
         assert_eq!(rec.rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.05 });
         let alpha = rec.approach().unwrap();
@@ -1314,7 +1318,10 @@ mod tests {
         assert!(rec.warnings.is_empty());
         // Prestretch defaults to 1; `indentation` is the shared format.
         let plain = format!("{COMPRESSION_HEAD}displacement_mm,force_N\n0.01,1\n0.02,2\n0.03,3\n");
-        assert_eq!(Recording::parse(&plain, "c.csv").unwrap().rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.0 });
+        assert_eq!(
+            Recording::parse(&plain, "c.csv").unwrap().rig,
+            Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.0 }
+        );
         let ind = format!("# geometry: Indentation\n{}", text_with("displacement_mm,force_N", &three_rows()));
         assert_eq!(Recording::parse(&ind, "i.csv").unwrap().rig, Rig::Indentation);
         assert_eq!(Recording::parse(&ind, "i.csv").unwrap().approach(), None);
@@ -1356,7 +1363,12 @@ mod tests {
         rec.set_meta("prestretch", "1.03");
         assert_eq!(rec.rig, Rig::Compression { capsule_radius_mm: 0.0325, prestretch: 1.03 });
         let text = rec.to_csv_string();
-        assert!(text.starts_with("# keyhole-recording: 1\n# geometry: compression\n# capsule_radius_mm: 0.0325\n# prestretch: 1.03\n"), "{text}");
+        assert!(
+            text.starts_with(
+                "# keyhole-recording: 1\n# geometry: compression\n# capsule_radius_mm: 0.0325\n# prestretch: 1.03\n"
+            ),
+            "{text}"
+        );
         assert!(!text.contains("probe_radius_mm"));
         assert_eq!(Recording::parse(&text, "c.csv").unwrap(), rec);
         let dir = tempfile::tempdir().unwrap();

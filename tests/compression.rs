@@ -50,8 +50,7 @@ fn check_table(law: &dyn MembraneLaw, file: &str, reach: f64) -> f64 {
     let (header, rows) = read_csv(file);
     assert_eq!(header, ["approach", "lateral_extension", "force_dimless", "pressure_dimless", "contact_angle_rad"]);
     assert!(rows.len() >= 40 && (num(&rows[0][0]) - 0.21).abs() < 1e-12);
-    let solver =
-        CompressionSolver::new(law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
+    let solver = CompressionSolver::new(law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
     let (below, rows): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| num(&r[0]) < reach - 1e-9);
     let alphas: Vec<f64> = rows.iter().map(|r| num(&r[0])).collect();
     let sols = solver.solve_curve(&alphas).unwrap();
@@ -116,12 +115,8 @@ fn tension_profile_at_58_percent_matches_the_reference_solver() {
             let (a, b) = (&pts[k - 1], &pts[k]);
             let t = if b.psi > a.psi { (psi - a.psi) / (b.psi - a.psi) } else { 0.0 };
             let lerp = |f: fn(&keyhole::membrane::compression::ProfilePoint) -> f64| f(a) + t * (f(b) - f(a));
-            let ours = [
-                lerp(|p| p.lambda1),
-                lerp(|p| p.lambda2),
-                2.0 * lerp(|p| p.tension1),
-                2.0 * lerp(|p| p.tension2),
-            ];
+            let ours =
+                [lerp(|p| p.lambda1), lerp(|p| p.lambda2), 2.0 * lerp(|p| p.tension1), 2.0 * lerp(|p| p.tension2)];
             for (j, o) in ours.iter().enumerate() {
                 let e = rel(*o, num(&row[3 + j]));
                 // Linear interpolation on a 4000-interval grid: ~1e-7.

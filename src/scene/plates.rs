@@ -197,7 +197,7 @@ pub struct PlateOptions {
 
 impl Default for PlateOptions {
     fn default() -> Self {
-        Self { subdivisions: 4, contact_stiffness: 1000.0, max_step: 0.05, volume_tol: 1e-9, force_tol: 1e-9 }
+        Self { subdivisions: 4, contact_stiffness: 1000.0, max_step: 0.05, volume_tol: 1e-7, force_tol: 1e-9 }
     }
 }
 
@@ -239,6 +239,8 @@ pub struct PlateScene<'l> {
     plate_colliders: [ColliderHandle; 2],
     radius: f64,
     prestretch: f64,
+    /// Volume enclosed by the stress-free mesh.
+    mesh_volume: f64,
     modulus: f64,
     alpha: f64,
     options: PlateOptions,
@@ -267,7 +269,8 @@ impl<'l> PlateScene<'l> {
         let mu = law.modulus();
         let capsule = Capsule::new(law, &mesh)?;
         let volume = EnclosedVolume::new(&mesh)?;
-        let volume = volume.clone().with_target(volume.target() * prestretch.powi(3))?;
+        let mesh_volume = volume.target();
+        let volume = volume.with_target(mesh_volume * prestretch.powi(3))?;
         // Laplace's law for the inflated sphere: P = 2 t(λs, λs)/(r0 λs²).
         let t = law.tensions(prestretch, prestretch)?.t1;
         volume.set_pressure(2.0 * t / (radius * prestretch * prestretch));
@@ -304,7 +307,8 @@ impl<'l> PlateScene<'l> {
         for sign in [1.0, -1.0] {
             let pose = Pose::from_translation(DVec3::new(0.0, 0.0, sign * (eta + plate_half)));
             let body = world.physics.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(pose).build());
-            let collider = ColliderBuilder::cuboid(3.0 * radius * prestretch, 3.0 * radius * prestretch, plate_half).build();
+            let collider =
+                ColliderBuilder::cuboid(3.0 * radius * prestretch, 3.0 * radius * prestretch, plate_half).build();
             let h = world.physics.colliders.insert_with_parent(collider, body, &mut world.physics.bodies);
             bodies.push(body);
             colliders.push(h);
@@ -312,7 +316,8 @@ impl<'l> PlateScene<'l> {
         let plates_shared: PlateShapes = Arc::new(RwLock::new(vec![]));
         let contact_nodes: Vec<usize> = (0..n).collect();
         let k_contact = options.contact_stiffness * mu;
-        let contact = PlateContact { plates: plates_shared.clone(), nodes: contact_nodes.clone(), stiffness: k_contact };
+        let contact =
+            PlateContact { plates: plates_shared.clone(), nodes: contact_nodes.clone(), stiffness: k_contact };
         let fields: Vec<Box<dyn ForceField + 'l>> =
             vec![Box::new(capsule), Box::new(volume.clone()), Box::new(contact), Box::new(pins)];
         let system = System::new(&vec![false; n], fields)?;
@@ -329,6 +334,7 @@ impl<'l> PlateScene<'l> {
             plate_colliders: [colliders[0], colliders[1]],
             radius,
             prestretch,
+            mesh_volume,
             modulus: mu,
             alpha: 0.0,
             options,
@@ -405,13 +411,8 @@ impl<'l> PlateScene<'l> {
             p[2] *= sz;
         }
         self.move_plates(alpha);
-        let mu = self.modulus;
-        let r0 = self.radius;
-        let opts = NewtonOptions { force_tol: self.options.force_tol * mu * r0, max_iterations: 100 };
-        let dp = 0.05 * mu / r0;
-        let solve = equilibrate_at_volume(&mut self.system, &self.volume, &mut self.x, opts, dp, self.options.volume_tol)?;
         self.alpha = alpha;
-        Ok(self.state(solve.volume_error, solve.pressure_iterations))
+        self.solve_here()
     }
 
     fn state(&self, volume_error: f64, pressure_iterations: usize) -> PlatePoint {
@@ -436,6 +437,52 @@ impl<'l> PlateScene<'l> {
             volume_error,
             pressure_iterations,
         }
+    }
+
+    /// Changes the capsule's pre-inflation to `prestretch` with the plates
+    /// where they are (in `steps` volume steps): the liquid volume becomes
+    /// the mesh's times `λs³` and the approach `α = 1 − η̄/(r0 λs)` follows.
+    /// This is how an unstressed capsule reaches an approach whose path from
+    /// first contact would cross the wrinkled range (α < 0.206 for λs = 1,
+    /// where no taut equilibrium exists and a membrane without bending
+    /// stiffness has none to converge to): squeeze an inflated capsule, then
+    /// deflate it between the plates.
+    pub fn set_prestretch(&mut self, prestretch: f64, steps: usize) -> Result<PlatePoint, EngineError> {
+        if !(1.0..3.0).contains(&prestretch) {
+            return Err(EngineError::Invalid(format!("prestretch {prestretch} must lie in [1, 3)")));
+        }
+        let eta = self.half_gap(self.alpha);
+        let (start, steps) = (self.prestretch, steps.max(1));
+        let mut last = None;
+        for k in 1..=steps {
+            let ls = start + (prestretch - start) * k as f64 / steps as f64;
+            // Predictor: the volume change goes into the width.
+            let sr = (ls / self.prestretch).powf(1.5);
+            for p in &mut self.x {
+                p[0] *= sr;
+                p[1] *= sr;
+            }
+            self.prestretch = ls;
+            self.alpha = 1.0 - eta / (self.radius * ls);
+            self.volume.set_target(self.mesh_volume * ls.powi(3))?;
+            last = Some(self.solve_here()?);
+        }
+        last.ok_or_else(|| EngineError::Invalid("no step".into()))
+    }
+
+    fn solve_here(&mut self) -> Result<PlatePoint, EngineError> {
+        let mu = self.modulus;
+        let r0 = self.radius;
+        let opts = NewtonOptions { force_tol: self.options.force_tol * mu * r0, max_iterations: 100 };
+        let dp = 0.05 * mu / r0;
+        let solve =
+            equilibrate_at_volume(&mut self.system, &self.volume, &mut self.x, opts, dp, self.options.volume_tol)?;
+        Ok(self.state(solve.volume_error, solve.pressure_iterations))
+    }
+
+    /// Current pre-inflation and approach.
+    pub fn prestretch_and_approach(&self) -> (f64, f64) {
+        (self.prestretch, self.alpha)
     }
 
     /// The volume field (pressure and volume of the current state).

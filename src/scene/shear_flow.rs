@@ -247,8 +247,14 @@ pub fn deform_prestressed<L: MembraneLaw + ?Sized>(
     let mut system = System::new(&fixed, fields)?;
     let mut x = x0;
     let opts = NewtonOptions { force_tol: 1e-12 * eh * d, max_iterations: 60 };
-    let solve =
-        equilibrate_at_volume(&mut system, &volume, &mut x, opts, 0.1 * epsilon * eh / a + 1e-3 * p0, options.volume_tol)?;
+    let solve = equilibrate_at_volume(
+        &mut system,
+        &volume,
+        &mut x,
+        opts,
+        0.1 * epsilon * eh / a + 1e-3 * p0,
+        options.volume_tol,
+    )?;
     let (r, amp, theta, rms) = fit_shape(&x);
     Ok(ShearShape {
         epsilon,

@@ -52,7 +52,9 @@ fn dot(a: V3, b: V3) -> f64 {
 pub enum VolumeError {
     #[error("the surface is not closed: edge ({0}, {1}) belongs to {2} triangle(s) in that direction and {3} in the other (a closed, consistently oriented surface has exactly one each)")]
     NotClosed(usize, usize, usize, usize),
-    #[error("the surface encloses a non-positive volume {0:e} at its reference positions (inward-oriented triangles?)")]
+    #[error(
+        "the surface encloses a non-positive volume {0:e} at its reference positions (inward-oriented triangles?)"
+    )]
     NotOutward(f64),
     #[error("triangle {0} refers to node {1} but the mesh has {2} vertices")]
     BadNode(usize, usize, usize),
@@ -66,12 +68,12 @@ impl From<VolumeError> for EngineError {
     }
 }
 
-/// The pressure a field holds, shared between clones (the copy boxed into a
-/// [`System`] and the caller's handle).
+/// A number shared between clones (the copy boxed into a [`System`] and
+/// the caller's handle): the pressure and the target volume.
 #[derive(Debug, Clone, Default)]
-struct SharedPressure(Arc<AtomicU64>);
+struct Shared(Arc<AtomicU64>);
 
-impl SharedPressure {
+impl Shared {
     fn get(&self) -> f64 {
         f64::from_bits(self.0.load(Ordering::Relaxed))
     }
@@ -81,14 +83,14 @@ impl SharedPressure {
 }
 
 /// Liquid of fixed volume inside a closed triangle surface, as the force
-/// field `−p (V(x) − V0)`. Clones share the pressure: box one into the
-/// [`System`] and keep the other to read and set it.
+/// field `−p (V(x) − V0)`. Clones share the pressure and the target: box
+/// one into the [`System`] and keep the other to read and set them.
 #[derive(Debug, Clone)]
 pub struct EnclosedVolume {
     triangles: Vec<[usize; 3]>,
     centre: V3,
-    target: f64,
-    pressure: SharedPressure,
+    target: Shared,
+    pressure: Shared,
 }
 
 impl EnclosedVolume {
@@ -103,27 +105,33 @@ impl EnclosedVolume {
                 centre[i] += v[i] / n;
             }
         }
-        let mut field =
-            Self { triangles: mesh.triangles.clone(), centre, target: 1.0, pressure: SharedPressure::default() };
+        let field =
+            Self { triangles: mesh.triangles.clone(), centre, target: Shared::default(), pressure: Shared::default() };
         let v0 = field.volume(&mesh.vertices);
         if !(v0 > 0.0) {
             return Err(VolumeError::NotOutward(v0));
         }
-        field.target = v0;
+        field.target.set(v0);
         Ok(field)
     }
 
     /// Holds a different volume (e.g. a pre-inflated capsule, `V0 λs³`).
-    pub fn with_target(mut self, target: f64) -> Result<Self, VolumeError> {
-        if !(target > 0.0 && target.is_finite()) {
-            return Err(VolumeError::BadTarget(target));
-        }
-        self.target = target;
+    pub fn with_target(self, target: f64) -> Result<Self, VolumeError> {
+        self.set_target(target)?;
         Ok(self)
     }
 
+    /// Changes the volume held (for this field and its clones).
+    pub fn set_target(&self, target: f64) -> Result<(), VolumeError> {
+        if !(target > 0.0 && target.is_finite()) {
+            return Err(VolumeError::BadTarget(target));
+        }
+        self.target.set(target);
+        Ok(())
+    }
+
     pub fn target(&self) -> f64 {
-        self.target
+        self.target.get()
     }
 
     /// The internal pressure (N/mm² in engine units), the Lagrange multiplier.
@@ -185,7 +193,8 @@ impl EnclosedVolume {
     /// modulus `bulk` (same units as the pressure) answers a relative volume
     /// change with `ΔP = −K ΔV/V0`. Returns the new pressure.
     pub fn relax_pressure(&self, x: &[V3], bulk: f64) -> f64 {
-        let p = self.pressure() + bulk * (self.target - self.volume(x)) / self.target;
+        let v0 = self.target();
+        let p = self.pressure() + bulk * (v0 - self.volume(x)) / v0;
         self.set_pressure(p);
         p
     }
@@ -221,7 +230,7 @@ impl ForceField for EnclosedVolume {
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        Ok(-self.pressure() * (self.volume(x) - self.target))
+        Ok(-self.pressure() * (self.volume(x) - self.target()))
     }
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
@@ -260,7 +269,10 @@ pub struct VolumeSolve {
 /// clone of `volume`) at trial pressures, secant iteration on the pressure
 /// until `|V − V0|/V0 < volume_tol`. `dp` is the first pressure increment
 /// (of the order of the expected pressure change; the secant takes over from
-/// the second iterate). `x` is the start and receives the solution.
+/// the second iterate). `x` is the start and receives the solution. The
+/// volume tolerance must be compatible with the Newton force tolerance (the
+/// volume of a solve is only as exact as its equilibrium); a secant that
+/// stalls before reaching it is reported as not converged.
 pub fn equilibrate_at_volume(
     system: &mut System,
     volume: &EnclosedVolume,
@@ -286,6 +298,11 @@ pub fn equilibrate_at_volume(
         if g1.abs() < volume_tol {
             return Ok(VolumeSolve { report, pressure: p1, volume_error: g1.abs(), pressure_iterations: it });
         }
+        if p1 == p0 {
+            // The secant has stalled at the resolution of the Newton solves:
+            // the volume tolerance is tighter than their force tolerance allows.
+            break;
+        }
         let slope = (g1 - g0) / (p1 - p0);
         let next = if slope > 0.0 && slope.is_finite() { p1 - g1 / slope } else { p1 - dp.abs() * g1.signum() };
         // Bound the step: the equilibrium at a far pressure may not exist.
@@ -293,11 +310,7 @@ pub fn equilibrate_at_volume(
         (p0, g0) = (p1, g1);
         p1 = p1 + (next - p1).clamp(-limit, limit);
     }
-    Err(EngineError::NoConvergence {
-        iterations: MAX_PRESSURE_ITERATIONS,
-        residual: g0.abs(),
-        tolerance: volume_tol,
-    })
+    Err(EngineError::NoConvergence { iterations: MAX_PRESSURE_ITERATIONS, residual: g0.abs(), tolerance: volume_tol })
 }
 
 #[cfg(test)]
@@ -306,7 +319,8 @@ mod tests {
 
     /// A regular octahedron of circumradius `r`, outward oriented.
     fn octahedron(r: f64) -> TriMesh {
-        let vertices = vec![[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]];
+        let vertices =
+            vec![[r, 0.0, 0.0], [-r, 0.0, 0.0], [0.0, r, 0.0], [0.0, -r, 0.0], [0.0, 0.0, r], [0.0, 0.0, -r]];
         let triangles = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
         TriMesh { vertices, triangles }
     }

@@ -51,7 +51,8 @@ struct CompressArgs {
     /// Largest dimensionless approach α = 1 − η̄/(r0 λs).
     #[arg(long, default_value_t = 0.58)]
     max_approach: f64,
-    /// Smallest approach (below ~0.24 an unstressed capsule has no wrinkle-free state).
+    /// Smallest approach (an unstressed capsule has no wrinkle-free state below
+    /// α = 0.206, and the solver converges from about 0.24).
     #[arg(long, default_value_t = 0.25)]
     min_approach: f64,
     /// Approach step.

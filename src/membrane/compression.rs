@@ -1409,10 +1409,10 @@ mod tests {
     /// Seed 001 Table I (Mooney–Rivlin, β = 0.1, λs = 1). Our 40 % value is
     /// 1.8 % below the paper's 1.150 and the paper's 20 % state does not exist
     /// as a wrinkle-free membrane: the meridional tension at the contact edge
-    /// falls to zero at α ≈ 0.236 (the contact disc is then largely in
-    /// compression, λ0 < 1). The virtual-work test below shows our states are
-    /// exact equilibria of the model, so the gap is not a solver error; see the
-    /// report. The assertions pin our values and the paper's within 2 %.
+    /// falls to zero at α = 0.2061 (reference solver; our continuation stops
+    /// near 0.237). The reference solver agrees with our values, and
+    /// tests/compression.rs finds that Table I is a capsule pre-inflated by
+    /// λs = 1.1 (module doc). The assertions pin our λs = 1 values.
     #[test]
     fn table_one_lateral_extension() {
         let law = mr();

@@ -210,7 +210,7 @@ pub fn deform_prestressed<L: MembraneLaw + ?Sized>(
     prestretch: f64,
     options: ShearFlowOptions,
 ) -> Result<ShearShape, EngineError> {
-    if !(epsilon >= 0.0 && epsilon < 0.1) {
+    if !(0.0..0.1).contains(&epsilon) {
         return Err(EngineError::Invalid(format!("ε = {epsilon} is outside the first-order range [0, 0.1)")));
     }
     if !(d > 0.0 && d.is_finite()) {

@@ -108,7 +108,7 @@ impl EnclosedVolume {
         let field =
             Self { triangles: mesh.triangles.clone(), centre, target: Shared::default(), pressure: Shared::default() };
         let v0 = field.volume(&mesh.vertices);
-        if !(v0 > 0.0) {
+        if v0.is_nan() || v0 <= 0.0 {
             return Err(VolumeError::NotOutward(v0));
         }
         field.target.set(v0);

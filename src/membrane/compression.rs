@@ -92,8 +92,12 @@
 //!   (Mooney–Rivlin β = 0.1) and 0.2069 (neo-Hookean). Below `α*` the
 //!   wrinkle-free membrane equations of the paper have no solution. Our
 //!   continuation stops converging a little earlier, near `α ≈ 0.237` (MR)
-//!   and 0.243 (NH), where `T1(Γ)/μ ≈ 0.002` and the meridian turns sharply
-//!   at the contact edge; there the solver returns
+//!   and 0.243 (NH) at the default `rtol = 1e-12`, where `T1(Γ)/μ ≈ 0.002`
+//!   and the meridian turns sharply at the contact edge: the growing mode of
+//!   the single shot amplifies the integration error (at `rtol = 1e-13` MR
+//!   reaches α = 0.23, agreeing with the reference to its 8 digits, and
+//!   stops at 0.226; multiple shooting would be the fix). There the solver
+//!   returns
 //!   [`CompressionError::NoConvergence`]. Where it converges it agrees with
 //!   the reference to 1e-8 (tests/compression.rs). A slight pre-inflation
 //!   (`λs ≳ 1.02`) removes the limit.

@@ -179,13 +179,11 @@ fn table_one_is_a_capsule_pre_inflated_by_ten_percent() {
         a40 - 0.4
     );
     assert!((a20 / 0.2 - a40 / 0.4).abs() > 0.1 && ((a20 - 0.2) - (a40 - 0.4)).abs() > 0.01);
-    // (3) β (the modulus itself cannot enter ρ̄/r0).
-    for beta in [1.0] {
-        let law = MooneyRivlin::new(1.0, beta).unwrap();
-        let e40 = solve(&law, 1.0, &[0.4]).unwrap()[0].lateral_extension;
-        eprintln!("(3) β = {beta}: ρ̄/r0 = {e40:.4} at 40 %");
-        assert!(!within(e40, 1.150, 0.005));
-    }
+    // (3) β (the modulus itself cannot enter ρ̄/r0): β = 1 instead of 0.1.
+    let stiff = MooneyRivlin::new(1.0, 1.0).unwrap();
+    let e40 = solve(&stiff, 1.0, &[0.4]).unwrap()[0].lateral_extension;
+    eprintln!("(3) β = 1: ρ̄/r0 = {e40:.4} at 40 %");
+    assert!(!within(e40, 1.150, 0.005));
     // (4) Flat contact disc, semicircular free meridian of radius η̄, volume
     //     conserved: 2π ρc² η̄ + π² ρc η̄² + (4/3) π η̄³ = (4/3) π.
     for (alpha, p) in paper {

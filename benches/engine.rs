@@ -1,15 +1,22 @@
-//! Speed of the tissue engine: one backward-Euler step of the bundled spleen
-//! (dt = 2 ms, ball probe in contact, converged to 1e-6 N) at three lattice
-//! spacings, and the quasi-static clamped-patch indentation. Run with
-//! `cargo bench --bench engine`; `examples/engine_figures` prints the same
-//! figures with iteration counts and accuracy.
+//! Speed of the tissue engine:
+//! * one backward-Euler step of the default spleen scene (surface-graded
+//!   mesh, dt = 2 ms, ball probe in contact with friction, converged to
+//!   1e-6 N) at three capsule resolutions;
+//! * the quasi-static clamped-patch indentation;
+//! * side by side, 20 steps of the stepped clamped-patch indentation
+//!   (neo-Hookean, dt = 1 ms) on keyhole and on rapier3d's FEM soft bodies
+//!   at about the same node count.
+//!
+//! Run with `cargo bench --bench engine`; `examples/engine_figures` prints
+//! the same figures with iteration counts, time breakdown and accuracy.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
-use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
-use keyhole::material::FungDemiray;
+use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose, TISSUE_FRICTION};
+use keyhole::material::{FungDemiray, NeoHookean};
 use keyhole::membrane::Geometry;
-use keyhole::scene::patch::indent_stuck;
+use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp};
+use keyhole::scene::rapier_patch::indent_rapier;
 use keyhole::scene::spleen::{self, Attachment, Organ};
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
@@ -21,27 +28,43 @@ fn spleen_step(c: &mut Criterion) {
     let attachment = Attachment::default();
     let mut group = c.benchmark_group("spleen_step_dt2ms");
     group.measurement_time(Duration::from_secs(6));
-    for spacing in [10.0, 8.0, 6.0] {
-        let organ = Organ::bundled_spleen(5, spacing, attachment).unwrap();
+    for frequency in [8, 10, 12] {
+        let organ = Organ::graded_spleen(frequency, attachment).unwrap();
         let rest = organ.tets.vertices.clone();
-        let top = organ.top_node_near(0.0, 0.0, spacing).unwrap();
+        let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
         let p = DVec3::from_array(rest[top]);
         let probe_at =
             |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
         let set = instrument_set(vec![probe_at(2.0)]);
         let k = spleen::contact_stiffness(&capsule);
-        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None, vec![]).unwrap();
+        let friction = spleen::friction(&organ, set.clone(), k, TISSUE_FRICTION);
+        let mut sys = spleen::system_with_friction(
+            &organ,
+            &capsule,
+            interior,
+            attachment,
+            set.clone(),
+            k,
+            None,
+            Some(friction.clone()),
+            vec![],
+        )
+        .unwrap();
         let mut x = rest.clone();
         sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 }).unwrap();
+        friction.update(&x);
         let mut v = vec![[0.0; 3]; x.len()];
         let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
         let mut t = 0.0;
-        let name = format!("{spacing}mm_{}tets_{}capsule_vertices", organ.tets.tets.len(), organ.surface_nodes.len());
+        let name =
+            format!("graded_f{frequency}_{}tets_{}capsule_vertices", organ.tets.tets.len(), organ.surface_nodes.len());
         group.bench_function(name, |b| {
             b.iter(|| {
                 t += 0.002;
                 *set.write().unwrap() = vec![probe_at(2.0 + 1.5 * (2.0 * std::f64::consts::PI * t).sin())];
-                sys.step(&mut x, &mut v, &organ.mass, 0.002, [0.0; 3], 5.0, opts).unwrap()
+                let r = sys.step(&mut x, &mut v, &organ.mass, 0.002, [0.0; 3], 5.0, opts).unwrap();
+                friction.update(&x);
+                r
             })
         });
     }
@@ -61,5 +84,23 @@ fn patch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, spleen_step, patch);
+/// 20 steps of the stepped ramp (to 0.8 mm) on each engine, equal node
+/// counts (keyhole's membrane annulus at 24 has 240 nodes, rapier's
+/// two-layer annulus at 17 has 272).
+fn patch_side_by_side(c: &mut Criterion) {
+    let mu = 0.05;
+    let law = NeoHookean::new(mu).unwrap();
+    let ramp = Ramp { dt: 0.001, steps: 20, max_depth: 0.8, sample_depths: vec![] };
+    let mut group = c.benchmark_group("stepped_patch_20_steps");
+    group.sample_size(10);
+    group.bench_function("keyhole_membrane_24", |b| {
+        b.iter(|| indent_stepped(&law, Geometry::SEED_RIG, 24, &ramp, 1e-6).unwrap())
+    });
+    group.bench_function("rapier_fem_layer_17", |b| {
+        b.iter(|| indent_rapier(mu, Geometry::SEED_RIG, 17, 0.5, &ramp, ramp.steps))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, spleen_step, patch, patch_side_by_side);
 criterion_main!(benches);

@@ -1,79 +1,168 @@
-//! Prints the real-time engine's figures: steps per second of the spleen
-//! scene (dt = 2 ms, a ball probe oscillating in contact) at three
-//! resolutions, with the per-step convergence reached, and the accuracy of
-//! the clamped-patch indentation against the axisymmetric solver at three
-//! mesh resolutions. Run: `cargo run --release --example engine_figures`.
+//! Prints the real-time engine's figures:
+//! 1. steps per second of the spleen scene (dt = 2 ms, a ball probe
+//!    oscillating in contact) at three capsule resolutions of the default
+//!    surface-graded mesh (and the uniform lattice for comparison), with the
+//!    per-step convergence reached and where a step's time goes (contact
+//!    with friction, coefficient 0.2);
+//! 2. the accuracy of the clamped-patch indentation against the
+//!    axisymmetric solver at three mesh resolutions;
+//! 3. keyhole and rapier3d's own FEM soft bodies side by side on the same
+//!    stepped clamped-patch indentation (neo-Hookean in both).
+//!
+//! Run: `cargo run --release --example engine_figures` (add `quick` as an
+//! argument to skip the slow rows).
 
 use glam::DVec3;
 use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
-use keyhole::material::FungDemiray;
+use keyhole::material::{FungDemiray, NeoHookean};
 use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
-use keyhole::scene::patch::indent_stuck;
+use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
+use keyhole::scene::rapier_patch::indent_rapier;
 use keyhole::scene::spleen::{self, Attachment, Organ};
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
 use std::time::Instant;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
     let capsule = FungDemiray::new(0.174839, 2.68764)?;
     let interior = Demiray3d::spleen_default();
     let attachment = Attachment::default();
     let dt = 0.002;
-    let steps = 500;
     let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
+    let rest = organ.tets.vertices.clone();
+    let top = organ.top_node_near(0.0, 0.0, 8.0).ok_or("no top node")?;
+    let p = DVec3::from_array(rest[top]);
+    let probe_at =
+        |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
+    let set = instrument_set(vec![probe_at(2.0)]);
+    let k = spleen::contact_stiffness(&capsule);
+    let friction = spleen::friction(organ, set.clone(), k, keyhole::instrument::TISSUE_FRICTION);
+    let mut sys = spleen::system_with_friction(
+        organ,
+        &capsule,
+        interior,
+        attachment,
+        set.clone(),
+        k,
+        None,
+        Some(friction.clone()),
+        vec![],
+    )?;
+    let mut x = rest.clone();
+    sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
+    friction.update(&x);
+    let mut v = vec![[0.0; 3]; x.len()];
+    let (mut iterations, mut worst) = (0usize, 0.0f64);
+    let factorisations = sys.factorisations();
+    sys.reset_timings();
+    let started = Instant::now();
+    for s in 0..steps {
+        let t = (s + 1) as f64 * dt;
+        *set.write().map_err(|_| "instrument lock")? =
+            vec![probe_at(2.0 + 1.5 * (2.0 * std::f64::consts::PI * t).sin())];
+        let r = sys.step(&mut x, &mut v, &organ.mass, dt, [0.0; 3], 5.0, opts)?;
+        friction.update(&x);
+        iterations += r.iterations;
+        worst = worst.max(r.residual);
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    let tm = sys.timings();
+    let per = |d: std::time::Duration| 1e3 * d.as_secs_f64() / steps as f64;
+    let contacts = keyhole::instrument::Contact { instruments: set, nodes: organ.surface_nodes.clone(), stiffness: k }
+        .reactions(&x)[0]
+        .contacts;
     println!(
-        "spleen scene, dt = {dt} s, ball probe (r = 10 mm) oscillating 2 ± 1.5 mm at 1 Hz, Newton to {:.0e} N",
-        opts.force_tol
+        "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1}",
+        label,
+        x.len(),
+        organ.surface_nodes.len(),
+        organ.tets.tets.len(),
+        steps as f64 / elapsed,
+        iterations as f64 / steps as f64,
+        (sys.factorisations() - factorisations) as f64 / steps as f64,
+        worst,
+        contacts,
+        1e3 * elapsed / steps as f64,
+        per(tm.hessian),
+        per(tm.factorise),
+        per(tm.solve),
+        per(tm.evaluate),
+        tm.evaluations as f64 / steps as f64,
+    );
+    Ok(())
+}
+
+fn worst_error(samples: &[(f64, f64)], reference: &[(f64, f64)]) -> f64 {
+    samples
+        .iter()
+        .filter(|(d, _)| *d >= 6.0 - 1e-9)
+        .map(|&(d, f)| {
+            let r = reference.iter().find(|(rd, _)| (rd - d).abs() < 1e-9).map(|p| p.1).unwrap_or(f64::NAN);
+            ((f - r) / r).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn stepped_row(engine: &str, run: &SteppedRun, reference: &[(f64, f64)]) {
+    let at = |d: f64| run.samples.iter().find(|s| (s.0 - d).abs() < 1e-9).map(|s| s.1).unwrap_or(f64::NAN);
+    println!(
+        "{:>22} {:>6} {:>6} {:>9.1} {:>10} {:>9.4} {:>9.4} {:>9.4}",
+        engine,
+        run.nodes,
+        run.elements,
+        run.steps_per_second(),
+        if run.samples.is_empty() {
+            format!("({} st)", run.steps)
+        } else {
+            format!("{:.3e}", worst_error(&run.samples, reference))
+        },
+        at(6.0),
+        at(10.0),
+        at(16.0),
+    );
+}
+
+fn main() -> Res<()> {
+    let quick = std::env::args().any(|a| a == "quick");
+    let attachment = Attachment::default();
+    println!(
+        "1. spleen scene, dt = 2 ms, ball probe (r = 10 mm) oscillating 2 ± 1.5 mm at 1 Hz, Newton to 1e-6 N \
+         (max free nodal force)"
     );
     println!(
-        "{:>8} {:>7} {:>9} {:>7} {:>10} {:>9} {:>9} {:>12} {:>9}",
-        "spacing", "nodes", "capsule_v", "tets", "steps/s", "newton/st", "factor/st", "max_resid_N", "contacts"
+        "{:>12} {:>6} {:>6} {:>6} {:>8} {:>6} {:>6} {:>9} {:>4} | {:>6} {:>6} {:>6} {:>6} {:>6} {:>5}",
+        "mesh",
+        "nodes",
+        "caps_v",
+        "tets",
+        "steps/s",
+        "newt",
+        "fact",
+        "max_res_N",
+        "cont",
+        "ms/st",
+        "hess",
+        "fact",
+        "solve",
+        "eval",
+        "evals"
     );
-    for spacing in [10.0, 8.0, 6.0] {
-        let organ = Organ::bundled_spleen(5, spacing, attachment)?;
-        let rest = organ.tets.vertices.clone();
-        let top = organ.top_node_near(0.0, 0.0, spacing).ok_or("no top node")?;
-        let p = DVec3::from_array(rest[top]);
-        let probe_at =
-            |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
-        let set = instrument_set(vec![probe_at(2.0)]);
-        let k = spleen::contact_stiffness(&capsule);
-        let mut sys = spleen::system(&organ, &capsule, interior, attachment, set.clone(), k, None, vec![])?;
-        let mut x = rest.clone();
-        sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
-        let mut v = vec![[0.0; 3]; x.len()];
-        let (mut iterations, mut worst) = (0usize, 0.0f64);
-        let factorisations = sys.factorisations();
-        let started = Instant::now();
-        for s in 0..steps {
-            let t = (s + 1) as f64 * dt;
-            *set.write().map_err(|_| "instrument lock")? =
-                vec![probe_at(2.0 + 1.5 * (2.0 * std::f64::consts::PI * t).sin())];
-            let r = sys.step(&mut x, &mut v, &organ.mass, dt, [0.0; 3], 5.0, opts)?;
-            iterations += r.iterations;
-            worst = worst.max(r.residual);
+    let steps = if quick { 200 } else { 1000 };
+    for f in [8, 10, 12] {
+        let organ = Organ::graded_spleen(f, attachment)?;
+        spleen_row(&format!("graded f={f}"), &organ, steps)?;
+    }
+    if !quick {
+        for spacing in [8.0, 6.0] {
+            let organ = Organ::bundled_spleen(5, spacing, attachment)?;
+            spleen_row(&format!("lattice {spacing}mm"), &organ, steps / 2)?;
         }
-        let elapsed = started.elapsed().as_secs_f64();
-        let contacts =
-            keyhole::instrument::Contact { instruments: set, nodes: organ.surface_nodes.clone(), stiffness: k }
-                .reactions(&x)[0]
-                .contacts;
-        println!(
-            "{:>6.1}mm {:>7} {:>9} {:>7} {:>10.1} {:>9.2} {:>9.3} {:>12.2e} {:>9}",
-            spacing,
-            x.len(),
-            organ.surface_nodes.len(),
-            organ.tets.tets.len(),
-            steps as f64 / elapsed,
-            iterations as f64 / steps as f64,
-            (sys.factorisations() - factorisations) as f64 / steps as f64,
-            worst,
-            contacts
-        );
     }
 
     println!();
-    println!("clamped-patch indentation (stuck contact) vs the axisymmetric solver, d = 0.5 … 16 mm");
+    println!("2. clamped-patch indentation (stuck contact, quasi-static) vs the axisymmetric solver, d = 0.5 … 16 mm");
     println!("{:>10} {:>7} {:>16} {:>12}", "resolution", "nodes", "worst_err_6-16mm", "solve_s");
     let law = FungDemiray::new(0.041384, 0.91093)?;
     let depths: Vec<f64> = (1..=32).map(|i| 0.5 * i as f64).collect();
@@ -90,6 +179,40 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|(p, r)| ((p.force - r.force) / r.force).abs())
             .fold(0.0, f64::max);
         println!("{:>10} {:>7} {:>16.3e} {:>12.3}", resolution, run.mesh.vertices.len(), worst, secs);
+    }
+
+    println!();
+    let mu = 0.05;
+    let nh = NeoHookean::new(mu)?;
+    let ramp = Ramp { dt: 0.001, steps: 400, max_depth: 16.0, sample_depths: (6..=16).map(f64::from).collect() };
+    println!(
+        "3. stepped clamped-patch indentation, neo-Hookean mu = {mu} N/mm, stuck probe, ramp 0 → 16 mm in {} steps of \
+         dt = {} ms; force error vs the axisymmetric solver over d = 6 … 16 mm",
+        ramp.steps,
+        1e3 * ramp.dt
+    );
+    let reference: Vec<(f64, f64)> = IndentationSolver::new(&nh, Geometry::SEED_RIG, SolverOptions::default())?
+        .solve_curve(&ramp.sample_depths)?
+        .iter()
+        .map(|s| (s.depth, s.force))
+        .collect();
+    println!(
+        "{:>22} {:>6} {:>6} {:>9} {:>10} {:>9} {:>9} {:>9}",
+        "engine", "nodes", "elems", "steps/s", "worst_err", "F(6)_N", "F(10)_N", "F(16)_N"
+    );
+    println!(
+        "{:>22} {:>6} {:>6} {:>9} {:>10} {:>9.4} {:>9.4} {:>9.4}",
+        "axisymmetric", "", "", "", "", reference[0].1, reference[4].1, reference[10].1
+    );
+    // Equal node counts: keyhole's membrane annulus at n against rapier's
+    // two-layer annulus at about n / √2.
+    // rapier's finer layer steps too slowly for the whole ramp here: its
+    // speed is taken over the first steps only (no force error then).
+    for (k_res, r_res, r_steps) in [(24, 17, ramp.steps), (40, 28, if quick { 10 } else { 40 })] {
+        let run = indent_stepped(&nh, Geometry::SEED_RIG, k_res, &ramp, 1e-6)?;
+        stepped_row(&format!("keyhole membrane {k_res}"), &run, &reference);
+        let run = indent_rapier(mu, Geometry::SEED_RIG, r_res, 0.5, &ramp, r_steps);
+        stepped_row(&format!("rapier FEM layer {r_res}"), &run, &reference);
     }
     Ok(())
 }

@@ -259,6 +259,242 @@ impl ForceField for Contact {
     }
 }
 
+/// Coulomb friction coefficient of a wet instrument on the capsule (serosa
+/// on steel, lubricated by peritoneal fluid): measured values are about
+/// 0.05–0.3; 0.2 is the default.
+pub const TISSUE_FRICTION: f64 = 0.2;
+
+/// Where one contact node sticks to an instrument: a point fixed in the
+/// instrument's frame, the contact normal (world) and the normal force that
+/// bounds the friction (both lagged: taken at the end of the last step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stick {
+    pub tool: usize,
+    /// The anchor in the tool frame (relative to the tip, rotated back).
+    pub local: DVec3,
+    pub normal: DVec3,
+    /// Normal force (N) at the last update.
+    pub normal_force: f64,
+}
+
+/// Regularised Coulomb friction between tissue nodes and instruments, the
+/// tangential partner of [`Contact`].
+///
+/// Each node in contact sticks to its anchor on the instrument with a
+/// tangential spring of stiffness `k_t`; the spring force is capped at the
+/// Coulomb limit `μ f_n`, beyond which the node slides. Within one implicit
+/// step the anchor (in the instrument frame, so it moves with the tool), the
+/// normal `n` and the normal force `f_n` are held at their values from the
+/// end of the previous step (a lagged, "semi-implicit" friction as in
+/// incremental-potential contact, Li et al. 2020, §5), so the friction is the
+/// gradient of a potential of the tangential offset `d = (I − n nᵀ)(x − a)`
+/// with slip radius `r = μ f_n / k_t`:
+/// `E = k_t |d|²/2` for `|d| ≤ r` (stick), `E = k_t r (|d| − r/2)` beyond
+/// (slip: constant force `μ f_n`). It is C¹ and convex, so Newton and the
+/// line search treat it like any other energy, and the solve stays
+/// energy-consistent. After each step [`Friction::update`] moves anchors of
+/// sliding nodes back to the slip radius (the stick point slides along),
+/// anchors new contacts and drops nodes that left every instrument.
+pub struct Friction {
+    pub instruments: InstrumentSet,
+    pub nodes: Vec<usize>,
+    /// Normal penalty stiffness of the matching [`Contact`] (N/mm): normal
+    /// forces are `stiffness × penetration`.
+    pub stiffness: f64,
+    /// Tangential stick stiffness (N/mm).
+    pub tangential_stiffness: f64,
+    pub coefficient: f64,
+    /// One entry per node of `nodes`; shared with clones of this field.
+    state: std::sync::Arc<std::sync::RwLock<Vec<Option<Stick>>>>,
+}
+
+impl Clone for Friction {
+    /// A handle on the same stick state (the scene keeps one to update the
+    /// anchors after each step while the solver owns the other).
+    fn clone(&self) -> Self {
+        Self {
+            instruments: self.instruments.clone(),
+            nodes: self.nodes.clone(),
+            stiffness: self.stiffness,
+            tangential_stiffness: self.tangential_stiffness,
+            coefficient: self.coefficient,
+            state: self.state.clone(),
+        }
+    }
+}
+
+/// Tangential offset, energy, gradient and Hessian of one stuck node.
+struct FrictionTerm {
+    energy: f64,
+    grad: DVec3,
+    hess: [f64; 9],
+}
+
+fn friction_term(p: DVec3, anchor: DVec3, normal: DVec3, k_t: f64, limit: f64) -> FrictionTerm {
+    let w = p - anchor;
+    let d = w - normal * normal.dot(w);
+    let len = d.length();
+    let r = limit / k_t;
+    let proj: [f64; 9] =
+        std::array::from_fn(|ij| f64::from(u8::from(ij / 3 == ij % 3)) - normal[ij / 3] * normal[ij % 3]);
+    if len <= r {
+        FrictionTerm { energy: 0.5 * k_t * len * len, grad: d * k_t, hess: proj.map(|v| k_t * v) }
+    } else {
+        let t = d / len;
+        let c = k_t * r / len;
+        FrictionTerm {
+            energy: k_t * r * (len - 0.5 * r),
+            grad: t * (k_t * r),
+            hess: std::array::from_fn(|ij| c * (proj[ij] - t[ij / 3] * t[ij % 3])),
+        }
+    }
+}
+
+impl Friction {
+    /// Friction for the nodes of `contact`, coefficient `coefficient`, stick
+    /// stiffness equal to the normal stiffness (the stick offset then stays
+    /// `μ` times the penetration: well under a millimetre).
+    pub fn new(contact: &Contact, coefficient: f64) -> Self {
+        Self {
+            instruments: contact.instruments.clone(),
+            nodes: contact.nodes.clone(),
+            stiffness: contact.stiffness,
+            tangential_stiffness: contact.stiffness,
+            coefficient,
+            state: std::sync::Arc::new(std::sync::RwLock::new(vec![None; contact.nodes.len()])),
+        }
+    }
+
+    fn tools(&self) -> std::sync::RwLockReadGuard<'_, Vec<Instrument>> {
+        self.instruments.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn sticks(&self) -> std::sync::RwLockReadGuard<'_, Vec<Option<Stick>>> {
+        self.state.read().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// World position of a stick's anchor with the tools where they are now.
+    fn anchor(tools: &[Instrument], s: &Stick) -> Option<DVec3> {
+        tools.get(s.tool).map(|t| t.pose.tip() + t.pose.rotation() * s.local)
+    }
+
+    /// After a step: re-anchors sliding nodes at the slip radius, anchors
+    /// nodes that came into contact at their contact point, releases nodes
+    /// that left contact, and takes the new normals and normal forces.
+    /// Allocation-free.
+    pub fn update(&self, x: &[V3]) {
+        let tools = self.tools();
+        let mut sticks = self.state.write().unwrap_or_else(|e| e.into_inner());
+        for (slot, &n) in sticks.iter_mut().zip(&self.nodes) {
+            let p = dv(x[n]);
+            let deepest = tools
+                .iter()
+                .enumerate()
+                .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
+                .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()));
+            let Some((k, q)) = deepest else {
+                *slot = None;
+                continue;
+            };
+            let depth = (q - p).length();
+            let Some(normal) = (q - p).try_normalize() else {
+                *slot = None;
+                continue;
+            };
+            let (rot, tip) = (tools[k].pose.rotation(), tools[k].pose.tip());
+            let anchor = match slot {
+                Some(s) if s.tool == k => {
+                    let a = Self::anchor(&tools, s).unwrap_or(p);
+                    // Keep the anchor on the tangent plane through the node,
+                    // at most the slip radius away (it slides with a sliding node).
+                    let w = p - a;
+                    let d = w - normal * normal.dot(w);
+                    let r = self.coefficient * self.stiffness * depth / self.tangential_stiffness;
+                    let len = d.length();
+                    if len > r {
+                        p - d * (r / len)
+                    } else {
+                        p - d
+                    }
+                }
+                _ => p,
+            };
+            *slot = Some(Stick {
+                tool: k,
+                local: rot.inverse() * (anchor - tip),
+                normal,
+                normal_force: self.stiffness * depth,
+            });
+        }
+    }
+
+    /// Friction force (N) and its torque about the tip (N·mm) on each
+    /// instrument: minus the friction on the tissue nodes stuck to it, at
+    /// positions `x`, acting at their anchors.
+    pub fn reactions(&self, x: &[V3], n_tools: usize) -> Vec<(DVec3, DVec3)> {
+        let tools = self.tools();
+        let mut out = vec![(DVec3::ZERO, DVec3::ZERO); n_tools];
+        for (s, &n) in self.sticks().iter().zip(&self.nodes) {
+            let Some(s) = s else { continue };
+            let Some(a) = Self::anchor(&tools, s) else { continue };
+            let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
+            if let Some(o) = out.get_mut(s.tool) {
+                o.0 += t.grad;
+                o.1 += (a - tools[s.tool].pose.tip()).cross(t.grad);
+            }
+        }
+        out
+    }
+
+    /// How many nodes are stuck or sliding on an instrument.
+    pub fn engaged(&self) -> usize {
+        self.sticks().iter().flatten().count()
+    }
+}
+
+impl ForceField for Friction {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.nodes.iter().map(|&n| vec![n]).collect()
+    }
+
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+        let mut g = vec![];
+        self.accumulate_into(x, &mut g, None, false)
+    }
+
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        self.accumulate_into(x, grad, hess, true)
+    }
+}
+
+impl Friction {
+    fn accumulate_into(
+        &self,
+        x: &[V3],
+        grad: &mut [V3],
+        mut hess: Option<&mut HessianSink>,
+        with_grad: bool,
+    ) -> Result<f64, EngineError> {
+        let tools = self.tools();
+        let mut e = 0.0;
+        for (stencil, (s, &n)) in self.sticks().iter().zip(&self.nodes).enumerate() {
+            let Some(s) = s else { continue };
+            let Some(a) = Self::anchor(&tools, s) else { continue };
+            let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
+            e += t.energy;
+            if with_grad {
+                for i in 0..3 {
+                    grad[n][i] += t.grad[i];
+                }
+            }
+            if let Some(h) = hess.as_deref_mut() {
+                h.add_stencil(stencil, &t.hess);
+            }
+        }
+        Ok(e)
+    }
+}
+
 /// A grasper: two jaws of length `jaw_length` hinged at the tip end of the
 /// shaft. Closing the jaws (jaw angle → 0) on tissue takes hold of the
 /// capsule nodes between them; the hold is a set of stiff zero-length springs
@@ -416,6 +652,79 @@ mod tests {
         let ball = Instrument { shape: TipShape::BallProbe { radius: 2.0 }, ..probe };
         let q = ball.penetration(DVec3::new(0.0, 0.0, 4.5)).unwrap();
         assert!((q.z - 5.0).abs() < 1e-12);
+    }
+
+    /// The friction potential's gradient and Hessian match finite
+    /// differences in stick and in slip.
+    #[test]
+    fn friction_term_derivatives_match_finite_differences() {
+        let n = DVec3::new(0.3, -0.2, 0.9).normalize();
+        let a = DVec3::new(0.1, 0.2, -0.1);
+        for (p, limit) in [(DVec3::new(0.15, 0.22, 0.0), 10.0), (DVec3::new(1.5, -0.7, 0.4), 0.5)] {
+            let t = friction_term(p, a, n, 2.0, limit);
+            let h = 1e-6;
+            for i in 0..3 {
+                let mut e = DVec3::ZERO;
+                e[i] = h;
+                let fd = (friction_term(p + e, a, n, 2.0, limit).energy
+                    - friction_term(p - e, a, n, 2.0, limit).energy)
+                    / (2.0 * h);
+                assert!((fd - t.grad[i]).abs() < 1e-7, "grad {i}: {fd} vs {}", t.grad[i]);
+                let gp = friction_term(p + e, a, n, 2.0, limit).grad;
+                let gm = friction_term(p - e, a, n, 2.0, limit).grad;
+                for j in 0..3 {
+                    let fd = (gp[j] - gm[j]) / (2.0 * h);
+                    assert!((fd - t.hess[3 * j + i]).abs() < 1e-6, "hess {j}{i}: {fd} vs {}", t.hess[3 * j + i]);
+                }
+            }
+            // Never more than the Coulomb limit, never any normal component.
+            assert!(t.grad.length() <= limit + 1e-12 && t.grad.dot(n).abs() < 1e-12);
+        }
+    }
+
+    /// A node pressed by a flat probe that then moves sideways: it is carried
+    /// along (stick) while the spring force is under μ f_n and slides at
+    /// exactly μ f_n beyond.
+    #[test]
+    fn friction_sticks_then_slides_at_the_coulomb_limit() {
+        let pose = |x: f64| TrocarPose {
+            pivot: DVec3::new(x, 0.0, 100.0),
+            direction: DVec3::NEG_Z,
+            insertion: 100.0,
+            roll: 0.0,
+            jaw: 0.0,
+        };
+        let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 5.0 }, pose: pose(x) };
+        let set = instrument_set(vec![probe(0.0)]);
+        let contact = Contact { instruments: set.clone(), nodes: vec![0], stiffness: 100.0 };
+        let friction = Friction::new(&contact, 0.3);
+        // The node 0.01 mm behind the face: normal force 1 N, limit 0.3 N.
+        let x = vec![[0.0, 0.0, 0.01]];
+        friction.update(&x);
+        assert_eq!(friction.engaged(), 1);
+        let force = |shift: f64| {
+            *set.write().unwrap() = vec![probe(shift)];
+            let mut g = vec![[0.0; 3]];
+            friction.accumulate(&x, &mut g, None).unwrap();
+            DVec3::from_array(g[0])
+        };
+        // Tool moved +x by 1 µm: the node is held back elastically, 0.1 N.
+        let f = force(0.001);
+        assert!((f.x + 0.1).abs() < 1e-9 && f.y.abs() < 1e-12 && f.z.abs() < 1e-12, "{f}");
+        // Moved 1 mm: beyond the slip radius (3 µm): exactly the Coulomb limit.
+        let f = force(1.0);
+        assert!((f.x + 0.3).abs() < 1e-9, "{f}");
+        // After the step the anchor slides with the tool: the node sits at
+        // the slip radius behind it, still pulled at the limit.
+        friction.update(&x);
+        let f = force(1.0);
+        assert!((f.x + 0.3).abs() < 1e-9, "{f}");
+        // Reaction on the tool: opposite to the force on the node.
+        assert!((friction.reactions(&x, 1)[0].0.x + 0.3).abs() < 1e-9);
+        // Lifting the tool off releases the node.
+        *set.write().unwrap() = vec![Instrument { pose: TrocarPose { insertion: 90.0, ..pose(1.0) }, ..probe(1.0) }];
+        friction.update(&x);
+        assert_eq!(friction.engaged(), 0);
     }
 
     #[test]

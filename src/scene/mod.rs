@@ -5,5 +5,6 @@
 //! instruments and surroundings.
 
 pub mod patch;
+pub mod rapier_patch;
 pub mod spleen;
 pub mod world;

@@ -155,3 +155,120 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
     let _ = probe_ring;
     Ok(PatchRun { points: out, mesh, profiles: vec![] })
 }
+
+/// Result of a time-stepped indentation ([`indent_stepped`] and the rapier3d
+/// peer in [`super::rapier_patch`]): the same ramp on either engine, so that
+/// speed and accuracy are measured on one footing.
+#[derive(Debug, Clone)]
+pub struct SteppedRun {
+    /// Simulated nodes (particles).
+    pub nodes: usize,
+    /// Volumetric or membrane elements.
+    pub elements: usize,
+    pub steps: usize,
+    /// Wall-clock seconds of the stepping loop alone (no set-up).
+    pub seconds: f64,
+    /// `(depth mm, probe force N)` at the sampled depths.
+    pub samples: Vec<(f64, f64)>,
+    /// Largest Newton iteration count and force residual over the steps
+    /// (keyhole only; zero for an engine that does not report them).
+    pub max_iterations: usize,
+    pub max_residual: f64,
+}
+
+impl SteppedRun {
+    pub fn steps_per_second(&self) -> f64 {
+        self.steps as f64 / self.seconds.max(1e-12)
+    }
+}
+
+/// Areal density of the patch (kg/mm²) for the stepped runs: tissue density
+/// 1.05 g/cm³ times a 0.5 mm thick capsule layer.
+pub const STEPPED_AREAL_DENSITY: f64 = 1.05e-6 * 0.5;
+
+/// The ramp of a stepped run: the probe goes from 0 to `max_depth` in
+/// `steps` equal increments of `dt` (s); forces are sampled at the steps
+/// whose depth is in `sample_depths`.
+#[derive(Debug, Clone)]
+pub struct Ramp {
+    pub dt: f64,
+    pub steps: usize,
+    pub max_depth: f64,
+    pub sample_depths: Vec<f64>,
+}
+
+impl Ramp {
+    /// Probe depth after step `s` (1-based).
+    pub fn depth(&self, s: usize) -> f64 {
+        self.max_depth * s as f64 / self.steps as f64
+    }
+
+    /// Whether the depth after step `s` is a sample depth (within round-off).
+    pub fn samples_at(&self, s: usize) -> bool {
+        let d = self.depth(s);
+        let tol = 1e-9 * self.max_depth.max(1.0);
+        self.sample_depths.iter().any(|&t| (t - d).abs() < tol)
+    }
+}
+
+/// The clamped patch with the probe stuck to the membrane (as
+/// [`indent_stuck`]) but stepped in time by backward Euler
+/// ([`System::step`]) at the ramp's `dt`, each step converged to
+/// `force_tol` (N): the real-time engine on the seed's rig. Lumped masses
+/// from [`STEPPED_AREAL_DENSITY`]; mass-proportional damping 5 /s. The
+/// force is the elastic reaction on the stuck ring.
+pub fn indent_stepped<L: MembraneLaw + ?Sized>(
+    law: &L,
+    geometry: Geometry,
+    resolution: usize,
+    ramp: &Ramp,
+    force_tol: f64,
+) -> Result<SteppedRun, EngineError> {
+    let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
+    let (mesh, ring) = annulus(a, big_a, resolution);
+    let last_ring = *ring.iter().max().unwrap_or(&0);
+    let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last_ring).collect();
+    let probe: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] == 0).collect();
+    let mut mass = vec![0.0; mesh.vertices.len()];
+    for t in &mesh.triangles {
+        let [p, q, r] = t.map(|n| mesh.vertices[n]);
+        let area = 0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])).abs();
+        for &n in t {
+            mass[n] += STEPPED_AREAL_DENSITY * area / 3.0;
+        }
+    }
+    let mut system = System::new(&fixed, vec![Box::new(Capsule::new(law, &mesh)?)])?;
+    let opts = NewtonOptions { force_tol, max_iterations: 40 };
+    let mut x = mesh.vertices.clone();
+    let mut v = vec![[0.0; 3]; x.len()];
+    let mut grad = vec![[0.0; 3]; x.len()];
+    let mut samples = vec![];
+    let (mut max_iterations, mut max_residual) = (0, 0.0f64);
+    let started = std::time::Instant::now();
+    let mut sampling = std::time::Duration::ZERO;
+    for s in 1..=ramp.steps {
+        let d = ramp.depth(s);
+        for &n in &probe {
+            x[n][2] = d;
+        }
+        let r = system.step(&mut x, &mut v, &mass, ramp.dt, [0.0; 3], 5.0, opts)?;
+        max_iterations = max_iterations.max(r.iterations);
+        max_residual = max_residual.max(r.residual);
+        if ramp.samples_at(s) {
+            let t = std::time::Instant::now();
+            system.energy_and_forces(&x, &mut grad)?;
+            samples.push((d, probe.iter().map(|&n| grad[n][2]).sum()));
+            sampling += t.elapsed();
+        }
+    }
+    let seconds = (started.elapsed() - sampling).as_secs_f64();
+    Ok(SteppedRun {
+        nodes: mesh.vertices.len(),
+        elements: mesh.triangles.len(),
+        steps: ramp.steps,
+        seconds,
+        samples,
+        max_iterations,
+        max_residual,
+    })
+}

@@ -2,12 +2,16 @@
 //! capsule membrane on its surface, Demiray interior tetrahedra, hilum
 //! attachment springs — probed by instruments.
 
-use crate::instrument::{instrument_set, Contact, Grasp, GraspState, Instrument, InstrumentSet, Reaction};
+use crate::instrument::{
+    instrument_set, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet, Reaction, TISSUE_FRICTION,
+};
 use crate::material::MembraneLaw;
 use crate::tissue::capsule::Capsule;
 use crate::tissue::interior::{Demiray3d, Interior};
 use crate::tissue::mesh::TriMesh;
-use crate::tissue::organ::{generate_spleen, normalise, tetrahedralize, OrganError, TetMesh};
+use crate::tissue::organ::{
+    generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
+};
 use crate::tissue::solver::{Anchors, EngineError, NewtonOptions, SolveReport, System, V3};
 
 /// Density of spleen tissue (kg/mm³), ≈ 1.05 g/cm³.
@@ -55,10 +59,29 @@ impl Organ {
         Self::from_surface(&surface, spacing, attachment)
     }
 
+    /// The default organ of the spleen scene: the bundled spleen (110 mm)
+    /// meshed by [`spleen_tets`], graded towards the capsule, with a capsule
+    /// grid of `frequency` (`10 f² + 2` capsule nodes; the default
+    /// [`SPLEEN_CAPSULE_FREQUENCY`] = 10 gives 1,002 capsule nodes and 4,000
+    /// tetrahedra on 1,255 nodes).
+    pub fn graded_spleen(frequency: usize, attachment: Attachment) -> Result<Self, SceneError> {
+        Ok(Self::from_tets(spleen_tets(frequency, 110.0)?, attachment))
+    }
+
+    /// [`Organ::graded_spleen`] at the default capsule resolution.
+    pub fn default_spleen(attachment: Attachment) -> Result<Self, SceneError> {
+        Self::graded_spleen(SPLEEN_CAPSULE_FREQUENCY, attachment)
+    }
+
     /// Any closed organ surface (mm), tetrahedralised at `spacing` mm; the
     /// hilum is taken at the middle of the lowest (−z) face.
     pub fn from_surface(surface: &TriMesh, spacing: f64, attachment: Attachment) -> Result<Self, SceneError> {
-        let tets = tetrahedralize(surface, spacing)?;
+        Ok(Self::from_tets(tetrahedralize(surface, spacing)?, attachment))
+    }
+
+    /// An organ from its tetrahedral mesh (mm): lumped masses, capsule nodes,
+    /// hilum attachment (the middle of the lowest (−z) face).
+    pub fn from_tets(tets: TetMesh, attachment: Attachment) -> Self {
         let mut mass = vec![0.0; tets.vertices.len()];
         for t in &tets.tets {
             let v = tet_volume(&tets.vertices, t);
@@ -80,7 +103,7 @@ impl Organ {
                     < attachment.radius
             })
             .collect();
-        Ok(Self { tets, mass, attached, surface_nodes })
+        Self { tets, mass, attached, surface_nodes }
     }
 
     /// The highest capsule node (rest position) within `within` mm of
@@ -107,7 +130,8 @@ fn tet_volume(x: &[V3], t: &[usize; 4]) -> f64 {
     (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0
 }
 
-/// The organ's force fields with the given instruments, as a [`System`].
+/// The organ's force fields with the given instruments, as a [`System`]
+/// (frictionless contact; [`system_with_friction`] adds friction).
 /// (One argument per force field of the scene: grouping them would only hide
 /// which fields a caller is switching on.)
 #[allow(clippy::too_many_arguments)]
@@ -121,6 +145,30 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
     extra: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>>,
 ) -> Result<System<'l>, SceneError> {
+    system_with_friction(organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, None, extra)
+}
+
+/// Instrument friction for the organ's capsule nodes, matching the contact
+/// of [`system`] (coefficient `coefficient`, e.g. [`TISSUE_FRICTION`]). Keep
+/// a clone to call [`Friction::update`] after each step.
+pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f64, coefficient: f64) -> Friction {
+    let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: contact_stiffness };
+    Friction::new(&contact, coefficient)
+}
+
+/// [`system`] with instrument friction (see [`friction`]).
+#[allow(clippy::too_many_arguments)]
+pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &'l L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    instruments: InstrumentSet,
+    contact_stiffness: f64,
+    grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
+    friction: Option<Friction>,
+    extra: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>>,
+) -> Result<System<'l>, SceneError> {
     let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
     let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
     let anchors = Anchors {
@@ -132,6 +180,9 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     let fixed = vec![false; organ.tets.vertices.len()];
     let mut fields: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>> =
         vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
+    if let Some(f) = friction {
+        fields.push(Box::new(f));
+    }
     if let Some(state) = grasp {
         fields.push(Box::new(Grasp {
             state,
@@ -205,6 +256,9 @@ pub struct Simulation<'l> {
     /// The limit of the current grasp (N).
     holding_limit: f64,
     contact: Contact,
+    /// The scene's handle on the solver's friction field (anchors updated
+    /// after every sub-step).
+    friction: Friction,
     grasp_field: Grasp,
     /// Node positions (mm) and velocities (mm/s).
     pub x: Vec<V3>,
@@ -242,7 +296,18 @@ impl<'l> Simulation<'l> {
         }
         let set = instrument_set(instruments);
         let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
-        let system = system(&organ, capsule_law, interior, attachment, set.clone(), k, Some(grasp.clone()), extra)?;
+        let friction = friction(&organ, set.clone(), k, TISSUE_FRICTION);
+        let system = system_with_friction(
+            &organ,
+            capsule_law,
+            interior,
+            attachment,
+            set.clone(),
+            k,
+            Some(grasp.clone()),
+            Some(friction.clone()),
+            extra,
+        )?;
         let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
         let grasp_field =
             Grasp { state: grasp.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
@@ -257,6 +322,7 @@ impl<'l> Simulation<'l> {
             grasp,
             holding_limit: f64::INFINITY,
             contact,
+            friction,
             grasp_field,
             x,
             v,
@@ -304,18 +370,36 @@ impl<'l> Simulation<'l> {
                 tool.pose = from.pose.lerp(&to.pose, t1);
             }
         }
-        let (x0, v0) = (self.x.clone(), self.v.clone());
+        // A failed step leaves x and v as they were (System::step restores
+        // them), so nothing is copied on the normal path.
         match self.system.step(&mut self.x, &mut self.v, &self.organ.mass, h, self.gravity, self.damping, self.newton) {
-            Ok(r) => Ok(r),
+            Ok(r) => {
+                self.friction.update(&self.x);
+                Ok(r)
+            }
             Err(crate::tissue::solver::EngineError::NoConvergence { .. }) if level < 6 => {
-                self.x = x0;
-                self.v = v0;
                 let tm = 0.5 * (t0 + t1);
                 self.advance(start, target, t0, tm, 0.5 * h, level + 1)?;
                 self.advance(start, target, tm, t1, 0.5 * h, level + 1)
             }
             Err(e) => Err(e.into()),
         }
+    }
+
+    /// Normal and friction forces on each instrument, with their torques.
+    fn reactions(&self) -> Vec<Reaction> {
+        let mut out = self.contact.reactions(&self.x);
+        let friction = self.friction.reactions(&self.x, out.len());
+        for (r, (f, t)) in out.iter_mut().zip(friction) {
+            r.force += f;
+            r.torque += t;
+        }
+        out
+    }
+
+    /// Nodes stuck or sliding on an instrument (friction engaged).
+    pub fn friction_engaged(&self) -> usize {
+        self.friction.engaged()
     }
 
     /// Where the rigid world has instrument `index`'s tip (mm).
@@ -378,7 +462,7 @@ impl<'l> Simulation<'l> {
         Ok(StepReport {
             time: self.time,
             solve,
-            reactions: self.contact.reactions(&self.x),
+            reactions: self.reactions(),
             contact_sets: self.contact.contact_sets(&self.x),
             grasp_force,
             slipped,

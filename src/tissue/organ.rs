@@ -112,6 +112,12 @@ pub enum OrganError {
          surface (longest extent {extent_mm} mm; use a finer spacing)"
     )]
     NoTetsInside { spacing_mm: f64, extent_mm: f64 },
+    #[error("graded spleen mesh: capsule grid frequency {frequency} must be even and divide 120 (e.g. 10, 12, 20)")]
+    InvalidFrequency { frequency: usize },
+    #[error("graded spleen mesh: tetrahedron {tet:?} is flat after mapping (frequency too low for the shape)")]
+    FlatTetrahedron { tet: [usize; 4] },
+    #[error("graded spleen mesh: longest extent {extent_mm} mm is not a positive finite length")]
+    InvalidExtent { extent_mm: f64 },
 }
 
 // ---------------------------------------------------------------------------
@@ -742,9 +748,8 @@ fn spleen_point(u: V3) -> V3 {
     [x, y + SPLEEN_BEAN * bend, z + SPLEEN_ARCH * bend]
 }
 
-/// Unit icosphere: the icosahedron with each triangle split into four
-/// `level` times, new vertices pushed onto the sphere. Wound outwards.
-fn icosphere(level: usize) -> TriMesh {
+/// The unit icosahedron: 12 corners on the unit sphere, 20 faces wound outwards.
+fn icosahedron() -> (Vec<V3>, Vec<[usize; 3]>) {
     let t = (1.0 + 5f64.sqrt()) / 2.0;
     let corners: [V3; 12] = [
         [-1.0, t, 0.0],
@@ -760,8 +765,8 @@ fn icosphere(level: usize) -> TriMesh {
         [-t, 0.0, -1.0],
         [-t, 0.0, 1.0],
     ];
-    let mut vertices: Vec<V3> = corners.iter().map(|&p| scale(p, 1.0 / norm(p))).collect();
-    let mut triangles: Vec<[usize; 3]> = vec![
+    let vertices: Vec<V3> = corners.iter().map(|&p| scale(p, 1.0 / norm(p))).collect();
+    let triangles: Vec<[usize; 3]> = vec![
         [0, 11, 5],
         [0, 5, 1],
         [0, 1, 7],
@@ -783,6 +788,13 @@ fn icosphere(level: usize) -> TriMesh {
         [8, 6, 7],
         [9, 8, 1],
     ];
+    (vertices, triangles)
+}
+
+/// Unit icosphere: the icosahedron with each triangle split into four
+/// `level` times, new vertices pushed onto the sphere. Wound outwards.
+fn icosphere(level: usize) -> TriMesh {
+    let (mut vertices, mut triangles) = icosahedron();
     for _ in 0..level {
         let mut midpoints: HashMap<(usize, usize), usize> = HashMap::new();
         let mut mid = |a: usize, b: usize, vertices: &mut Vec<V3>| -> usize {
@@ -1138,6 +1150,195 @@ pub fn volume_of(tets: &TetMesh) -> f64 {
 
 fn tet_volume_in(vertices: &[V3], t: [usize; 4]) -> f64 {
     tet_volume(vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]])
+}
+
+// ---------------------------------------------------------------------------
+// Surface-graded tetrahedralisation of the bundled spleen
+// ---------------------------------------------------------------------------
+
+/// Common denominator of the geodesic-grid weights: every grid frequency
+/// used must divide it, so that one point of space has one key whatever the
+/// frequency of the grid it belongs to.
+const GRID_DENOMINATOR: usize = 120;
+
+/// A point of a geodesic grid on the icosahedron, as integer barycentric
+/// weights (summing to [`GRID_DENOMINATOR`]) on icosahedron corners, sorted
+/// by corner: the same point on two faces or two frequencies has one key.
+type GridKey = [(usize, usize); 3];
+
+fn grid_key(corners: [usize; 3], weights: [usize; 3], frequency: usize) -> GridKey {
+    let scale = GRID_DENOMINATOR / frequency;
+    let mut key = [(usize::MAX, 0); 3];
+    for (k, (&c, &w)) in corners.iter().zip(&weights).enumerate() {
+        key[k] = if w == 0 { (usize::MAX, 0) } else { (c, w * scale) };
+    }
+    key.sort_unstable();
+    key
+}
+
+/// One shell of the graded mesh: a geodesic grid of `frequency` on the
+/// sphere of radius `radius` (ball coordinates).
+struct Shell {
+    frequency: usize,
+    radius: f64,
+}
+
+/// Nodes of the ball mesh being built: ball-space positions, one per (shell,
+/// grid point).
+struct BallNodes {
+    positions: Vec<V3>,
+    index: HashMap<(usize, GridKey), usize>,
+}
+
+impl BallNodes {
+    /// The node of `shell` at grid point `(i, j)` of frequency `f` on face
+    /// `corners` (weights `(f − i − j, i, j)` on the face's corners).
+    fn node(
+        &mut self,
+        shell: usize,
+        radius: f64,
+        ico: &[V3],
+        corners: [usize; 3],
+        f: usize,
+        i: usize,
+        j: usize,
+    ) -> usize {
+        let key = grid_key(corners, [f - i - j, i, j], f);
+        *self.index.entry((shell, key)).or_insert_with(|| {
+            let (a, b, c) = (ico[corners[0]], ico[corners[1]], ico[corners[2]]);
+            let (wa, wb, wc) = ((f - i - j) as f64, i as f64, j as f64);
+            let p = scale(add(add(scale(a, wa), scale(b, wb)), scale(c, wc)), 1.0 / f as f64);
+            self.positions.push(scale(p, radius / norm(p)));
+            self.positions.len() - 1
+        })
+    }
+}
+
+/// The triangles of the frequency-`f` grid on one face, as `(i, j)` index
+/// triples, wound like the face.
+fn grid_triangles(f: usize) -> Vec<[(usize, usize); 3]> {
+    let mut out = Vec::with_capacity(f * f);
+    for i in 0..f {
+        for j in 0..f - i {
+            out.push([(i, j), (i + 1, j), (i, j + 1)]);
+            if i + j + 2 <= f {
+                out.push([(i + 1, j), (i + 1, j + 1), (i, j + 1)]);
+            }
+        }
+    }
+    out
+}
+
+/// Positively oriented copy of `t` (two nodes swapped if needed); `None`
+/// when it is flat.
+fn oriented(t: [usize; 4], x: &[V3]) -> Option<[usize; 4]> {
+    let v = tet_volume_in(x, t);
+    if v > 0.0 {
+        Some(t)
+    } else if v < 0.0 {
+        Some([t[0], t[2], t[1], t[3]])
+    } else {
+        None
+    }
+}
+
+/// Frequency of the bundled spleen's capsule grid in [`spleen_tets`]:
+/// `10 f² + 2` = 1,002 capsule nodes.
+pub const SPLEEN_CAPSULE_FREQUENCY: usize = 10;
+
+/// A tetrahedral mesh of the bundled spleen graded towards its surface:
+/// fine at the capsule, coarse inside, conforming throughout.
+///
+/// Why: on a uniform lattice the capsule resolution costs volume elements
+/// cubically (a capsule of 1,000 nodes needs ~8,000 tetrahedra and ~2,000
+/// nodes), while the mechanics that must be resolved finely — the capsule
+/// membrane and contact — live on the surface. The bundled organ is the
+/// image of the unit ball under the smooth bijection of space behind
+/// [`generate_spleen`], so a graded mesh of the ball maps to one of the organ:
+/// * the capsule is the geodesic grid of `frequency` on the unit sphere
+///   (the icosahedron's faces divided `frequency` times; `10 f² + 2` nodes),
+///   `frequency` a multiple of 2 dividing 120 (e.g. 10, 12, 20);
+/// * below it a shell of half the frequency at radius `1 − 1.6 h` (`h` the
+///   capsule's mean edge on the unit sphere): each coarse triangle and the
+///   four fine ones above it bound a transition prism, cut into 7 tetrahedra
+///   without new nodes (three corner tetrahedra and an octahedron split
+///   along its shortest diagonal); the prisms' side faces are cut from the
+///   edge midpoint, a rule symmetric in the edge's ends, so neighbours
+///   conform;
+/// * the core: every triangle of that inner shell coned to the centre.
+///
+/// The result is mapped by [`spleen_point`], centred and scaled as
+/// [`generate_spleen`] + [`normalise`] to `longest_extent_mm`, and checked:
+/// every tetrahedron positive, the boundary a closed manifold made of the
+/// capsule grid. The resulting capsule is finer than a lattice's at equal
+/// tetrahedron count; loaded organs keep [`tetrahedralize`].
+pub fn spleen_tets(frequency: usize, longest_extent_mm: f64) -> Result<TetMesh, OrganError> {
+    if frequency < 2 || frequency % 2 != 0 || GRID_DENOMINATOR % frequency != 0 {
+        return Err(OrganError::InvalidFrequency { frequency });
+    }
+    if !(longest_extent_mm.is_finite() && longest_extent_mm > 0.0) {
+        return Err(OrganError::InvalidExtent { extent_mm: longest_extent_mm });
+    }
+    let (ico, faces) = icosahedron();
+    let edge = norm(sub(ico[faces[0][0]], ico[faces[0][1]])) / frequency as f64;
+    let shells = [Shell { frequency, radius: 1.0 }, Shell { frequency: frequency / 2, radius: 1.0 - 1.6 * edge }];
+    let mut nodes = BallNodes { positions: vec![], index: HashMap::new() };
+    let mut tets = vec![];
+    // Transition prisms between shell 0 (fine) and shell 1 (coarse).
+    let g = shells[1].frequency;
+    for &face in &faces {
+        for tri in grid_triangles(g) {
+            let coarse = tri.map(|(i, j)| nodes.node(1, shells[1].radius, &ico, face, g, i, j));
+            let fine = |nodes: &mut BallNodes, (i, j): (usize, usize)| nodes.node(0, 1.0, &ico, face, frequency, i, j);
+            let [ta, tb, tc] = tri.map(|(i, j)| (2 * i, 2 * j));
+            let mid = |p: (usize, usize), q: (usize, usize)| ((p.0 + q.0) / 2, (p.1 + q.1) / 2);
+            let (a, b, c) = (fine(&mut nodes, ta), fine(&mut nodes, tb), fine(&mut nodes, tc));
+            let (p, q, s) =
+                (fine(&mut nodes, mid(ta, tb)), fine(&mut nodes, mid(tb, tc)), fine(&mut nodes, mid(tc, ta)));
+            let [ca, cb, cc] = coarse;
+            tets.extend([[a, p, s, ca], [b, q, p, cb], [c, s, q, cc]]);
+            // The octahedron p q s / A B C, split along its shortest diagonal.
+            let x = &nodes.positions;
+            let diagonals = [(p, cc, [q, s, ca, cb]), (q, ca, [s, p, cb, cc]), (s, cb, [p, q, cc, ca])];
+            let (u, v, ring) = diagonals
+                .into_iter()
+                .min_by(|d, e| norm(sub(x[d.0], x[d.1])).total_cmp(&norm(sub(x[e.0], x[e.1]))))
+                .expect("three diagonals");
+            for k in 0..4 {
+                tets.push([u, v, ring[k], ring[(k + 1) % 4]]);
+            }
+        }
+    }
+    // The core: the inner shell's triangles coned to the centre.
+    let centre = nodes.positions.len();
+    nodes.positions.push([0.0; 3]);
+    for &face in &faces {
+        for tri in grid_triangles(g) {
+            let [a, b, c] = tri.map(|(i, j)| nodes.node(1, shells[1].radius, &ico, face, g, i, j));
+            tets.push([a, b, c, centre]);
+        }
+    }
+    // Into the organ.
+    let mut x: Vec<V3> = nodes.positions.iter().map(|&p| spleen_point(p)).collect();
+    let outer: Vec<usize> = nodes.index.iter().filter(|(k, _)| k.0 == 0).map(|(_, &n)| n).collect();
+    let (lo, hi) = bounding_box(outer.iter().map(|&n| x[n])).expect("capsule nodes");
+    let centre_mm: V3 = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
+    let extent = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+    let factor = longest_extent_mm / extent;
+    for p in &mut x {
+        *p = scale(sub(*p, centre_mm), factor);
+    }
+    // Orientation is decided in the ball, where the construction is valid;
+    // the map must keep every tetrahedron positive (else it folded one).
+    let ball = &nodes.positions;
+    let tets = tets
+        .into_iter()
+        .map(|t| {
+            oriented(t, ball).filter(|&t| tet_volume_in(&x, t) > 0.0).ok_or(OrganError::FlatTetrahedron { tet: t })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let boundary = boundary_faces(&tets);
+    Ok(TetMesh { vertices: x, tets, boundary })
 }
 
 /// Largest lattice accepted (cells of the bounding box), so that a spacing
@@ -1957,6 +2158,40 @@ fn incident_tets(n_vertices: usize, tets: &[[usize; 4]]) -> Vec<Vec<usize>> {
 mod tests {
     use super::*;
     use std::time::Instant;
+
+    /// The graded spleen mesh is a valid, conforming tetrahedralisation: all
+    /// tetrahedra positive, boundary exactly the capsule grid (closed,
+    /// manifold, outward, genus 0, 20 f² triangles on 10 f² + 2 nodes), the
+    /// tetrahedra fill exactly the volume the capsule encloses, and the organ
+    /// has the bundled size.
+    #[test]
+    fn graded_spleen_mesh_is_a_conforming_fill_of_the_capsule() {
+        for f in [4, 10] {
+            let m = spleen_tets(f, 110.0).unwrap();
+            assert!(m.tets.iter().all(|&t| tet_volume_in(&m.vertices, t) > 0.0));
+            let surface = TriMesh { vertices: m.vertices.clone(), triangles: m.boundary.clone() };
+            let report = check_surface(&surface).unwrap();
+            assert_eq!(report.triangles, 20 * f * f);
+            assert_eq!(report.vertices, 10 * f * f + 2);
+            assert_eq!((report.genus, report.components), (0, 1));
+            let vol = volume_of(&m);
+            assert!((vol - report.volume_mm3).abs() < 1e-9 * vol, "{vol} vs {}", report.volume_mm3);
+            let extent = (0..3).map(|a| report.bbox_max[a] - report.bbox_min[a]).fold(0.0, f64::max);
+            assert!((extent - 110.0).abs() < 1e-9);
+            // Every face is shared by two tetrahedra or is on the capsule.
+            let mut faces = HashMap::new();
+            for &t in &m.tets {
+                for f in outward_faces(t) {
+                    let mut k = f;
+                    k.sort_unstable();
+                    *faces.entry(k).or_insert(0) += 1;
+                }
+            }
+            assert!(faces.values().all(|&c| c <= 2));
+        }
+        assert!(matches!(spleen_tets(7, 110.0), Err(OrganError::InvalidFrequency { frequency: 7 })));
+        assert!(matches!(spleen_tets(10, -1.0), Err(OrganError::InvalidExtent { .. })));
+    }
 
     /// Axis-aligned box from `origin` with sides `size`, 12 outward triangles.
     fn box_mesh(origin: V3, size: V3) -> TriMesh {

@@ -99,6 +99,14 @@ impl HessianSink<'_> {
 /// reproducible.
 const CHUNK: usize = 256;
 
+/// Element loops shorter than this run on the calling thread (same chunks,
+/// same order, so the same bits). Measured on the 2-core machine shared
+/// with other jobs: for the spleen's few thousand elements the fork-join
+/// latency of a busy pool (a worker waiting for a time slice) costs far more
+/// than the loop itself — a 4,000-tetrahedron gradient took 2.5 ms through
+/// rayon under load against ~0.3 ms serial.
+const PARALLEL_MIN_ELEMENTS: usize = 50_000;
+
 /// Element loops without a Hessian (energies, gradients) are the bulk of a
 /// time step once factorisations are reused; they run in parallel with
 /// rayon, each element writing its own slot of `scratch`, and the scatter
@@ -116,14 +124,20 @@ where
     use rayon::prelude::*;
     let mut buf = scratch.lock().unwrap_or_else(|e| e.into_inner());
     buf.resize(elements.len(), [[0.0; 3]; N]);
-    let partial: Vec<Result<f64, EngineError>> = elements
-        .par_chunks(CHUNK)
-        .zip(buf.par_chunks_mut(CHUNK))
-        .map(|(es, gs)| es.iter().zip(gs.iter_mut()).map(|(e, g)| eval(e, g)).sum())
-        .collect();
+    let chunk_sum = |(es, gs): (&[E], &mut [[V3; N]])| -> Result<f64, EngineError> {
+        es.iter().zip(gs.iter_mut()).map(|(e, g)| eval(e, g)).sum()
+    };
     let mut energy = 0.0;
-    for p in partial {
-        energy += p?;
+    if elements.len() < PARALLEL_MIN_ELEMENTS {
+        for p in elements.chunks(CHUNK).zip(buf.chunks_mut(CHUNK)).map(chunk_sum) {
+            energy += p?;
+        }
+    } else {
+        let partial: Vec<Result<f64, EngineError>> =
+            elements.par_chunks(CHUNK).zip(buf.par_chunks_mut(CHUNK)).map(chunk_sum).collect();
+        for p in partial {
+            energy += p?;
+        }
     }
     for (e, g) in elements.iter().zip(buf.iter()) {
         for (k, &n) in nodes(e).iter().enumerate() {
@@ -141,11 +155,17 @@ pub fn parallel_energy<E: Sync>(
     eval: impl Fn(&E) -> Result<f64, EngineError> + Sync + Send,
 ) -> Result<f64, EngineError> {
     use rayon::prelude::*;
-    let partial: Vec<Result<f64, EngineError>> =
-        elements.par_chunks(CHUNK).map(|es| es.iter().map(&eval).sum()).collect();
+    let chunk_sum = |es: &[E]| -> Result<f64, EngineError> { es.iter().map(&eval).sum() };
     let mut energy = 0.0;
-    for p in partial {
-        energy += p?;
+    if elements.len() < PARALLEL_MIN_ELEMENTS {
+        for p in elements.chunks(CHUNK).map(chunk_sum) {
+            energy += p?;
+        }
+    } else {
+        let partial: Vec<Result<f64, EngineError>> = elements.par_chunks(CHUNK).map(chunk_sum).collect();
+        for p in partial {
+            energy += p?;
+        }
     }
     Ok(energy)
 }
@@ -186,6 +206,26 @@ pub struct SolveReport {
     pub energy: f64,
 }
 
+/// Where a system's solves spent their time (wall clock, summed over all
+/// solves since [`System::new`] or [`System::reset_timings`]): for the
+/// benchmarks' breakdown of a step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolverTimings {
+    /// Assembling gradient and Hessian (full Newton iterations).
+    pub hessian: std::time::Duration,
+    /// Sparse Cholesky factorisations (numeric; the symbolic one is done once).
+    pub factorise: std::time::Duration,
+    /// Triangular solves for the Newton direction.
+    pub solve: std::time::Duration,
+    /// Energy and gradient evaluations of reused-factorisation iterations
+    /// and of the line search.
+    pub evaluate: std::time::Duration,
+    /// Number of potential (energy or energy + gradient) evaluations.
+    pub evaluations: usize,
+    /// Number of direction solves.
+    pub solves: usize,
+}
+
 /// Nodes, constraints and force fields, with a reusable sparse pattern.
 pub struct System<'f> {
     fields: Vec<Box<dyn ForceField + 'f>>,
@@ -223,6 +263,7 @@ struct Work {
     /// Last factorisation and the time step it was made for (`None` = static).
     cached: Option<(Option<f64>, Llt<usize, f64>)>,
     refactorisations: usize,
+    timings: SolverTimings,
     /// Newton direction (right-hand side solved in place).
     dir: Option<Mat<f64>>,
 }
@@ -325,6 +366,7 @@ impl<'f> System<'f> {
             diag: vec![0.0; n_dof],
             cached: None,
             refactorisations: 0,
+            timings: SolverTimings::default(),
             dir: Some(Mat::zeros(n_dof, 1)),
         };
         Ok(Self {
@@ -551,7 +593,8 @@ impl<'f> System<'f> {
         // slowly from step to step, and factorising is most of a step's cost.
         let mut use_cached =
             self.reuse_factorisation && key.is_some() && work.cached.as_ref().is_some_and(|c| c.0 == key);
-        let Work { values, shifted, grad, x0, diag, cached, refactorisations, dir } = work;
+        let Work { values, shifted, grad, x0, diag, cached, refactorisations, timings, dir } = work;
+        let clock = std::time::Instant::now;
         let dir = dir.get_or_insert_with(|| Mat::zeros(self.n_dof, 1));
         let mut residual = f64::INFINITY;
         let mut previous_residual = f64::INFINITY;
@@ -560,10 +603,20 @@ impl<'f> System<'f> {
         let mut evaluated: Option<f64> = None;
         let mut it = 0;
         while it <= opts.max_iterations {
+            let started = clock();
             let phi = match (use_cached, evaluated.take()) {
                 (true, Some(phi)) => phi,
-                (true, None) => self.assemble_gradient(x, grad, inertia)?,
-                (false, _) => self.assemble(x, values, grad, diag, inertia)?,
+                (true, None) => {
+                    timings.evaluations += 1;
+                    let phi = self.assemble_gradient(x, grad, inertia)?;
+                    timings.evaluate += started.elapsed();
+                    phi
+                }
+                (false, _) => {
+                    let phi = self.assemble(x, values, grad, diag, inertia)?;
+                    timings.hessian += started.elapsed();
+                    phi
+                }
             };
             residual = self.free_residual(grad);
             if residual <= opts.force_tol || self.n_dof == 0 {
@@ -580,6 +633,7 @@ impl<'f> System<'f> {
             }
             previous_residual = residual;
             if !use_cached {
+                let started = clock();
                 let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
                 let mut shift = 0.0;
                 let llt = loop {
@@ -597,7 +651,9 @@ impl<'f> System<'f> {
                 };
                 *cached = Some((key, llt));
                 *refactorisations += 1;
+                timings.factorise += started.elapsed();
             }
+            let started = clock();
             let llt = &cached.as_ref().expect("factorised above").1;
             for (g, d) in grad.iter().zip(&self.dof) {
                 if let Some(d) = *d {
@@ -607,6 +663,8 @@ impl<'f> System<'f> {
                 }
             }
             llt.solve_in_place_with_conj(Conj::No, dir.as_mut());
+            timings.solve += started.elapsed();
+            timings.solves += 1;
             let slope: f64 = grad
                 .iter()
                 .zip(&self.dof)
@@ -619,10 +677,13 @@ impl<'f> System<'f> {
                 accepted = false;
                 for _ in 0..30 {
                     self.apply(x0, x, dir, alpha);
+                    let started = clock();
+                    timings.evaluations += 1;
                     // With a reused factorisation the next iteration needs only
                     // the gradient, so evaluate it with the trial energy.
                     let trial =
                         if use_cached { self.assemble_gradient(x, grad, inertia) } else { self.potential(x, inertia) };
+                    timings.evaluate += started.elapsed();
                     match trial {
                         Ok(p)
                             if p <= phi + 1e-4 * alpha * slope || (p - phi).abs() <= 1e-13 * phi.abs().max(1e-300) =>
@@ -672,6 +733,16 @@ impl<'f> System<'f> {
         if !on {
             self.work.cached = None;
         }
+    }
+
+    /// Where the solves since [`System::new`] (or the last
+    /// [`System::reset_timings`]) spent their time.
+    pub fn timings(&self) -> SolverTimings {
+        self.work.timings
+    }
+
+    pub fn reset_timings(&mut self) {
+        self.work.timings = SolverTimings::default();
     }
 
     /// How many sparse factorisations the system has done (for reports and

@@ -25,12 +25,26 @@ use std::time::Instant;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
+/// CPU time (s) this thread has used, from /proc (Linux; 10 ms ticks, so
+/// only for runs of seconds). On the shared 2-core machine other jobs keep
+/// the load far above 2, and wall-clock time then mostly measures waiting
+/// for a core; the engine's step is single-threaded, so its CPU time is what
+/// the step costs on a core of its own.
+fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    // Fields 14 and 15 of stat(5) (utime, stime) are 12 and 13 after the name.
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
     let capsule = FungDemiray::new(0.174839, 2.68764)?;
     let interior = Demiray3d::spleen_default();
     let attachment = Attachment::default();
     let dt = 0.002;
-    let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
+    let opts = NewtonOptions { force_tol: tolerance(), max_iterations: 30 };
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, 8.0).ok_or("no top node")?;
     let p = DVec3::from_array(rest[top]);
@@ -58,6 +72,7 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
     let factorisations = sys.factorisations();
     sys.reset_timings();
     let started = Instant::now();
+    let cpu_started = thread_cpu_seconds();
     for s in 0..steps {
         let t = (s + 1) as f64 * dt;
         *set.write().map_err(|_| "instrument lock")? =
@@ -68,18 +83,23 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         worst = worst.max(r.residual);
     }
     let elapsed = started.elapsed().as_secs_f64();
+    let cpu = match (cpu_started, thread_cpu_seconds()) {
+        (Some(a), Some(b)) if b > a => steps as f64 / (b - a),
+        _ => f64::NAN,
+    };
     let tm = sys.timings();
     let per = |d: std::time::Duration| 1e3 * d.as_secs_f64() / steps as f64;
     let contacts = keyhole::instrument::Contact { instruments: set, nodes: organ.surface_nodes.clone(), stiffness: k }
         .reactions(&x)[0]
         .contacts;
     println!(
-        "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1}",
+        "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1}",
         label,
         x.len(),
         organ.surface_nodes.len(),
         organ.tets.tets.len(),
         steps as f64 / elapsed,
+        cpu,
         iterations as f64 / steps as f64,
         (sys.factorisations() - factorisations) as f64 / steps as f64,
         worst,
@@ -92,6 +112,11 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         tm.evaluations as f64 / steps as f64,
     );
     Ok(())
+}
+
+/// The per-step force tolerance (N): `tol=…` on the command line, 1e-6 by default.
+fn tolerance() -> f64 {
+    std::env::args().find_map(|a| a.strip_prefix("tol=").and_then(|v| v.parse().ok())).unwrap_or(1e-6)
 }
 
 fn worst_error(samples: &[(f64, f64)], reference: &[(f64, f64)]) -> f64 {
@@ -128,16 +153,18 @@ fn main() -> Res<()> {
     let quick = std::env::args().any(|a| a == "quick");
     let attachment = Attachment::default();
     println!(
-        "1. spleen scene, dt = 2 ms, ball probe (r = 10 mm) oscillating 2 ± 1.5 mm at 1 Hz, Newton to 1e-6 N \
-         (max free nodal force)"
+        "1. spleen scene, dt = 2 ms, ball probe (r = 10 mm) oscillating 2 ± 1.5 mm at 1 Hz, Newton to {:.0e} N \
+         (max free nodal force)",
+        tolerance()
     );
     println!(
-        "{:>12} {:>6} {:>6} {:>6} {:>8} {:>6} {:>6} {:>9} {:>4} | {:>6} {:>6} {:>6} {:>6} {:>6} {:>5}",
+        "{:>12} {:>6} {:>6} {:>6} {:>8} {:>8} {:>6} {:>6} {:>9} {:>4} | {:>6} {:>6} {:>6} {:>6} {:>6} {:>5}",
         "mesh",
         "nodes",
         "caps_v",
         "tets",
         "steps/s",
+        "cpu_st/s",
         "newt",
         "fact",
         "max_res_N",
@@ -149,6 +176,7 @@ fn main() -> Res<()> {
         "eval",
         "evals"
     );
+    println!("   (steps/s: wall clock; cpu_st/s: per CPU second of the stepping thread; ms/st and breakdown: wall)");
     let steps = if quick { 200 } else { 1000 };
     for f in [8, 10, 12] {
         let organ = Organ::graded_spleen(f, attachment)?;

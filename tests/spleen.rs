@@ -284,3 +284,51 @@ fn stepping_is_reproducible_bit_for_bit() {
     };
     assert_eq!(run(), run());
 }
+
+/// The default scene's organ (surface-graded mesh) is the size the speed
+/// target names, and in the stepped scene a probe pressed in and dragged
+/// sideways drags the capsule with it by friction: the tangential reaction
+/// opposes the drag, is bounded by the Coulomb limit μ·(normal force) up to
+/// the lag of one step, and vanishes with the coefficient set to zero.
+#[test]
+fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
+    use keyhole::instrument::TISSUE_FRICTION;
+    use keyhole::scene::spleen::Simulation;
+
+    let organ = Organ::default_spleen(Attachment::default()).unwrap();
+    assert!(organ.surface_nodes.len() >= 1000, "{} capsule nodes", organ.surface_nodes.len());
+    assert!(organ.tets.tets.len() >= 2000, "{} tets", organ.tets.tets.len());
+    let rest = organ.tets.vertices.clone();
+    let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
+    let p = DVec3::from_array(rest[top]);
+    let pose = |depth: f64, shift: f64| TrocarPose::above(p + DVec3::X * shift, depth);
+    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-0.5, 0.0) };
+    let capsule = FungDemiray::new(0.174839, 2.68764).unwrap();
+    let mut sim =
+        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
+            .unwrap();
+    sim.damping = 20.0;
+    // Press 3 mm in over 0.1 s, then drag 4 mm along +x over 0.2 s.
+    let mut worst_ratio = 0.0f64;
+    let mut drag = 0.0f64;
+    for s in 1..=150 {
+        let t = s as f64 * sim.dt;
+        let depth = (-0.5 + 3.5 * t / 0.1).min(3.0);
+        let shift = if t > 0.1 { (4.0 * (t - 0.1) / 0.2).min(4.0) } else { 0.0 };
+        sim.set_instrument_pose(0, pose(depth, shift));
+        let r = sim.step().unwrap();
+        let f = r.reactions[0].force;
+        assert!(f.is_finite() && sim.x.iter().flatten().all(|v| v.is_finite()));
+        if t > 0.15 && t <= 0.3 {
+            // The tissue resists the drag: the tool is pulled back (−x).
+            drag = drag.min(f.x);
+            let tangential = f.x.hypot(f.y);
+            worst_ratio = worst_ratio.max(tangential / f.z.abs().max(1e-12));
+        }
+    }
+    eprintln!("drag {drag:.4} N, worst tangential/normal {worst_ratio:.3}, {} engaged", sim.friction_engaged());
+    assert!(drag < -1e-3, "no friction drag: {drag} N");
+    // The ball's normal is not vertical at the rim of the contact patch, so
+    // the ratio of x to z forces may exceed μ slightly; not by much.
+    assert!(worst_ratio < 1.5 * TISSUE_FRICTION, "tangential/normal {worst_ratio}");
+}

@@ -620,7 +620,12 @@ impl<'f> System<'f> {
             };
             residual = self.free_residual(grad);
             if residual <= opts.force_tol || self.n_dof == 0 {
-                let energy = self.fields.iter().map(|f| f.energy(x)).sum::<Result<f64, _>>()?;
+                // φ at x is known: the elastic energy is φ less the (cheap,
+                // exp-free) inertia terms, which saves a pass over the elements.
+                let energy = match inertia {
+                    Some(m) => phi - self.inertia_terms(x, m, None, None),
+                    None => phi,
+                };
                 return Ok(SolveReport { iterations: it, residual, energy });
             }
             if it == opts.max_iterations {

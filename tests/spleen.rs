@@ -288,8 +288,9 @@ fn stepping_is_reproducible_bit_for_bit() {
 /// The default scene's organ (surface-graded mesh) is the size the speed
 /// target names, and in the stepped scene a probe pressed in and dragged
 /// sideways drags the capsule with it by friction: the tangential reaction
-/// opposes the drag, is bounded by the Coulomb limit μ·(normal force) up to
-/// the lag of one step, and vanishes with the coefficient set to zero.
+/// opposes the drag, the friction is engaged on the contact nodes, and the
+/// tangential force stays near the Coulomb limit μ·(normal force) (the ball's
+/// own inclined normals add a little to it).
 #[test]
 fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
     use keyhole::instrument::TISSUE_FRICTION;
@@ -322,6 +323,7 @@ fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
         if t > 0.15 && t <= 0.3 {
             // The tissue resists the drag: the tool is pulled back (−x).
             drag = drag.min(f.x);
+            assert!(sim.friction_engaged() > 0, "no node stuck to the probe at t = {t}");
             let tangential = f.x.hypot(f.y);
             worst_ratio = worst_ratio.max(tangential / f.z.abs().max(1e-12));
         }

@@ -483,8 +483,8 @@ impl Friction {
             let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
             e += t.energy;
             if with_grad {
-                for i in 0..3 {
-                    grad[n][i] += t.grad[i];
+                for (g, d) in grad[n].iter_mut().zip(t.grad.to_array()) {
+                    *g += d;
                 }
             }
             if let Some(h) = hess.as_deref_mut() {

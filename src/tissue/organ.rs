@@ -1191,20 +1191,13 @@ struct BallNodes {
 }
 
 impl BallNodes {
-    /// The node of `shell` at grid point `(i, j)` of frequency `f` on face
-    /// `corners` (weights `(f − i − j, i, j)` on the face's corners).
-    fn node(
-        &mut self,
-        shell: usize,
-        radius: f64,
-        ico: &[V3],
-        corners: [usize; 3],
-        f: usize,
-        i: usize,
-        j: usize,
-    ) -> usize {
+    /// The node of shell number `index` at grid point `(i, j)` of the
+    /// shell's frequency `f` on face `corners` (weights `(f − i − j, i, j)`
+    /// on the face's corners).
+    fn node(&mut self, index: usize, shell: &Shell, ico: &[V3], corners: [usize; 3], (i, j): (usize, usize)) -> usize {
+        let (f, radius) = (shell.frequency, shell.radius);
         let key = grid_key(corners, [f - i - j, i, j], f);
-        *self.index.entry((shell, key)).or_insert_with(|| {
+        *self.index.entry((index, key)).or_insert_with(|| {
             let (a, b, c) = (ico[corners[0]], ico[corners[1]], ico[corners[2]]);
             let (wa, wb, wc) = ((f - i - j) as f64, i as f64, j as f64);
             let p = scale(add(add(scale(a, wa), scale(b, wb)), scale(c, wc)), 1.0 / f as f64);
@@ -1273,7 +1266,7 @@ pub const SPLEEN_CAPSULE_FREQUENCY: usize = 10;
 /// capsule grid. The resulting capsule is finer than a lattice's at equal
 /// tetrahedron count; loaded organs keep [`tetrahedralize`].
 pub fn spleen_tets(frequency: usize, longest_extent_mm: f64) -> Result<TetMesh, OrganError> {
-    if frequency < 2 || frequency % 2 != 0 || GRID_DENOMINATOR % frequency != 0 {
+    if frequency < 2 || !frequency.is_multiple_of(2) || !GRID_DENOMINATOR.is_multiple_of(frequency) {
         return Err(OrganError::InvalidFrequency { frequency });
     }
     if !(longest_extent_mm.is_finite() && longest_extent_mm > 0.0) {
@@ -1288,8 +1281,8 @@ pub fn spleen_tets(frequency: usize, longest_extent_mm: f64) -> Result<TetMesh, 
     let g = shells[1].frequency;
     for &face in &faces {
         for tri in grid_triangles(g) {
-            let coarse = tri.map(|(i, j)| nodes.node(1, shells[1].radius, &ico, face, g, i, j));
-            let fine = |nodes: &mut BallNodes, (i, j): (usize, usize)| nodes.node(0, 1.0, &ico, face, frequency, i, j);
+            let coarse = tri.map(|ij| nodes.node(1, &shells[1], &ico, face, ij));
+            let fine = |nodes: &mut BallNodes, ij: (usize, usize)| nodes.node(0, &shells[0], &ico, face, ij);
             let [ta, tb, tc] = tri.map(|(i, j)| (2 * i, 2 * j));
             let mid = |p: (usize, usize), q: (usize, usize)| ((p.0 + q.0) / 2, (p.1 + q.1) / 2);
             let (a, b, c) = (fine(&mut nodes, ta), fine(&mut nodes, tb), fine(&mut nodes, tc));
@@ -1314,7 +1307,7 @@ pub fn spleen_tets(frequency: usize, longest_extent_mm: f64) -> Result<TetMesh, 
     nodes.positions.push([0.0; 3]);
     for &face in &faces {
         for tri in grid_triangles(g) {
-            let [a, b, c] = tri.map(|(i, j)| nodes.node(1, shells[1].radius, &ico, face, g, i, j));
+            let [a, b, c] = tri.map(|ij| nodes.node(1, &shells[1], &ico, face, ij));
             tets.push([a, b, c, centre]);
         }
     }

@@ -102,9 +102,11 @@ const CHUNK: usize = 256;
 /// Element loops shorter than this run on the calling thread (same chunks,
 /// same order, so the same bits). Measured on the 2-core machine shared
 /// with other jobs: for the spleen's few thousand elements the fork-join
-/// latency of a busy pool (a worker waiting for a time slice) costs far more
-/// than the loop itself — a 4,000-tetrahedron gradient took 2.5 ms through
-/// rayon under load against ~0.3 ms serial.
+/// latency of a busy pool (a worker waiting for a time slice) costs more
+/// than the parallel loop saves: one energy-and-gradient evaluation of the
+/// default spleen (4,000 tets, 2,000 membrane triangles) took 2.5 ms wall
+/// through rayon and 1.6–1.7 ms serial, both at load ≈ 10
+/// (`examples/engine_figures`).
 const PARALLEL_MIN_ELEMENTS: usize = 50_000;
 
 /// Element loops without a Hessian (energies, gradients) are the bulk of a

@@ -14,7 +14,8 @@ use keyhole::scene::shear_flow::{deform_in_shear, ShearFlowOptions};
 /// 20 %: with λs = 1 no wrinkle-free axisymmetric state exists below
 /// α ≈ 0.206 (see `membrane::compression`), so there is nothing to compare
 /// with at 20 %; 0.25 is the nearest tabulated approach our axisymmetric
-/// solver reaches with margin. For the same reason the engine cannot squeeze
+/// solver reaches with margin (the literal 20 % is checked in Table I's
+/// configuration, λs = 1.1, by the next test). For the same reason the engine cannot squeeze
 /// the unstressed capsule from first contact (its path would cross the
 /// wrinkled range, where a membrane without bending stiffness has no
 /// equilibrium to converge to): it squeezes a capsule inflated by 10 % to
@@ -53,6 +54,53 @@ fn squeezed_capsule_matches_the_axisymmetric_solution() {
             p.penetration,
             p.pressure_iterations,
         );
+        assert!(rel(p.force, r.force) < 0.03, "force at α {}", r.alpha);
+        assert!(rel(p.lateral_extension, r.lateral_extension) < 0.03, "ρ̄ at α {}", r.alpha);
+        assert!(rel(p.pressure, r.pressure) < 0.05, "pressure at α {}", r.alpha);
+        assert!(rel(p.force_lower, p.force) < 1e-6, "the two plates balance");
+        assert!(p.volume_error < 1e-7);
+        assert!(p.penetration < 1e-3);
+    }
+    eprintln!("{:.1} s", t.elapsed().as_secs_f64());
+}
+
+/// The 20 % and 40 % literally, in seed 001 Table I's configuration:
+/// a capsule pre-inflated by λs = 1.1 (which reproduces Table I within
+/// 0.11 %, see `membrane::compression`), Mooney–Rivlin β = 0.1. Force and
+/// lateral extension within 3 % of the axisymmetric solution with the same
+/// prestretch, pressure within 5 %. The pre-inflated capsule is taut from
+/// first contact, so the engine squeezes it straight from α = 0.
+#[test]
+fn table_one_capsule_matches_the_axisymmetric_solution_at_20_and_40_percent() {
+    let law = MooneyRivlin::new(1.0, 0.1).unwrap();
+    let inflated = 1.1;
+    let axi =
+        CompressionSolver::new(&law, Capsule::new(1.0, inflated).unwrap(), CompressionOptions::default()).unwrap();
+    let reference = axi.solve_curve(&[0.20, 0.40]).unwrap();
+    let t = std::time::Instant::now();
+    let options = PlateOptions { subdivisions: 3, max_step: 0.1, ..Default::default() };
+    let mut scene = PlateScene::new(&law, 1.0, inflated, options).unwrap();
+    let first = scene.squeeze_to(0.20).unwrap();
+    let second = scene.squeeze_to(0.40).unwrap();
+    for (p, r) in [first, second].iter().zip(&reference) {
+        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+        eprintln!(
+            "λs 1.1, α {:.2}: F {:.5} (axi {:.5}, {:+.2} %); ρ̄/r0 {:.5} (axi {:.5}, {:+.2} %; ρ̄/(r0 λs) {:.4}); P {:.5} (axi {:.5}, {:+.2} %); {} contact nodes, penetration {:.1e}",
+            p.alpha,
+            p.force,
+            r.force,
+            100.0 * (p.force / r.force - 1.0),
+            p.lateral_extension,
+            r.lateral_extension,
+            100.0 * (p.lateral_extension / r.lateral_extension - 1.0),
+            p.lateral_extension / inflated,
+            p.pressure,
+            r.pressure,
+            100.0 * (p.pressure / r.pressure - 1.0),
+            p.contact_nodes,
+            p.penetration,
+        );
+        assert!((p.alpha - r.alpha).abs() < 1e-12);
         assert!(rel(p.force, r.force) < 0.03, "force at α {}", r.alpha);
         assert!(rel(p.lateral_extension, r.lateral_extension) < 0.03, "ρ̄ at α {}", r.alpha);
         assert!(rel(p.pressure, r.pressure) < 0.05, "pressure at α {}", r.alpha);

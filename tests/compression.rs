@@ -37,13 +37,10 @@ fn rel(ours: f64, theirs: f64) -> f64 {
 }
 
 /// Smallest tabulated approach compared, for λs = 1 (Mooney–Rivlin;
-/// neo-Hookean). The reference has states down to α = 0.21 (the edge tension
-/// T1(Γ) vanishes at 0.2061/0.2069); our continuation stops converging near
-/// α ≈ 0.237 (MR) and 0.243 (NH), where T1(Γ)/μ ≈ 0.002 and the meridian
-/// turns sharply at the contact edge — a limitation of our continuation, not
-/// of the model. MR at 0.24 converges too (same agreement) but takes 5 s of
-/// step halving, so the test starts both laws at 0.25.
-const SOLVER_REACH: [f64; 2] = [0.25, 0.25];
+/// neo-Hookean): the reference's lowest row, α = 0.21 (the edge tension
+/// T1(Γ) vanishes at 0.2061/0.2069). Below α ≈ 0.24 the single shot stalls
+/// and the solver converges by its multiple-shooting fallback.
+const SOLVER_REACH: [f64; 2] = [0.21, 0.21];
 
 /// Every row of one law's table that our solver reaches: α, ρ̄/r0, y,
 /// P r0/(C1h), Γ.

@@ -90,16 +90,16 @@
 //!   decreases: the independent reference solver
 //!   (`shared/data/reference-compression`) puts that limit at `α* = 0.2061`
 //!   (Mooney–Rivlin β = 0.1) and 0.2069 (neo-Hookean). Below `α*` the
-//!   wrinkle-free membrane equations of the paper have no solution. Our
-//!   continuation stops converging a little earlier, near `α ≈ 0.237` (MR)
-//!   and 0.243 (NH) at the default `rtol = 1e-12`, where `T1(Γ)/μ ≈ 0.002`
-//!   and the meridian turns sharply at the contact edge: the growing mode of
-//!   the single shot amplifies the integration error (at `rtol = 1e-13` MR
-//!   reaches α = 0.23, agreeing with the reference to its 8 digits, and
-//!   stops at 0.226; multiple shooting would be the fix). There the solver
-//!   returns
-//!   [`CompressionError::NoConvergence`]. Where it converges it agrees with
-//!   the reference to 1e-8 (tests/compression.rs). A slight pre-inflation
+//!   wrinkle-free membrane equations of the paper have no solution, and the
+//!   solver returns [`CompressionError::NoConvergence`]. Near `α*` the
+//!   single shot stalls (from `α ≈ 0.237` MR / 0.243 NH down, where
+//!   `T1(Γ)/μ ≈ 0.002` and the meridian turns sharply at the contact edge:
+//!   the growing mode amplifies the integration error); there Newton falls
+//!   back on multiple shooting (the free region split into
+//!   three segments in `τ`, each with its own start state, 12
+//!   extra unknowns matched at the break points), which reaches the
+//!   reference's lowest row `α = 0.21` for both laws and agrees with all its
+//!   rows to 1.2e-8 (tests/compression.rs). A slight pre-inflation
 //!   (`λs ≳ 1.02`) removes the limit.
 //! * **Table I.** With `λs = 1` the paper's 20 % row has no state and at
 //!   40 % we get `ρ̄/r0 = 1.1295` against its 1.150. Hypotheses tested
@@ -148,6 +148,10 @@ type FreeStateB = SVector<f64, 6>;
 /// Approach at which a capsule close to `λs = 1` is first solved (by
 /// homotopy from an inflated one); curves are continued from there.
 const BOOTSTRAP_ALPHA: f64 = 0.3;
+
+/// Segments of the free region in the multiple-shooting fallback
+/// ([`CompressionSolver::newton_multiple`]).
+const FREE_SEGMENTS: usize = 3;
 
 /// The undeformed capsule.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -464,6 +468,9 @@ struct ShotEnd {
 struct Shot {
     alpha: f64,
     q: [f64; 3],
+    /// End states when the shot was converged by multiple shooting (a single
+    /// shot from `q` would amplify the integration error again).
+    end: Option<ShotEnd>,
 }
 
 /// The parallel-plate compression solver for one law and capsule.
@@ -636,7 +643,7 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
         for it in 0..self.options.max_newton {
             let fnorm = norm3(f);
             if fnorm <= ftol {
-                return Ok((Shot { alpha, q }, it, fnorm));
+                return Ok((Shot { alpha, q, end: None }, it, fnorm));
             }
             let j = self.fd_jacobian(alpha, q, f)?;
             let Some(dq) = j.lu().solve(&Vector3::new(-f[0], -f[1], -f[2])) else {
@@ -646,7 +653,7 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
             if size <= step_tol {
                 let qn = [q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]];
                 let fn_ = self.shoot(alpha, qn).unwrap_or(f);
-                return Ok((Shot { alpha, q: qn }, it + 1, norm3(fn_)));
+                return Ok((Shot { alpha, q: qn, end: None }, it + 1, norm3(fn_)));
             }
             let mut step = 1.0;
             let mut accepted = None;
@@ -666,13 +673,149 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
                     f = fnew;
                 }
                 // The residual's noise floor: the step is already negligible.
-                None if size <= 1e4 * step_tol => return Ok((Shot { alpha, q }, it + 1, fnorm)),
+                None if size <= 1e4 * step_tol => return Ok((Shot { alpha, q, end: None }, it + 1, fnorm)),
                 None => return Err(ShotError::Integration),
             }
         }
         if size <= 1e3 * step_tol {
             // Stalled at the noise floor with negligible steps.
-            return Ok((Shot { alpha, q }, self.options.max_newton, norm3(f)));
+            return Ok((Shot { alpha, q, end: None }, self.options.max_newton, norm3(f)));
+        }
+        Err(ShotError::Integration)
+    }
+
+    /// Break points `τ_k = Γ + (π − Γ) k/n` of the free region in the
+    /// multiple-shooting formulation.
+    fn free_breaks(gamma: f64) -> [f64; FREE_SEGMENTS + 1] {
+        std::array::from_fn(|k| gamma + (PI - gamma) * k as f64 / FREE_SEGMENTS as f64)
+    }
+
+    /// Multiple shooting of formulation A: the free region is split into
+    /// [`FREE_SEGMENTS`] segments in `τ`, each started from its own unknown
+    /// state (`z[3 + 6(k−1)..]` for segment `k ≥ 1`); the residuals are the
+    /// three end conditions followed by the state jumps at the break points.
+    /// Each segment amplifies the integration error by only its own share of
+    /// the growing mode's gain.
+    fn shoot_multiple(&self, alpha: f64, z: &[f64]) -> Result<(Vec<f64>, ShotEnd), ShotError> {
+        let u = self.unscale(alpha, [z[0], z[1], z[2]]).map_err(ShotError::Material)?;
+        let g = u.contact_angle;
+        if !(g > 0.0 && g < FRAC_PI_2 && u.pole_stretch > 0.0 && u.pressure.is_finite()) {
+            return Err(ShotError::Integration);
+        }
+        let (rtol, atol) = self.tolerances();
+        let psi0 = Self::pole_angle(g);
+        let y0 = self.pole_start(u.pole_stretch, psi0)?;
+        let failure = RefCell::new(None);
+        let rhs = ContactRhs { law: self.law, inv_mu: self.inv_mu(), failure: &failure };
+        let yc = integrate(rhs, psi0, g, y0, rtol, atol, &failure)?;
+        let zeta0 = self.lambda_s() * (1.0 - alpha);
+        let breaks = Self::free_breaks(g);
+        let free = |y: FreeState, a: f64, b: f64| {
+            let rhs = FreeRhs { law: self.law, inv_mu: self.inv_mu(), pressure: u.pressure, failure: &failure };
+            integrate(rhs, a, b, y, rtol, atol, &failure)
+        };
+        let mut y = free(FreeState::from([yc[0], zeta0, yc[1], 0.0, g, 0.0]), breaks[0], breaks[1])?;
+        let mut jumps = Vec::with_capacity(6 * (FREE_SEGMENTS - 1));
+        for k in 1..FREE_SEGMENTS {
+            let start = FreeState::from_column_slice(&z[3 + 6 * (k - 1)..3 + 6 * k]);
+            jumps.extend((0..6).map(|i| y[i] - start[i]));
+            y = free(start, breaks[k], breaks[k + 1])?;
+        }
+        let end = ShotEnd { contact: yc, free: y };
+        let mut f = self.residual(alpha, &end).to_vec();
+        f.extend(jumps);
+        if f.iter().all(|v| v.is_finite()) {
+            Ok((f, end))
+        } else {
+            Err(ShotError::Integration)
+        }
+    }
+
+    /// Initial break-point states for [`Self::shoot_multiple`]: a single shot
+    /// from `q`, sampled at the break points.
+    fn multiple_guess(&self, alpha: f64, q: [f64; 3]) -> Result<Vec<f64>, ShotError> {
+        let u = self.unscale(alpha, q).map_err(ShotError::Material)?;
+        let g = u.contact_angle;
+        if !(g > 0.0 && g < FRAC_PI_2 && u.pole_stretch > 0.0) {
+            return Err(ShotError::Integration);
+        }
+        let (rtol, atol) = self.tolerances();
+        let psi0 = Self::pole_angle(g);
+        let y0 = self.pole_start(u.pole_stretch, psi0)?;
+        let failure = RefCell::new(None);
+        let rhs = ContactRhs { law: self.law, inv_mu: self.inv_mu(), failure: &failure };
+        let yc = integrate(rhs, psi0, g, y0, rtol, atol, &failure)?;
+        let breaks = Self::free_breaks(g);
+        let mut y = FreeState::from([yc[0], self.lambda_s() * (1.0 - alpha), yc[1], 0.0, g, 0.0]);
+        let mut z = q.to_vec();
+        for k in 1..FREE_SEGMENTS {
+            let rhs = FreeRhs { law: self.law, inv_mu: self.inv_mu(), pressure: u.pressure, failure: &failure };
+            y = integrate(rhs, breaks[k - 1], breaks[k], y, rtol, atol, &failure)?;
+            z.extend(y.iter());
+        }
+        Ok(z)
+    }
+
+    /// Damped Newton on the multiple-shooting unknowns (the fallback of
+    /// [`Self::newton`] where the single shot's growing mode stalls it),
+    /// with the same convergence tests.
+    fn newton_multiple(&self, alpha: f64, q: [f64; 3]) -> Result<(Shot, usize, f64), ShotError> {
+        let rtol = self.options.rtol;
+        let ftol = (10.0 * rtol).max(1e-13);
+        let step_tol = (10.0 * rtol).max(1e-13);
+        let mut z = self.multiple_guess(alpha, q)?;
+        let n = z.len();
+        let maxnorm = |f: &[f64]| f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let (mut f, mut end) = self.shoot_multiple(alpha, &z)?;
+        let done = |z: &[f64], end: ShotEnd| Shot { alpha, q: [z[0], z[1], z[2]], end: Some(end) };
+        for it in 0..self.options.max_newton {
+            let fnorm = maxnorm(&f);
+            if fnorm <= ftol {
+                return Ok((done(&z, end), it, fnorm));
+            }
+            let mut j = DMatrix::zeros(n, n);
+            for k in 0..n {
+                let h = rtol.sqrt() * z[k].abs().max(1e-2);
+                let mut zp = z.clone();
+                zp[k] += h;
+                let (fp, _) = self.shoot_multiple(alpha, &zp)?;
+                for i in 0..n {
+                    j[(i, k)] = (fp[i] - f[i]) / h;
+                }
+            }
+            let rhs = nalgebra::DVector::from_iterator(n, f.iter().map(|v| -v));
+            let Some(dz) = j.lu().solve(&rhs) else {
+                return Err(ShotError::Integration);
+            };
+            let size = (0..n).fold(0.0f64, |m, k| m.max(dz[k].abs() / (1.0 + z[k].abs())));
+            if size <= step_tol {
+                let zn: Vec<f64> = (0..n).map(|k| z[k] + dz[k]).collect();
+                return match self.shoot_multiple(alpha, &zn) {
+                    Ok((fz, ez)) => Ok((done(&zn, ez), it + 1, maxnorm(&fz))),
+                    Err(_) => Ok((done(&z, end), it + 1, fnorm)),
+                };
+            }
+            let mut step = 1.0;
+            let mut accepted = None;
+            for _ in 0..12 {
+                let zt: Vec<f64> = (0..n).map(|k| z[k] + step * dz[k]).collect();
+                if let Ok((ft, et)) = self.shoot_multiple(alpha, &zt) {
+                    if maxnorm(&ft) < (1.0 - 1e-4 * step) * fnorm {
+                        accepted = Some((zt, ft, et));
+                        break;
+                    }
+                }
+                step *= 0.5;
+            }
+            match accepted {
+                Some((zn, fz, ez)) => {
+                    z = zn;
+                    f = fz;
+                    end = ez;
+                }
+                None if size <= 1e4 * step_tol => return Ok((done(&z, end), it + 1, fnorm)),
+                None => return Err(ShotError::Integration),
+            }
         }
         Err(ShotError::Integration)
     }
@@ -824,7 +967,8 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
             return self.continue_to(alpha, history, 1);
         }
         let guess = predict(history, alpha);
-        match self.newton(alpha, guess) {
+        let attempt = self.newton(alpha, guess).or_else(|_| self.newton_multiple(alpha, guess));
+        match attempt {
             Ok((shot, it, fnorm)) => {
                 if history.len() == 2 {
                     history.remove(0);
@@ -847,7 +991,10 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
         let alpha = shot.alpha;
         let material = |source| CompressionError::Material { alpha, source };
         let u = self.unscale(alpha, shot.q).map_err(material)?;
-        let end = self.shoot_raw(alpha, u).map_err(|e| self.shot_error(alpha, Some(e)))?;
+        let end = match shot.end {
+            Some(end) => end,
+            None => self.shoot_raw(alpha, u).map_err(|e| self.shot_error(alpha, Some(e)))?,
+        };
         self.assemble(alpha, u, &end, iterations, fnorm)
     }
 
@@ -1413,8 +1560,8 @@ mod tests {
     /// Seed 001 Table I (Mooney–Rivlin, β = 0.1, λs = 1). Our 40 % value is
     /// 1.8 % below the paper's 1.150 and the paper's 20 % state does not exist
     /// as a wrinkle-free membrane: the meridional tension at the contact edge
-    /// falls to zero at α = 0.2061 (reference solver; our continuation stops
-    /// near 0.237). The reference solver agrees with our values, and
+    /// falls to zero at α = 0.2061 (reference solver; ours reaches 0.21 and
+    /// has no state at 0.20). The reference solver agrees with our values, and
     /// tests/compression.rs finds that Table I is a capsule pre-inflated by
     /// λs = 1.1 (module doc). The assertions pin our λs = 1 values.
     #[test]
@@ -1436,6 +1583,41 @@ mod tests {
         let low = s.solve(0.2);
         eprintln!("α = 20 %: {low:?}");
         assert!(matches!(low, Err(CompressionError::NoConvergence { .. })), "{low:?}");
+    }
+
+    /// Where the single shot converges (α = 0.3, λs = 1), the
+    /// multiple-shooting fallback started from a perturbed guess finds the
+    /// same unknowns and outputs, and its segments join continuously.
+    #[test]
+    fn multiple_shooting_agrees_with_the_single_shot() {
+        let law = mr();
+        let s = solver(&law, 1.0);
+        let single = s.solve(0.3).unwrap();
+        let q = s
+            .scale(
+                0.3,
+                Unknowns {
+                    pole_stretch: single.pole_stretch,
+                    contact_angle: single.contact_angle,
+                    pressure: single.pressure,
+                },
+            )
+            .unwrap();
+        let guess = [q[0] * 1.01, q[1] * 0.99, q[2] * 1.01];
+        let (shot, iterations, residual) = s.newton_multiple(0.3, guess).unwrap();
+        let z = s.multiple_guess(0.3, shot.q).unwrap();
+        assert_eq!(z.len(), 3 + 6 * (FREE_SEGMENTS - 1));
+        let multiple = s.solution(shot, iterations, residual).unwrap();
+        eprintln!("multiple shooting at α = 0.3: {iterations} iterations, residual {residual:.1e}");
+        for (a, b) in [
+            (multiple.force, single.force),
+            (multiple.pressure, single.pressure),
+            (multiple.lateral_extension, single.lateral_extension),
+            (multiple.contact_angle, single.contact_angle),
+        ] {
+            assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+        }
+        assert!(residual < 1e-9);
     }
 
     #[test]

@@ -13,9 +13,8 @@ use keyhole::scene::shear_flow::{deform_in_shear, ShearFlowOptions};
 /// Mooney–Rivlin β = 0.1, the paper's law). α = 0.25 stands for the issue's
 /// 20 %: with λs = 1 no wrinkle-free axisymmetric state exists below
 /// α ≈ 0.206 (see `membrane::compression`), so there is nothing to compare
-/// with at 20 %; 0.25 is the nearest tabulated approach our axisymmetric
-/// solver reaches with margin (the literal 20 % is checked in Table I's
-/// configuration, λs = 1.1, by the next test). For the same reason the engine cannot squeeze
+/// with at 20 % (the literal 20 % is checked in Table I's configuration,
+/// λs = 1.1, by the next test). For the same reason the engine cannot squeeze
 /// the unstressed capsule from first contact (its path would cross the
 /// wrinkled range, where a membrane without bending stiffness has no
 /// equilibrium to converge to): it squeezes a capsule inflated by 10 % to

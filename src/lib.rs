@@ -15,11 +15,16 @@
 //!   interior tetrahedra, meshes and organs, the implicit solver).
 //! * [`instrument`] — laparoscopic instruments through trocar ports and their
 //!   contact with tissue (parry3d queries, penalties inside the implicit solve).
+//! * [`diagnose`] — where a recording and the elastic model differ, which
+//!   left-out physics explains it (a catalogue scored by BIC), and the fit after.
+//! * [`synth`] — synthetic recordings with a hidden effect, and the blind
+//!   evaluation of [`diagnose`] on them.
 //! * [`scene`] — assembled headless scenarios on the tissue engine, the
 //!   stepped spleen simulation and the rapier3d rigid world.
 //!
 //! Nothing here depends on a window or a GPU.
 
+pub mod diagnose;
 pub mod fit;
 pub mod instrument;
 pub mod material;
@@ -29,4 +34,5 @@ pub mod preset;
 pub mod recording;
 pub mod scene;
 pub mod shear;
+pub mod synth;
 pub mod tissue;

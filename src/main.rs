@@ -32,6 +32,10 @@ enum Command {
     Compress(CompressArgs),
     /// Small-deformation steady state of a capsule in simple shear flow (Barthès-Biesel).
     Shear(ShearArgs),
+    /// Locate where a recording departs from the elastic model, name the left-out physics, fit it.
+    Diagnose(DiagnoseArgs),
+    /// Write synthetic recordings with a hidden effect, or run the blind evaluation of `diagnose`.
+    Synth(SynthArgs),
 }
 
 #[derive(Args)]
@@ -213,6 +217,8 @@ fn main() {
         Command::Fit(a) => fit_cmd(a),
         Command::Compress(a) => compress(a),
         Command::Shear(a) => shear(a),
+        Command::Diagnose(a) => diagnose_cmd(a),
+        Command::Synth(a) => synth_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("keyhole: error: {e:#}");
@@ -699,5 +705,231 @@ fn shear(a: ShearArgs) -> Result<()> {
         plot::shape_figure(path, a.force, &title, &pts)?;
         eprintln!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+#[derive(Args)]
+struct DiagnoseArgs {
+    /// Recordings of one sample (keyhole-recording v1 CSV), analysed jointly.
+    #[arg(required = true)]
+    recordings: Vec<PathBuf>,
+    /// Baseline from this preset (what the simulator predicts) instead of a fit.
+    #[arg(long)]
+    preset: Option<PathBuf>,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write a PNG of data, baseline, extended model and residuals with the located regions.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write the extended preset (TOML) with the diagnosed physics.
+    #[arg(long)]
+    preset_out: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// Hidden effect (a catalogue id: none, viscoelastic_relaxation, preconditioning,
+    /// bending_stiffness, pretension, displacement_offset, instrument_compliance).
+    #[arg(long, default_value = "none")]
+    effect: String,
+    /// Seed of the random parameters, protocol and noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Samples in all (split over the recordings of a two-rate protocol).
+    #[arg(long, default_value_t = 2000)]
+    samples: usize,
+    /// Output recording; a two-rate case writes OUT-1.csv and OUT-2.csv. The truth goes to OUT.truth.json.
+    #[arg(long, required_unless_present = "evaluate")]
+    out: Option<PathBuf>,
+    /// Run the blind evaluation on N seeded cases cycling through the catalogue and print the confusion matrix.
+    #[arg(long, value_name = "N")]
+    evaluate: Option<usize>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+fn diagnose_cmd(a: DiagnoseArgs) -> Result<()> {
+    use keyhole::diagnose::{self, hypotheses::Kind};
+    check_writable(&a.plot, a.force)?;
+    check_writable(&a.preset_out, a.force)?;
+    let mut recs = vec![];
+    for p in &a.recordings {
+        let r = Recording::read(p)?;
+        for w in &r.warnings {
+            eprintln!("keyhole: warning: {w}");
+        }
+        recs.push(r);
+    }
+    let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;
+    let bar = if a.json || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(Kind::ALL.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} hypotheses fitted ({elapsed})")
+                .expect("template"),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    };
+    let started = std::time::Instant::now();
+    let d = diagnose::diagnose(&recs, &diagnose::Options { preset, only: None }, Some(&bar)).with_context(|| {
+        format!("diagnosing {}", a.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))
+    })?;
+    bar.finish_and_clear();
+    if a.json {
+        let mut v = d.to_json();
+        v["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{}", diagnose::text_report(&d));
+        println!("analysed in {:.2} s", started.elapsed().as_secs_f64());
+    }
+    if let Some(p) = &a.plot {
+        diagnosis_plot(&d, p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if let Some(p) = &a.preset_out {
+        let name = recs[0].sample.clone().unwrap_or_else(|| {
+            a.recordings[0].file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        });
+        let preset = diagnose::extended_preset(&d, &name);
+        preset.validate(p)?;
+        preset.save(p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Time axis running on across recordings (a 5 % gap between them).
+fn cumulative_time(d: &keyhole::diagnose::Diagnosis) -> Vec<f64> {
+    let s = &d.samples;
+    let mut t = vec![0.0; s.len()];
+    let mut shift = 0.0;
+    for r in &s.series {
+        let (t0, t1) = (s.time[r.start], s.time[r.end - 1]);
+        for i in r.clone() {
+            t[i] = s.time[i] - t0 + shift;
+        }
+        shift += (t1 - t0) * 1.05 + 1e-9;
+    }
+    t
+}
+
+fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) -> Result<()> {
+    let t = cumulative_time(d);
+    let s = &d.samples;
+    let ext = d.extended();
+    let zip = |v: &[f64]| -> Vec<(f64, f64)> { t.iter().copied().zip(v.iter().copied()).collect() };
+    let before: Vec<f64> = s.force.iter().zip(&d.baseline_prediction).map(|(y, p)| y - p).collect();
+    let after: Vec<f64> = s.force.iter().zip(&ext.prediction).map(|(y, p)| y - p).collect();
+    let regions: Vec<(f64, f64)> = d
+        .mismatch
+        .iter()
+        .map(|r| {
+            let range = &s.series[r.recording];
+            let shift = t[range.start] - s.time[range.start];
+            (r.from_s + shift, r.to_s + shift)
+        })
+        .collect();
+    let title = format!(
+        "diagnosis: {} (rms {:.2e} → {:.2e} N, noise {:.2e} N)",
+        d.verdict.id(),
+        d.baseline_rms(),
+        ext.rms(),
+        d.noise_n
+    );
+    plot::diagnosis_figure(
+        path,
+        force,
+        &plot::DiagnosisFigure {
+            title,
+            data: &zip(&s.force),
+            baseline: &zip(&d.baseline_prediction),
+            extended: &zip(&ext.prediction),
+            extended_label: format!("extended ({})", ext.kind.id()),
+            residual_before: &zip(&before),
+            residual_after: &zip(&after),
+            regions: &regions,
+        },
+    )?;
+    Ok(())
+}
+
+fn synth_cmd(a: SynthArgs) -> Result<()> {
+    use keyhole::diagnose::hypotheses::Kind;
+    use keyhole::synth;
+    if let Some(n) = a.evaluate {
+        if n == 0 {
+            bail!("--evaluate needs at least one case");
+        }
+        let bar = if std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(n as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} cases ({elapsed})").expect("template"),
+            );
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        let started = std::time::Instant::now();
+        let ev = synth::evaluate(n, a.seed, a.samples, Some(&bar)).map_err(|e| anyhow::anyhow!(e))?;
+        bar.finish_and_clear();
+        println!(
+            "blind evaluation: {n} cases, seed {}, {} samples each, {:.1} s",
+            a.seed,
+            a.samples,
+            started.elapsed().as_secs_f64()
+        );
+        print!("{}", ev.report());
+        return Ok(());
+    }
+    let kind = Kind::from_id(&a.effect).with_context(|| {
+        format!(
+            "unknown effect `{}`; the catalogue is: {}",
+            a.effect,
+            Kind::ALL.iter().map(|k| k.id()).collect::<Vec<_>>().join(", ")
+        )
+    })?;
+    let out = a.out.as_ref().context("--out is required without --evaluate")?;
+    let case = synth::generate(kind, a.seed, a.samples)?;
+    let stem = out.with_extension("");
+    let paths: Vec<PathBuf> = if case.recordings.len() == 1 {
+        vec![out.clone()]
+    } else {
+        (1..=case.recordings.len()).map(|i| PathBuf::from(format!("{}-{i}.csv", stem.display()))).collect()
+    };
+    let truth_path = PathBuf::from(format!("{}.truth.json", stem.display()));
+    for p in paths.iter().chain([&truth_path]) {
+        check_writable(&Some(p.clone()), a.force)?;
+    }
+    for (r, p) in case.recordings.iter().zip(&paths) {
+        r.write(p, a.force)?;
+        eprintln!("wrote {}", p.display());
+    }
+    let t = &case.truth;
+    let truth = serde_json::json!({
+        "effect": t.effect.id(),
+        "protocol": t.protocol.name(),
+        "mu_N_per_mm": t.mu,
+        "gamma": t.gamma,
+        "offset_N": t.offset_n,
+        "noise_N": t.noise_n,
+        "params": t.params.iter().map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+        "main": t.main,
+        "recordings": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+    });
+    keyhole::preset::write_new_file(&truth_path, serde_json::to_string_pretty(&truth)?.as_bytes(), a.force)
+        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e:?}", truth_path.display()))?;
+    eprintln!("wrote {}", truth_path.display());
     Ok(())
 }

@@ -270,3 +270,98 @@ pub fn shape_figure(path: &Path, overwrite: bool, title: &str, points: &[(f64, f
         Ok(())
     })
 }
+
+/// A mismatch diagnosis: force against (cumulative) time with the baseline
+/// and the extended model, and residuals before and after, with the located
+/// mismatch regions shaded (`keyhole diagnose --plot`).
+pub struct DiagnosisFigure<'a> {
+    pub title: String,
+    /// `(t, force)` of the recording(s), time cumulative over recordings.
+    pub data: &'a [(f64, f64)],
+    pub baseline: &'a [(f64, f64)],
+    pub extended: &'a [(f64, f64)],
+    pub extended_label: String,
+    /// `(t, data − model)` before and after.
+    pub residual_before: &'a [(f64, f64)],
+    pub residual_after: &'a [(f64, f64)],
+    /// Time spans of the located regions.
+    pub regions: &'a [(f64, f64)],
+}
+
+pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> Result<(), PlotError> {
+    draw_png(path, overwrite, (1100, 900), |root| {
+        let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+        let root = root.titled(&fig.title, ("sans-serif", 20)).map_err(e)?;
+        let (top, bottom) = root.split_vertically(500);
+        let ((x0, x1), (y0, y1)) = bounds(fig.data.iter().chain(fig.baseline).chain(fig.extended).copied());
+        let shade = RGBColor(255, 200, 120).mix(0.35);
+        let mut c = ChartBuilder::on(&top)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(65)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        c.configure_mesh().x_desc("time (s)").y_desc("force (N)").draw().map_err(e)?;
+        c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], shade.filled())))
+            .map_err(e)?;
+        c.draw_series(fig.data.iter().map(|&p| Circle::new(p, 1, RGBColor(120, 120, 120).filled())))
+            .map_err(e)?
+            .label("recording")
+            .legend(|(x, y)| Circle::new((x + 10, y), 2, RGBColor(120, 120, 120).filled()));
+        c.draw_series(LineSeries::new(fig.baseline.iter().copied(), PALETTE[0].stroke_width(2)))
+            .map_err(e)?
+            .label("baseline (elastic + offset)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
+        c.draw_series(LineSeries::new(fig.extended.iter().copied(), PALETTE[1].stroke_width(2)))
+            .map_err(e)?
+            .label(fig.extended_label.clone())
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(e)?;
+
+        let rmax = fig
+            .residual_before
+            .iter()
+            .chain(fig.residual_after)
+            .map(|p| p.1.abs())
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max)
+            .max(1e-9)
+            * 1.1;
+        let mut c = ChartBuilder::on(&bottom)
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(65)
+            .build_cartesian_2d(x0..x1, -rmax..rmax)
+            .map_err(e)?;
+        c.configure_mesh()
+            .x_desc("time (s)")
+            .y_desc("data − model (N)")
+            .y_label_formatter(&|v| format!("{v:.1e}"))
+            .draw()
+            .map_err(e)?;
+        c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, -rmax), (b, rmax)], shade.filled())))
+            .map_err(e)?
+            .label("located mismatch")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], shade.filled()));
+        c.draw_series(fig.residual_before.iter().map(|&p| Circle::new(p, 1, PALETTE[0].filled())))
+            .map_err(e)?
+            .label("before (baseline)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[0].filled()));
+        c.draw_series(fig.residual_after.iter().map(|&p| Circle::new(p, 1, PALETTE[1].filled())))
+            .map_err(e)?
+            .label("after (extended)")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[1].filled()));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.8))
+            .draw()
+            .map_err(e)?;
+        Ok(())
+    })
+}

@@ -83,6 +83,39 @@ pub struct Preset {
     pub interior: Option<InteriorParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<Source>,
+    /// `[viscoelastic]`: quasi-linear viscoelastic relaxation found by
+    /// `keyhole diagnose` (optional; absent means purely elastic).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub viscoelastic: Option<Viscoelastic>,
+    /// `[preconditioning]`: cycle-dependent softening (optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preconditioning: Option<Preconditioning>,
+    /// `[extension]`: another diagnosed effect and its parameters (optional,
+    /// informational: the effect of the rig or of the clamping).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extension: Option<Extension>,
+}
+
+/// `[viscoelastic]`: normalised Prony series of quasi-linear viscoelasticity,
+/// `G(t) = 1 − Σ g_i (1 − e^{−t/τ_i})` (Fung, *Biomechanics*, §7.6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Viscoelastic {
+    pub g: Vec<f64>,
+    pub tau_s: Vec<f64>,
+}
+
+/// `[preconditioning]`: modulus of cycle `c` is `μ[1 − s(1 − e^{−(c−1)/c0})]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Preconditioning {
+    pub softening: f64,
+    pub cycles_scale: f64,
+}
+
+/// `[extension]`: a diagnosed effect by catalogue id, with its parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Extension {
+    pub effect: String,
+    pub params: std::collections::BTreeMap<String, f64>,
 }
 
 /// `[interior]`: the 3-D Demiray law `W = μ/(2γ)(exp(γ(Ī1 − 3)) − 1) + κ/2 (ln J)²`.
@@ -156,6 +189,9 @@ impl Preset {
             },
             interior: None,
             source: None,
+            viscoelastic: None,
+            preconditioning: None,
+            extension: None,
         }
     }
 
@@ -239,6 +275,33 @@ impl Preset {
                 });
             }
             self.interior().map_err(|source| PresetError::Material { path: path_buf(), source })?;
+        }
+        if let Some(v) = &self.viscoelastic {
+            if v.g.len() != v.tau_s.len() || v.g.is_empty() {
+                return Err(PresetError::Parse {
+                    path: path_buf(),
+                    message: "viscoelastic.g and viscoelastic.tau_s must be non-empty lists of one length".into(),
+                });
+            }
+            for (&g, &tau) in v.g.iter().zip(&v.tau_s) {
+                range("viscoelastic.g", g, (0.0, 0.999))?;
+                range("viscoelastic.tau_s", tau, (1e-4, 1e7))?;
+            }
+            range("viscoelastic.g (sum)", v.g.iter().sum::<f64>(), (0.0, 0.999))?;
+        }
+        if let Some(p) = self.preconditioning {
+            range("preconditioning.softening", p.softening, (0.0, 0.999))?;
+            range("preconditioning.cycles_scale", p.cycles_scale, (1e-3, 1e3))?;
+        }
+        if let Some(e) = &self.extension {
+            for (k, v) in &e.params {
+                if !v.is_finite() {
+                    return Err(PresetError::Parse {
+                        path: path_buf(),
+                        message: format!("extension.params.{k} is not finite"),
+                    });
+                }
+            }
         }
         Ok(())
     }

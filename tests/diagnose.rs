@@ -1,0 +1,121 @@
+//! Mismatch diagnosis as a whole capability: the seeded blind set (the
+//! analysis sees only CSV text written by the generator), the `--json`
+//! shape of `keyhole diagnose`, the unphysical offset of the seed's cap1
+//! fit, and the extended preset.
+
+mod common;
+use keyhole::diagnose::{self, hypotheses::Kind};
+use keyhole::recording::Recording;
+use keyhole::synth;
+use std::process::Command;
+
+/// Samples per blind case in the suite (the README's evaluation uses 2,000).
+const SUITE_SAMPLES: usize = 400;
+
+/// Two cases per catalogue entry, including `none`, with the criteria.
+#[test]
+fn blind_set_names_every_hidden_effect() {
+    let ev = synth::evaluate(2 * Kind::ALL.len(), 2026, SUITE_SAMPLES, None).expect("evaluation runs");
+    let report = ev.report();
+    println!("{report}");
+    assert!(ev.right_fraction() >= 0.9, "{report}");
+    assert_eq!(ev.false_effects_on_none(), 0, "{report}");
+    assert_eq!(ev.rms_failures(), 0, "{report}");
+    assert_eq!(ev.main_failures(), 0, "{report}");
+    for k in Kind::ALL {
+        assert_eq!(ev.outcomes.iter().filter(|o| o.truth.effect == k).count(), 2, "{k:?}");
+    }
+}
+
+fn keyhole(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
+}
+
+#[test]
+fn synth_then_diagnose_json_has_the_documented_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("case.csv");
+    let png = dir.path().join("case.png");
+    let toml = dir.path().join("case.toml");
+    let s = |p: &std::path::Path| p.display().to_string();
+    let o = keyhole(&[
+        "synth",
+        "--effect",
+        "viscoelastic_relaxation",
+        "--seed",
+        "3",
+        "--samples",
+        "400",
+        "--out",
+        &s(&csv),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("case.truth.json")).unwrap()).unwrap();
+    let files: Vec<String> =
+        truth["recordings"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
+    // The recordings themselves do not name the hidden effect.
+    for f in &files {
+        assert!(!std::fs::read_to_string(f).unwrap().contains("viscoelastic"));
+    }
+    let mut args = vec!["diagnose".to_string()];
+    args.extend(files.iter().cloned());
+    args.extend(["--json", "--plot", &s(&png), "--preset-out", &s(&toml)].map(String::from));
+    let argv: Vec<&str> = args.iter().map(|s| s.as_str()).collect();
+    let o = keyhole(&argv);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
+    assert_eq!(v["verdict"], "viscoelastic_relaxation", "{v:#}");
+    assert!(v["ambiguous_with"].is_array());
+    assert!(v["noise_N"].as_f64().unwrap() > 0.0);
+    assert!(v["baseline"]["rms_N"].as_f64().is_some() && v["baseline"]["params"]["mu"].is_number());
+    assert_eq!(v["extended"]["id"], "viscoelastic_relaxation");
+    assert!(v["extended"]["rms_N"].as_f64().unwrap() < v["baseline"]["rms_N"].as_f64().unwrap());
+    assert!(v["extended"]["params"]["g"].is_number());
+    let m = v["mismatch"].as_array().unwrap();
+    assert!(!m.is_empty());
+    for r in m {
+        for key in ["phase", "from_mm", "to_mm", "from_s", "to_s", "cycle", "size_N"] {
+            assert!(!r[key].is_null(), "mismatch entry lacks {key}: {r}");
+        }
+    }
+    // A relaxation shows on the hold (or the unloading leg).
+    assert!(m.iter().any(|r| r["phase"] != "loading"), "{m:?}");
+    let ids: Vec<&str> = v["hypotheses"].as_array().unwrap().iter().map(|h| h["id"].as_str().unwrap()).collect();
+    assert!(ids.contains(&"none") && ids.contains(&"viscoelastic_relaxation"));
+    for h in v["hypotheses"].as_array().unwrap() {
+        assert!(h["rms_N"].is_number() && h["criterion"].is_number() && h["params"].is_object(), "{h}");
+    }
+    // Plot and extended preset written; the preset carries [viscoelastic] and loads.
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let p = keyhole::preset::Preset::load(&toml).expect("extended preset loads");
+    assert!(p.viscoelastic.is_some());
+    // Never overwrite without --force.
+    let o = keyhole(&argv);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
+}
+
+/// The seed's cap1 fit (ε ≈ −0.138 N) makes the elastic model pull on the
+/// probe at small depth: the diagnosis reports it as a located mismatch.
+#[test]
+fn seed_offset_is_reported_as_unphysical() {
+    let rec = Recording::read(&common::reference("cap1.csv")).unwrap();
+    let d = diagnose::diagnose(&[rec], &diagnose::Options::default(), None).unwrap();
+    let r = d.mismatch.iter().find(|r| r.kind == "unphysical").expect("an unphysical region");
+    assert!(r.size_n < -0.1, "{r:?}");
+    assert!(r.to_mm > 4.0 && r.to_mm < 8.0, "{r:?}");
+    assert!(d.notes.iter().any(|n| n.contains("pulling")));
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = keyhole(&["synth", "--effect", "gremlins", "--out", &dir.path().join("x.csv").display().to_string()]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("gremlins") && e.contains("viscoelastic_relaxation"), "{e}");
+    let o = keyhole(&["diagnose", &dir.path().join("missing.csv").display().to_string()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.csv"));
+}

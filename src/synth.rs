@@ -480,6 +480,13 @@ impl Evaluation {
         let _ = writeln!(o, "main parameter off by > 20 % (right verdicts): {} cases (target 0)", self.main_failures());
         let worst = self.outcomes.iter().map(|o| o.extended_rms / o.truth.noise_n).fold(0.0, f64::max);
         let _ = writeln!(o, "largest extended rms / true noise: {worst:.3}");
+        let secs: Vec<f64> = self.outcomes.iter().map(|o| o.seconds).collect();
+        let _ = writeln!(
+            o,
+            "analysis time per case: mean {:.2} s, max {:.2} s",
+            secs.iter().sum::<f64>() / secs.len().max(1) as f64,
+            secs.iter().copied().fold(0.0, f64::max)
+        );
         for c in self.outcomes.iter().filter(|c| !c.passes()) {
             let _ = writeln!(
                 o,

@@ -96,16 +96,20 @@ fn synth_then_diagnose_json_has_the_documented_shape() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--force"));
 }
 
-/// The seed's cap1 fit (ε ≈ −0.138 N) makes the elastic model pull on the
-/// probe at small depth: the diagnosis reports it as a located mismatch.
+/// The seed's cap1 and cap2 fits (ε ≈ −0.13 N) make the elastic model pull
+/// on the probe at small depth (cap2: below about 6 mm): the diagnosis
+/// reports it as a located mismatch ending where the curve crosses zero.
 #[test]
-fn seed_offset_is_reported_as_unphysical() {
-    let rec = Recording::read(&common::reference("cap1.csv")).unwrap();
-    let d = diagnose::diagnose(&[rec], &diagnose::Options::default(), None).unwrap();
-    let r = d.mismatch.iter().find(|r| r.kind == "unphysical").expect("an unphysical region");
-    assert!(r.size_n < -0.1, "{r:?}");
-    assert!(r.to_mm > 4.0 && r.to_mm < 8.0, "{r:?}");
-    assert!(d.notes.iter().any(|n| n.contains("pulling")));
+fn seed_offsets_are_reported_as_unphysical() {
+    for (name, zero_between) in [("cap1.csv", (3.5, 4.0)), ("cap2.csv", (6.0, 6.5))] {
+        let rec = Recording::read(&common::reference(name)).unwrap();
+        let d = diagnose::diagnose(&[rec], &diagnose::Options::default(), None).unwrap();
+        let r = d.mismatch.iter().find(|r| r.kind == "unphysical").expect("an unphysical region");
+        assert!(r.size_n < -0.1, "{name}: {r:?}");
+        // The recording's own force changes sign between these depths.
+        assert!(r.to_mm > zero_between.0 && r.to_mm < zero_between.1, "{name}: {r:?}");
+        assert!(d.notes.iter().any(|n| n.contains("pulling")), "{name}");
+    }
 }
 
 #[test]

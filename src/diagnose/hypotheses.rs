@@ -543,33 +543,41 @@ impl ForwardModel for Candidate<'_> {
         Ok(x.iter().map(|&i| all[i as usize]).collect())
     }
 
-    /// Central differences (one-sided at a bound); `μ` and `ε` enter linearly
-    /// and `γ`'s step sits well above the core's solver tolerance (1e-9).
+    /// Forward differences (backward at an upper bound): the base point's
+    /// curve is cached, so a column costs one pass over the samples, plus one
+    /// curve solve for `γ` and for the pre-strain. `μ` and `ε` enter linearly;
+    /// `γ`'s step sits well above the core's solver tolerance (1e-9), and the
+    /// O(h) truncation error only slows Levenberg–Marquardt, never biases the
+    /// optimum (the residuals are exact).
     fn jacobian(&self, theta: &[f64], x: &[f64]) -> Result<DMatrix<f64>, FitError> {
         let bounds = self.bounds();
         let mut steps = vec![1e-6 * theta[0].abs().max(1e-6), 1e-4 * theta[1].abs().max(0.05), 1e-6];
         steps.extend(self.kind.extras().iter().map(|e| e.step));
+        let base = self.predict(theta, x)?;
         let mut j = DMatrix::zeros(x.len(), theta.len());
         for k in 0..theta.len() {
-            let h = steps[k];
-            let (mut tp, mut tm) = (theta.to_vec(), theta.to_vec());
-            tp[k] = (theta[k] + h).min(bounds[k].1);
-            tm[k] = (theta[k] - h).max(bounds[k].0);
-            let span = tp[k] - tm[k];
-            if span <= 0.0 {
-                continue;
+            let mut h = steps[k];
+            if theta[k] + h > bounds[k].1 {
+                h = -h;
             }
+            let mut tp = theta.to_vec();
+            tp[k] += h;
             let fp = self.predict(&tp, x)?;
-            let fm = self.predict(&tm, x)?;
             for i in 0..x.len() {
-                j[(i, k)] = (fp[i] - fm[i]) / span;
+                j[(i, k)] = (fp[i] - base[i]) / h;
             }
         }
         Ok(j)
     }
 
     fn starts(&self, _x: &[f64], _y: &[f64]) -> Result<Vec<Vec<f64>>, FitError> {
-        let s = self.grid_starts()?;
+        let mut s = self.grid_starts()?;
+        // The grid scores every extra-parameter combination at the baseline's
+        // curve (no new solves); one Levenberg–Marquardt run from its best
+        // point suffices for an extension, the baseline keeps two γ starts.
+        if self.base.is_some() {
+            s.truncate(1);
+        }
         if s.is_empty() {
             return Err(FitError::NoConvergence(format!("no admissible start for {}", self.kind.id())));
         }

@@ -830,6 +830,9 @@ fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) ->
     let s = &d.samples;
     let ext = d.extended();
     let zip = |v: &[f64]| -> Vec<(f64, f64)> { t.iter().copied().zip(v.iter().copied()).collect() };
+    let segments = |v: &[f64]| -> Vec<Vec<(f64, f64)>> {
+        s.series.iter().map(|r| r.clone().map(|i| (t[i], v[i])).collect()).collect()
+    };
     let before: Vec<f64> = s.force.iter().zip(&d.baseline_prediction).map(|(y, p)| y - p).collect();
     let after: Vec<f64> = s.force.iter().zip(&ext.prediction).map(|(y, p)| y - p).collect();
     let regions: Vec<(f64, f64)> = d
@@ -854,8 +857,8 @@ fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) ->
         &plot::DiagnosisFigure {
             title,
             data: &zip(&s.force),
-            baseline: &zip(&d.baseline_prediction),
-            extended: &zip(&ext.prediction),
+            baseline: &segments(&d.baseline_prediction),
+            extended: &segments(&ext.prediction),
             extended_label: format!("extended ({})", ext.kind.id()),
             residual_before: &zip(&before),
             residual_after: &zip(&after),

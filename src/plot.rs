@@ -278,8 +278,9 @@ pub struct DiagnosisFigure<'a> {
     pub title: String,
     /// `(t, force)` of the recording(s), time cumulative over recordings.
     pub data: &'a [(f64, f64)],
-    pub baseline: &'a [(f64, f64)],
-    pub extended: &'a [(f64, f64)],
+    /// Model curves, one segment per recording.
+    pub baseline: &'a [Vec<(f64, f64)>],
+    pub extended: &'a [Vec<(f64, f64)>],
     pub extended_label: String,
     /// `(t, data − model)` before and after.
     pub residual_before: &'a [(f64, f64)],
@@ -293,7 +294,8 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
         let e = |e: DrawingAreaErrorKind<_>| e.to_string();
         let root = root.titled(&fig.title, ("sans-serif", 20)).map_err(e)?;
         let (top, bottom) = root.split_vertically(500);
-        let ((x0, x1), (y0, y1)) = bounds(fig.data.iter().chain(fig.baseline).chain(fig.extended).copied());
+        let ((x0, x1), (y0, y1)) =
+            bounds(fig.data.iter().chain(fig.baseline.iter().flatten()).chain(fig.extended.iter().flatten()).copied());
         let shade = RGBColor(255, 200, 120).mix(0.35);
         let mut c = ChartBuilder::on(&top)
             .margin(15)
@@ -308,14 +310,19 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
             .map_err(e)?
             .label("recording")
             .legend(|(x, y)| Circle::new((x + 10, y), 2, RGBColor(120, 120, 120).filled()));
-        c.draw_series(LineSeries::new(fig.baseline.iter().copied(), PALETTE[0].stroke_width(2)))
-            .map_err(e)?
-            .label("baseline (elastic + offset)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
-        c.draw_series(LineSeries::new(fig.extended.iter().copied(), PALETTE[1].stroke_width(2)))
-            .map_err(e)?
-            .label(fig.extended_label.clone())
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
+        for (k, (segments, label)) in
+            [(fig.baseline, "baseline (elastic + offset)".to_string()), (fig.extended, fig.extended_label.clone())]
+                .into_iter()
+                .enumerate()
+        {
+            let style = PALETTE[k].stroke_width(2);
+            for (i, seg) in segments.iter().enumerate() {
+                let drawn = c.draw_series(LineSeries::new(seg.iter().copied(), style)).map_err(e)?;
+                if i == 0 {
+                    drawn.label(label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                }
+            }
+        }
         c.configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .border_style(BLACK)

@@ -641,3 +641,57 @@ mod tests {
         assert!((f[100] - 0.7 * 3.0).abs() < 0.3 * 3.0 * (-14.0f64 / 2.5).exp() + 1e-9);
     }
 }
+
+/// A catalogue entry with the force offset held at zero: the physical
+/// alternatives to a free offset (a load cell tared at contact reads zero
+/// before the probe touches), tested when the baseline's offset is
+/// unphysical. θ is the entry's θ without `offset_N`.
+pub struct ZeroOffset<'s>(pub Candidate<'s>);
+
+impl ZeroOffset<'_> {
+    pub fn full(theta: &[f64]) -> Vec<f64> {
+        let mut t = theta[..2].to_vec();
+        t.push(0.0);
+        t.extend_from_slice(&theta[2..]);
+        t
+    }
+}
+
+impl ForwardModel for ZeroOffset<'_> {
+    fn param_names(&self) -> Vec<String> {
+        let mut n = self.0.param_names();
+        n.remove(2);
+        n
+    }
+    fn predict(&self, theta: &[f64], x: &[f64]) -> Result<Vec<f64>, FitError> {
+        self.0.predict(&ZeroOffset::full(theta), x)
+    }
+    fn jacobian(&self, theta: &[f64], x: &[f64]) -> Result<DMatrix<f64>, FitError> {
+        Ok(self.0.jacobian(&ZeroOffset::full(theta), x)?.remove_column(2))
+    }
+    /// The inner starts with `μ` re-scaled by least squares through the origin.
+    fn starts(&self, x: &[f64], y: &[f64]) -> Result<Vec<Vec<f64>>, FitError> {
+        let mut out = vec![];
+        for mut t in self.0.starts(x, y)? {
+            t[2] = 0.0;
+            let p = self.0.predict(&t, x)?;
+            let (pp, py) = p.iter().zip(y).fold((0.0, 0.0), |(a, b), (p, y)| (a + p * p, b + p * y));
+            if pp > 0.0 && py > 0.0 {
+                let s = py / pp;
+                t[0] *= s;
+                if self.0.kind == Kind::BendingStiffness {
+                    t[3] *= s;
+                }
+            }
+            t.remove(2);
+            out.push(t);
+        }
+        Ok(out)
+    }
+    fn project(&self, theta: &mut [f64]) {
+        let mut t = ZeroOffset::full(theta);
+        self.0.project(&mut t);
+        t.remove(2);
+        theta.copy_from_slice(&t);
+    }
+}

@@ -28,7 +28,7 @@ use crate::membrane::Geometry;
 use crate::preset::Preset;
 use crate::recording::Recording;
 use hypotheses::{Candidate, Kind, Samples};
-use locate::{Region, Run};
+use locate::{Phase, Region, Run};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 
@@ -365,6 +365,7 @@ pub fn diagnose(
             baseline_params[2].1, r.size_n, r.to_mm
         ));
         mismatch.insert(0, r);
+        notes.push(physical_alternatives(&s, base, sigma));
     }
     if !ambiguous_with.is_empty() {
         let mut m = vec![verdict.telltale().to_string()];
@@ -429,7 +430,12 @@ fn unphysical_region(s: &Samples, params: &[(String, f64)], sigma: f64) -> Resul
         }
     }
     let to_mm = crossing.unwrap_or(dmax);
-    let inside: Vec<usize> = (0..s.len()).filter(|&i| s.depth[i] > 0.0 && s.depth[i] < to_mm).collect();
+    // The first loading leg of the first recording, up to the crossing.
+    let first = s.series[0].clone();
+    let c0 = s.cycle[first.start];
+    let inside: Vec<usize> = first
+        .filter(|&i| s.phase[i] == Phase::Loading && s.cycle[i] == c0 && s.depth[i] > 0.0 && s.depth[i] < to_mm)
+        .collect();
     let (t0, t1) =
         inside.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &i| (a.min(s.time[i]), b.max(s.time[i])));
     Ok(Some(Region {
@@ -555,4 +561,33 @@ pub fn extended_preset(d: &Diagnosis, name: &str) -> Preset {
         }
     }
     preset
+}
+
+/// Fits the physical alternatives to a free negative offset with the offset
+/// held at zero (the baseline itself, a misread contact point, a
+/// pre-tensioned membrane) and says how close each comes.
+fn physical_alternatives(s: &Samples, base: [f64; 3], sigma: f64) -> String {
+    let x: Vec<f64> = (0..s.len()).map(|i| i as f64).collect();
+    let n = s.len() as f64;
+    let lines: Vec<String> = [Kind::None, Kind::DisplacementOffset, Kind::Pretension]
+        .par_iter()
+        .map(|&k| {
+            let m = hypotheses::ZeroOffset(Candidate::new(k, s, Some(base)));
+            match fit_model(&m, &x, &s.force, None) {
+                Ok(f) => {
+                    let extra: Vec<String> =
+                        f.names.iter().zip(&f.values).skip(2).map(|(n, v)| format!("{n} = {v:.4}")).collect();
+                    format!(
+                        "{} with zero offset: rms {:.3e} N (reduced χ² {:.1}){}",
+                        k.id(),
+                        f.rms,
+                        f.rms * f.rms * n / ((n - f.values.len() as f64) * sigma * sigma),
+                        if extra.is_empty() { String::new() } else { format!(", {}", extra.join(", ")) }
+                    )
+                }
+                Err(e) => format!("{} with zero offset: fit failed ({e})", k.id()),
+            }
+        })
+        .collect();
+    format!("physical alternatives to the free offset — {}", lines.join("; "))
 }

@@ -193,7 +193,7 @@ pub fn generate(kind: Kind, seed: u64, samples: usize) -> Result<Case, SynthErro
     if samples < 60 {
         return Err(SynthError::TooFewSamples(samples));
     }
-    let mut rng = StdRng::seed_from_u64(seed ^ 0x6b65_7968_6f6c_65);
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x006b_6579_686f_6c65);
     let mu = pick(&mut rng, 0.12, 0.30);
     let gamma = pick(&mut rng, 1.5, 3.5);
     let offset = pick(&mut rng, -0.03, 0.03);

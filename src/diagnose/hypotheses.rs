@@ -591,57 +591,6 @@ impl ForwardModel for Candidate<'_> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn plate_stiffness_tends_to_the_point_load_plate() {
-        let g = Geometry::new(1e-6, 20.0).unwrap();
-        let k = plate_stiffness(1.0, g);
-        let exact = 16.0 * PI / 400.0;
-        assert!((k - exact).abs() < 1e-6 * exact, "{k} vs {exact}");
-        // A rigid punch of finite size stiffens the plate.
-        assert!(plate_stiffness(1.0, Geometry::SEED_RIG) > 16.0 * PI / 22.35f64.powi(2));
-    }
-
-    #[test]
-    fn spline_reproduces_a_cubic_inside_and_its_slope() {
-        let x: Vec<f64> = (0..41).map(|i| i as f64 * 0.25).collect();
-        let y: Vec<f64> = x.iter().map(|v| v * v * v).collect();
-        let s = Spline::natural(x, y);
-        let (f, df) = s.eval(5.1);
-        assert!((f - 5.1f64.powi(3)).abs() < 1e-4 * 132.0, "{f}");
-        assert!((df - 3.0 * 5.1 * 5.1).abs() < 1e-3 * 78.0, "{df}");
-    }
-
-    /// The exact recursive update against a fine explicit integration of
-    /// `H' = Fe' − H/τ` for a ramp–hold input.
-    #[test]
-    fn qlv_recursion_matches_the_ode() {
-        let time: Vec<f64> = (0..=100).map(|k| k as f64 * 0.2).collect();
-        let fe: Vec<f64> = time.iter().map(|&t| t.min(6.0) * 0.5).collect();
-        let (g, tau) = (0.3, 2.5);
-        let f = qlv_recursive(&time, fe.iter().copied(), g, tau);
-        // Fine RK-free integration: exact exponential decay plus constant slope.
-        let (mut h, mut t) = (0.0, 0.0);
-        let dt = 1e-4;
-        let mut k = 1;
-        while k < time.len() {
-            let slope = if t < 6.0 { 0.5 } else { 0.0 };
-            h += dt * (slope - h / tau);
-            t += dt;
-            if (t - time[k]).abs() < dt / 2.0 {
-                let expect = (1.0 - g) * fe[k] + g * h;
-                assert!((f[k] - expect).abs() < 1e-4, "t = {t}: {} vs {expect}", f[k]);
-                k += 1;
-            }
-        }
-        // Relaxation on the hold: F tends to (1 − g) Fe.
-        assert!((f[100] - 0.7 * 3.0).abs() < 0.3 * 3.0 * (-14.0f64 / 2.5).exp() + 1e-9);
-    }
-}
-
 /// A catalogue entry with the force offset held at zero: the physical
 /// alternatives to a free offset (a load cell tared at contact reads zero
 /// before the probe touches), tested when the baseline's offset is
@@ -693,5 +642,56 @@ impl ForwardModel for ZeroOffset<'_> {
         self.0.project(&mut t);
         t.remove(2);
         theta.copy_from_slice(&t);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plate_stiffness_tends_to_the_point_load_plate() {
+        let g = Geometry::new(1e-6, 20.0).unwrap();
+        let k = plate_stiffness(1.0, g);
+        let exact = 16.0 * PI / 400.0;
+        assert!((k - exact).abs() < 1e-6 * exact, "{k} vs {exact}");
+        // A rigid punch of finite size stiffens the plate.
+        assert!(plate_stiffness(1.0, Geometry::SEED_RIG) > 16.0 * PI / 22.35f64.powi(2));
+    }
+
+    #[test]
+    fn spline_reproduces_a_cubic_inside_and_its_slope() {
+        let x: Vec<f64> = (0..41).map(|i| i as f64 * 0.25).collect();
+        let y: Vec<f64> = x.iter().map(|v| v * v * v).collect();
+        let s = Spline::natural(x, y);
+        let (f, df) = s.eval(5.1);
+        assert!((f - 5.1f64.powi(3)).abs() < 1e-4 * 132.0, "{f}");
+        assert!((df - 3.0 * 5.1 * 5.1).abs() < 1e-3 * 78.0, "{df}");
+    }
+
+    /// The exact recursive update against a fine explicit integration of
+    /// `H' = Fe' − H/τ` for a ramp–hold input.
+    #[test]
+    fn qlv_recursion_matches_the_ode() {
+        let time: Vec<f64> = (0..=100).map(|k| k as f64 * 0.2).collect();
+        let fe: Vec<f64> = time.iter().map(|&t| t.min(6.0) * 0.5).collect();
+        let (g, tau) = (0.3, 2.5);
+        let f = qlv_recursive(&time, fe.iter().copied(), g, tau);
+        // Fine RK-free integration: exact exponential decay plus constant slope.
+        let (mut h, mut t) = (0.0, 0.0);
+        let dt = 1e-4;
+        let mut k = 1;
+        while k < time.len() {
+            let slope = if t < 6.0 { 0.5 } else { 0.0 };
+            h += dt * (slope - h / tau);
+            t += dt;
+            if (t - time[k]).abs() < dt / 2.0 {
+                let expect = (1.0 - g) * fe[k] + g * h;
+                assert!((f[k] - expect).abs() < 1e-4, "t = {t}: {} vs {expect}", f[k]);
+                k += 1;
+            }
+        }
+        // Relaxation on the hold: F tends to (1 − g) Fe.
+        assert!((f[100] - 0.7 * 3.0).abs() < 0.3 * 3.0 * (-14.0f64 / 2.5).exp() + 1e-9);
     }
 }

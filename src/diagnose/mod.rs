@@ -308,8 +308,8 @@ pub fn diagnose(
     let sigma = noise::estimate(&s.force, &s.phase, &run_id).ok_or(DiagnoseError::NoNoise)?;
     let f_scale = s.force.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     // Noise-free (computed) curves: a floor keeps the criteria finite.
-    let sigma = sigma.max(1e-7 * f_scale).max(f64::MIN_POSITIVE);
-    if !(sigma > 0.0) {
+    let sigma = sigma.max(1e-7 * f_scale);
+    if sigma <= 0.0 || sigma.is_nan() {
         return Err(DiagnoseError::NoNoise);
     }
 

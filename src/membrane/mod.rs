@@ -107,7 +107,7 @@ impl<'a, L: MembraneLaw + ?Sized> Prestretched<'a, L> {
     /// `λ0` must be finite and at least 1 (a slack membrane, `λ0 < 1`, has no
     /// taut flat state: it wrinkles instead).
     pub fn new(law: &'a L, lambda0: f64) -> Result<Self, MaterialError> {
-        if !(lambda0.is_finite() && lambda0 >= 1.0 && lambda0 < 3.0) {
+        if !(1.0..3.0).contains(&lambda0) {
             return Err(MaterialError::InvalidParameter {
                 law: "prestretched",
                 name: "lambda0",

@@ -9,7 +9,7 @@ use keyhole::recording::Recording;
 use keyhole::synth;
 
 fn main() {
-    println!("{:<26} {:>8} {:>10} {:>11} {:>9}", "hidden effect", "samples", "seconds", "hypotheses", "verdict");
+    println!("{:<44} {:>8} {:>10} {:>11} {:>24}", "hidden effect", "samples", "seconds", "hypotheses", "verdict");
     for (kind, seed) in [(Kind::ViscoelasticRelaxation, 11), (Kind::Preconditioning, 12), (Kind::None, 13)] {
         let case = synth::generate(kind, seed, 2000).expect("case generates");
         let recs: Vec<Recording> =
@@ -17,7 +17,7 @@ fn main() {
         let t = std::time::Instant::now();
         let d = diagnose::diagnose(&recs, &diagnose::Options::default(), None).expect("diagnosis runs");
         println!(
-            "{:<26} {:>8} {:>10.2} {:>11} {:>9}",
+            "{:<44} {:>8} {:>10.2} {:>11} {:>24}",
             format!("{} ({})", kind.id(), case.truth.protocol.name()),
             d.samples.len(),
             t.elapsed().as_secs_f64(),

@@ -205,9 +205,11 @@ impl MembraneLaw for FungDemiray {
         if exponent > MAX_EXPONENT {
             return Err(MaterialError::EnergyOverflow { law: "fung-demiray", i1, i2, exponent });
         }
-        let e = exponent.exp();
-        // expm1(γx)/γ → x as γ → 0, without cancellation.
-        let w = if g > 0.0 { 0.5 * mu * exponent.exp_m1() / g } else { 0.5 * mu * x };
+        // expm1(γx)/γ → x as γ → 0, without cancellation; `exp(γx) =
+        // expm1(γx) + 1` to rounding, so one transcendental call serves both.
+        let em1 = exponent.exp_m1();
+        let e = em1 + 1.0;
+        let w = if g > 0.0 { 0.5 * mu * em1 / g } else { 0.5 * mu * x };
         let half = 0.5 * mu * e;
         Ok(InvariantDerivatives {
             w,

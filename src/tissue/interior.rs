@@ -213,12 +213,15 @@ fn kinematics(f: &Mat3) -> Result<Kinematics, InteriorError> {
     if !(j > 0.0 && j.is_finite()) {
         return Err(InteriorError::Inverted { index: None, volume_ratio: j });
     }
-    let c = j.cbrt();
-    let a = 1.0 / (c * c);
+    // `J^(−2/3) = exp(−(2/3) ln J)` reuses the logarithm the volumetric term
+    // needs anyway: one `exp` instead of a (software, several times slower)
+    // `cbrt`, in the hottest loop of a time step.
+    let ln_j = j.ln();
+    let a = (-2.0 / 3.0 * ln_j).exp();
     let inv_j = 1.0 / j;
     let mut h = cof;
     h.iter_mut().flatten().for_each(|v| *v *= inv_j);
-    Ok(Kinematics { j, ln_j: j.ln(), a, i1, i1_bar: a * i1, h })
+    Ok(Kinematics { j, ln_j, a, i1, i1_bar: a * i1, h })
 }
 
 /// `∂Ī1/∂F = J^(−2/3) (2F − (2/3) I1 F⁻ᵀ)`.
@@ -346,8 +349,10 @@ impl Demiray3d {
             return Err(overflow().into());
         }
         // expm1(γx)/γ → x as γ → 0, without cancellation.
-        let psi = if g > 0.0 { 0.5 * mu * exponent.exp_m1() / g } else { 0.5 * mu * x };
-        let d1 = 0.5 * mu * exponent.exp();
+        // `exp(γx) = expm1(γx) + 1` to rounding: one transcendental call, not two.
+        let em1 = exponent.exp_m1();
+        let psi = if g > 0.0 { 0.5 * mu * em1 / g } else { 0.5 * mu * x };
+        let d1 = 0.5 * mu * (em1 + 1.0);
         let d2 = g * d1;
         if !(psi.is_finite() && d1.is_finite() && d2.is_finite()) {
             return Err(overflow().into());

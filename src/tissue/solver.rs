@@ -253,6 +253,10 @@ struct StepBuffers {
     k_damping: Vec<f64>,
     previous: Vec<V3>,
     target: Vec<V3>,
+    /// `x − x̃` of the last converged step, and the step length it was made
+    /// with: the next step's warm start repeats it (see [`System::step`]).
+    correction: Vec<V3>,
+    correction_h: Option<f64>,
 }
 
 #[derive(Default)]
@@ -541,10 +545,20 @@ impl<'f> System<'f> {
         b.target.extend(
             (0..self.n_nodes).map(|n| -> V3 { std::array::from_fn(|i| x[n][i] + h * v[n][i] + h * h * gravity[i]) }),
         );
-        // Warm start: the inertial prediction without damping.
-        for ((xn, target), dof) in x.iter_mut().zip(&b.target).zip(&self.dof) {
+        // Warm start: the inertial prediction x̃ plus the last step's Newton
+        // correction. Backward Euler gives `x¹ − x̃ = h² (a¹ − g)`, and the
+        // acceleration changes little from one real-time step to the next,
+        // so repeating the correction starts Newton much closer to the
+        // minimiser than x̃ alone (fewer iterations, same converged answer).
+        let repeat = b.correction_h == Some(h) && b.correction.len() == self.n_nodes;
+        for (n, (xn, dof)) in x.iter_mut().zip(&self.dof).enumerate() {
             if dof.is_some() {
-                *xn = *target;
+                *xn = b.target[n];
+                if repeat {
+                    for i in 0..3 {
+                        xn[i] += b.correction[n][i];
+                    }
+                }
             }
         }
         let inertia =
@@ -558,13 +572,17 @@ impl<'f> System<'f> {
             }
         };
         if result.is_ok() {
+            b.correction.resize(self.n_nodes, [0.0; 3]);
             for n in 0..self.n_nodes {
                 for i in 0..3 {
                     v[n][i] = (x[n][i] - b.previous[n][i]) / h;
+                    b.correction[n][i] = x[n][i] - b.target[n][i];
                 }
             }
+            b.correction_h = Some(h);
         } else {
             x.copy_from_slice(&b.previous);
+            b.correction_h = None;
         }
         self.step_buffers = b;
         result

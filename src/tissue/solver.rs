@@ -555,8 +555,8 @@ impl<'f> System<'f> {
             if dof.is_some() {
                 *xn = b.target[n];
                 if repeat {
-                    for i in 0..3 {
-                        xn[i] += b.correction[n][i];
+                    for (xi, ci) in xn.iter_mut().zip(&b.correction[n]) {
+                        *xi += ci;
                     }
                 }
             }

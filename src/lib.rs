@@ -15,6 +15,10 @@
 //!   interior tetrahedra, meshes and organs, the implicit solver).
 //! * [`instrument`] — laparoscopic instruments through trocar ports and their
 //!   contact with tissue (parry3d queries, penalties inside the implicit solve).
+//! * [`diagnose`] — where a recording and the elastic model differ, which
+//!   left-out physics explains it (a catalogue scored by BIC), and the fit after.
+//! * [`synth`] — synthetic recordings with a hidden effect, and the blind
+//!   evaluation of [`diagnose`] on them.
 //! * [`scene`] — assembled headless scenarios on the tissue engine, the
 //!   stepped spleen simulation and the rapier3d rigid world.
 //! * [`presets`] — the simulator's bundled presets (cap1–cap3, default),
@@ -33,6 +37,7 @@
 //! feature the library builds with no GPU stack at all.
 
 pub mod controls;
+pub mod diagnose;
 pub mod fit;
 pub mod instrument;
 pub mod material;
@@ -47,6 +52,7 @@ pub mod render;
 pub mod runtime;
 pub mod scene;
 pub mod shear;
+pub mod synth;
 pub mod tissue;
 #[cfg(feature = "gui")]
 pub mod ui;

@@ -7,7 +7,7 @@ use keyhole::material::{LawKind, MembraneLaw};
 use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::plot::{self, FitFigure, ProfileCurve};
 use keyhole::preset::Preset;
-use keyhole::recording::Recording;
+use keyhole::recording::{Recording, Rig};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -59,6 +59,10 @@ enum Command {
     Compress(CompressArgs),
     /// Small-deformation steady state of a capsule in simple shear flow (Barthès-Biesel).
     Shear(ShearArgs),
+    /// Locate where a recording departs from the elastic model, name the left-out physics, fit it.
+    Diagnose(DiagnoseArgs),
+    /// Write synthetic recordings with a hidden effect, or run the blind evaluation of `diagnose`.
+    Synth(SynthArgs),
     /// Render the default laparoscopic scene offscreen (no window) to a PNG.
     #[cfg(feature = "gui")]
     Render(RenderArgs),
@@ -108,7 +112,8 @@ struct CompressArgs {
     /// Largest dimensionless approach α = 1 − η̄/(r0 λs).
     #[arg(long, default_value_t = 0.58)]
     max_approach: f64,
-    /// Smallest approach (below ~0.24 an unstressed capsule has no wrinkle-free state).
+    /// Smallest approach (an unstressed capsule has no wrinkle-free state below
+    /// α = 0.206, and the solver converges from about 0.24).
     #[arg(long, default_value_t = 0.25)]
     min_approach: f64,
     /// Approach step.
@@ -126,6 +131,10 @@ struct CompressArgs {
     /// Write a PNG of the force curve and deformed profiles.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Write the dimensional force–approach curve as a compression recording
+    /// (needs --young-mpa and --thickness-um); `keyhole fit` reads it back.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
@@ -246,7 +255,8 @@ struct FitArgs {
     /// Smallest displacement the paper's subset rule uses (mm).
     #[arg(long, default_value_t = 6.0)]
     min_depth: f64,
-    /// Relative tolerance of the forward solver.
+    /// Relative tolerance of the forward solver (compression fits use at most
+    /// 1e-12: the plate shooting has a fast-growing mode and needs it).
     #[arg(long, default_value_t = 1e-8)]
     rtol: f64,
     /// Write a PNG of data, fit and residuals.
@@ -258,9 +268,34 @@ struct FitArgs {
     /// Print the report as JSON on stdout.
     #[arg(long)]
     json: bool,
+    /// Which experiment the recording is (default: what the recording says,
+    /// `# geometry:`); naming one checks the recording against it.
+    #[arg(long, value_enum)]
+    geometry: Option<FitGeometry>,
+    /// Compression: hold the Mooney–Rivlin β at this value instead of fitting it
+    /// (Liu et al. use 0.1).
+    #[arg(long)]
+    beta: Option<f64>,
+    /// Compression: hold the Fung–Demiray γ at this value instead of fitting it.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Compression: leave out points below this dimensionless approach α
+    /// (default 0.22 for an unstressed capsule, whose wrinkle-free model has no
+    /// state below α ≈ 0.206; 0.005 for a pre-inflated one).
+    #[arg(long)]
+    min_approach: Option<f64>,
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
+}
+
+/// The experiment a recording comes from.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum FitGeometry {
+    /// Probe indentation of a clamped membrane (seed 000).
+    Indentation,
+    /// A liquid-filled capsule between parallel plates (seed 001).
+    Compression,
 }
 
 fn main() {
@@ -270,6 +305,8 @@ fn main() {
         Some(Command::Fit(a)) => fit_cmd(a),
         Some(Command::Compress(a)) => compress(a),
         Some(Command::Shear(a)) => shear(a),
+        Some(Command::Diagnose(a)) => diagnose_cmd(a),
+        Some(Command::Synth(a)) => synth_cmd(a),
         #[cfg(feature = "gui")]
         Some(Command::Render(a)) => render_cmd(a),
         #[cfg(feature = "gui")]
@@ -577,6 +614,22 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
     for w in &rec.warnings {
         eprintln!("keyhole: warning: {w}");
     }
+    let is_compression = matches!(rec.rig, Rig::Compression { .. });
+    match (a.geometry, is_compression) {
+        (Some(FitGeometry::Compression), false) => bail!(
+            "{}: --geometry compression, but the recording is an indentation recording (it has no `# geometry: compression` line)",
+            a.recording.display()
+        ),
+        (Some(FitGeometry::Indentation), true) => bail!(
+            "{}: --geometry indentation, but the recording says `# geometry: compression`",
+            a.recording.display()
+        ),
+        (_, true) => return fit_compression(a, rec),
+        (_, false) => {}
+    }
+    if a.beta.is_some() || a.gamma.is_some() || a.min_approach.is_some() {
+        bail!("--beta, --gamma and --min-approach apply to compression fits only");
+    }
     let geometry = Geometry::new(rec.probe_radius_mm, rec.clamp_radius_mm)?;
     let subset = match a.paper_subset {
         Some(m) => Subset::Paper { m, min_depth: a.min_depth },
@@ -663,6 +716,145 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
     Ok(())
 }
 
+/// `keyhole fit` on a compression recording: the modulus (and unless held,
+/// the law's shape parameter) and a force offset, by the compression forward
+/// model of seed 001 ([`keyhole::membrane::compression::CompressionModel`]).
+fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
+    use keyhole::membrane::compression::{young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions};
+    let Rig::Compression { capsule_radius_mm, prestretch } = rec.rig else { unreachable!("compression recording") };
+    if a.paper_subset.is_some() {
+        bail!("--paper-subset is the indentation paper's rule; it does not apply to a compression recording");
+    }
+    let fixed: Option<Vec<f64>> = match (a.law, a.beta, a.gamma) {
+        (LawKind::MooneyRivlin, Some(b), None) => Some(vec![b]),
+        (LawKind::FungDemiray, None, Some(g)) => Some(vec![g]),
+        (_, None, None) => None,
+        (LawKind::NeoHookean, _, _) => bail!("the neo-hookean law has no shape parameter to hold (--beta/--gamma)"),
+        _ => bail!("--beta goes with --law mooney-rivlin, --gamma with --law fung-demiray"),
+    };
+    if let Some(shape) = &fixed {
+        let mut p = vec![1.0];
+        p.extend_from_slice(shape);
+        a.law.build(&p).with_context(|| format!("the held shape parameter {shape:?}"))?;
+    }
+    let min_alpha = a.min_approach.unwrap_or(if prestretch < 1.02 { 0.22 } else { 0.005 });
+    if !(min_alpha > 0.0 && min_alpha < 1.0) {
+        bail!("--min-approach must lie strictly between 0 and 1, got {min_alpha}");
+    }
+    let alpha = rec.approach().expect("compression recording");
+    let used: Vec<usize> = (0..alpha.len()).filter(|&i| alpha[i] >= min_alpha).collect();
+    if used.len() < 4 {
+        bail!(
+            "{}: only {} points at approach α >= {min_alpha} (α = displacement/(2 r0 λs)); the fit needs at least 4",
+            a.recording.display(),
+            used.len()
+        );
+    }
+    let x: Vec<f64> = used.iter().map(|&i| alpha[i]).collect();
+    let y: Vec<f64> = used.iter().map(|&i| rec.force_n[i]).collect();
+    let capsule = Capsule::new(capsule_radius_mm * 1e-3, prestretch)?;
+    let mut model = CompressionModel::new(a.law, capsule, CompressionOptions::with_rtol(a.rtol.clamp(1e-13, 1e-12)));
+    if let Some(shape) = &fixed {
+        model = model.fix_shape(shape);
+    }
+    let bar = progress_bar(a.json, "fitting");
+    let started = std::time::Instant::now();
+    let res =
+        fit::fit_model(&model, &x, &y, Some(&bar)).with_context(|| format!("fitting {}", a.recording.display()))?;
+    bar.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+    let mu = res.values[0];
+    let shape: Vec<f64> = match &fixed {
+        Some(s) => s.clone(),
+        None => res.values[1..1 + a.law.shape_names().len()].to_vec(),
+    };
+    let offset = res.value("offset_N").unwrap_or(0.0);
+    let mut unit = vec![1.0];
+    unit.extend_from_slice(&shape);
+    let eh_per_mu = young_thickness_per_modulus(&a.law.build(&unit)?)?;
+    if a.json {
+        let mut report = json_report(a.law, &res, &a.recording, elapsed);
+        report["geometry"] = serde_json::json!("compression");
+        report["capsule_radius_mm"] = serde_json::json!(capsule_radius_mm);
+        report["prestretch"] = serde_json::json!(prestretch);
+        report["min_approach"] = serde_json::json!(min_alpha);
+        report["held_shape"] = serde_json::json!(fixed);
+        report["Eh_N_per_m"] = serde_json::json!(mu * eh_per_mu);
+        report["Eh_stderr_N_per_m"] = serde_json::json!(finite_or_null(res.stderr[0] * eh_per_mu));
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "compression: capsule r0 = {capsule_radius_mm} mm, λs = {prestretch}, {} of {} points at α >= {min_alpha}{}",
+            used.len(),
+            alpha.len(),
+            fixed.as_ref().map(|s| format!(", shape held at {s:?}")).unwrap_or_default()
+        );
+        print_report(a.law, &res, &a.recording, elapsed);
+        println!(
+            "modulus μ = {mu:.6} N/m (C1 h = μ/2 = {:.6} N/m), small-strain E h = {:.6} ± {:.2e} N/m",
+            mu / 2.0,
+            mu * eh_per_mu,
+            res.stderr[0] * eh_per_mu
+        );
+    }
+    if let Some(p) = &a.plot {
+        let data: Vec<(f64, f64)> = rec.displacement_mm.iter().copied().zip(rec.force_n.iter().copied()).collect();
+        let pts: Vec<(f64, f64)> = used.iter().map(|&i| data[i]).collect();
+        let (lo, hi) = x.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        let grid: Vec<f64> = (0..=100).map(|i| lo + (hi - lo) * i as f64 / 100.0).collect();
+        let unit_curve = model.unit_curve(&shape, &grid)?;
+        let to_mm = 2.0 * capsule_radius_mm * prestretch;
+        let curve: Vec<(f64, f64)> = grid.iter().zip(&unit_curve).map(|(g, f)| (g * to_mm, mu * f + offset)).collect();
+        let residuals: Vec<(f64, f64)> = pts.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
+        let title = format!(
+            "{}: {} fit between plates, {}, rms {:.3e} N",
+            rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
+            a.law,
+            res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
+            res.rms
+        );
+        plot::fit_figure(
+            p,
+            a.force,
+            &FitFigure { title, data: &data, used: &pts, model: &curve, residuals: &residuals },
+        )?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if let Some(p) = &a.preset_out {
+        let name = rec
+            .sample
+            .clone()
+            .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+        // Presets hold μ in N/mm (engine units).
+        let mut params = vec![mu * 1e-3];
+        params.extend_from_slice(&shape);
+        let mut preset = Preset::new(&name, a.law, &params, offset);
+        let shape_err = |k: LawKind| (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] });
+        preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
+            mu: res.stderr[0] * 1e-3,
+            gamma: shape_err(LawKind::FungDemiray),
+            beta: shape_err(LawKind::MooneyRivlin),
+            offset: res.error("offset_N").unwrap_or(0.0),
+        });
+        preset.source = Some(keyhole::preset::Source {
+            recording: a.recording.display().to_string(),
+            sample: rec.sample.clone(),
+            n_points: Some(res.n_points),
+            rms: Some(res.rms),
+            probe_radius_mm: None,
+            clamp_radius_mm: None,
+        });
+        preset.validate(p)?;
+        preset.save(p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
 fn progress_bar(quiet: bool, msg: &str) -> indicatif::ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
@@ -726,6 +918,7 @@ fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
 fn compress(a: CompressArgs) -> Result<()> {
     use keyhole::membrane::compression::{modulus_for_young, Capsule, CompressionOptions, CompressionSolver};
     check_writable(&a.plot, a.force)?;
+    check_writable(&a.out, a.force)?;
     let shape: Vec<f64> = match a.law {
         LawKind::FungDemiray => vec![a.gamma.context("the fung-demiray law needs --gamma")?],
         LawKind::MooneyRivlin => vec![a.beta],
@@ -751,6 +944,9 @@ fn compress(a: CompressArgs) -> Result<()> {
         (None, None) => None,
         _ => bail!("dimensional output needs both --young-mpa and --thickness-um"),
     };
+    if a.out.is_some() && mu.is_none() {
+        bail!("--out writes forces in newtons: it needs --young-mpa and --thickness-um");
+    }
     println!(
         "# {} law (shape {:?}), λs = {}, dimensionless: force F/(μ r0), pressure P r0/μ, tensions T/μ",
         a.law, shape, a.prestretch
@@ -786,6 +982,18 @@ fn compress(a: CompressArgs) -> Result<()> {
                 s.contact_radius_m(r0) * 1e6
             );
         }
+    }
+    if let (Some(path), Some(mu)) = (&a.out, mu) {
+        let r0_mm = a.radius_um * 1e-3;
+        let approach: Vec<f64> = sols.iter().map(|s| 2.0 * r0_mm * a.prestretch * s.alpha).collect();
+        let force: Vec<f64> = sols.iter().map(|s| s.force_newton(mu, r0)).collect();
+        let mut rec = Recording::new_compression(r0_mm, a.prestretch, approach, force);
+        rec.set_meta(
+            "source",
+            format!("keyhole compress, {} law, E = {:?} MPa, h = {:?} µm", a.law, a.young_mpa, a.thickness_um),
+        );
+        rec.write(path, a.force)?;
+        eprintln!("wrote {}", path.display());
     }
     if let Some(p) = &a.plot {
         let curve: Vec<(f64, f64)> = sols.iter().map(|s| (s.alpha, s.force)).collect();
@@ -839,5 +1047,234 @@ fn shear(a: ShearArgs) -> Result<()> {
         plot::shape_figure(path, a.force, &title, &pts)?;
         eprintln!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+#[derive(Args)]
+struct DiagnoseArgs {
+    /// Recordings of one sample (keyhole-recording v1 CSV), analysed jointly.
+    #[arg(required = true)]
+    recordings: Vec<PathBuf>,
+    /// Baseline from this preset (what the simulator predicts) instead of a fit.
+    #[arg(long)]
+    preset: Option<PathBuf>,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write a PNG of data, baseline, extended model and residuals with the located regions.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write the extended preset (TOML) with the diagnosed physics.
+    #[arg(long)]
+    preset_out: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// Hidden effect (a catalogue id: none, viscoelastic_relaxation, preconditioning,
+    /// bending_stiffness, pretension, displacement_offset, instrument_compliance).
+    #[arg(long, default_value = "none")]
+    effect: String,
+    /// Seed of the random parameters, protocol and noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Samples in all (split over the recordings of a two-rate protocol).
+    #[arg(long, default_value_t = 2000)]
+    samples: usize,
+    /// Output recording; a two-rate case writes OUT-1.csv and OUT-2.csv. The truth goes to OUT.truth.json.
+    #[arg(long, required_unless_present = "evaluate")]
+    out: Option<PathBuf>,
+    /// Run the blind evaluation on N seeded cases cycling through the catalogue and print the confusion matrix.
+    #[arg(long, value_name = "N")]
+    evaluate: Option<usize>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+}
+
+fn diagnose_cmd(a: DiagnoseArgs) -> Result<()> {
+    use keyhole::diagnose::{self, hypotheses::Kind};
+    check_writable(&a.plot, a.force)?;
+    check_writable(&a.preset_out, a.force)?;
+    let mut recs = vec![];
+    for p in &a.recordings {
+        let r = Recording::read(p)?;
+        for w in &r.warnings {
+            eprintln!("keyhole: warning: {w}");
+        }
+        recs.push(r);
+    }
+    let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;
+    let bar = if a.json || !std::io::stderr().is_terminal() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(Kind::ALL.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} hypotheses fitted ({elapsed})")
+                .expect("template"),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(200));
+        b
+    };
+    let started = std::time::Instant::now();
+    let d = diagnose::diagnose(&recs, &diagnose::Options { preset, only: None }, Some(&bar)).with_context(|| {
+        format!("diagnosing {}", a.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))
+    })?;
+    bar.finish_and_clear();
+    if a.json {
+        let mut v = d.to_json();
+        v["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{}", diagnose::text_report(&d));
+        println!("analysed in {:.2} s", started.elapsed().as_secs_f64());
+    }
+    if let Some(p) = &a.plot {
+        diagnosis_plot(&d, p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    if let Some(p) = &a.preset_out {
+        let name = recs[0].sample.clone().unwrap_or_else(|| {
+            a.recordings[0].file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+        });
+        let preset = diagnose::extended_preset(&d, &name);
+        preset.validate(p)?;
+        preset.save(p, a.force)?;
+        if !a.json {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+/// Time axis running on across recordings (a 5 % gap between them).
+fn cumulative_time(d: &keyhole::diagnose::Diagnosis) -> Vec<f64> {
+    let s = &d.samples;
+    let mut t = vec![0.0; s.len()];
+    let mut shift = 0.0;
+    for r in &s.series {
+        let (t0, t1) = (s.time[r.start], s.time[r.end - 1]);
+        for i in r.clone() {
+            t[i] = s.time[i] - t0 + shift;
+        }
+        shift += (t1 - t0) * 1.05 + 1e-9;
+    }
+    t
+}
+
+fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) -> Result<()> {
+    let t = cumulative_time(d);
+    let s = &d.samples;
+    let ext = d.extended();
+    let zip = |v: &[f64]| -> Vec<(f64, f64)> { t.iter().copied().zip(v.iter().copied()).collect() };
+    let segments = |v: &[f64]| -> Vec<Vec<(f64, f64)>> {
+        s.series.iter().map(|r| r.clone().map(|i| (t[i], v[i])).collect()).collect()
+    };
+    let before: Vec<f64> = s.force.iter().zip(&d.baseline_prediction).map(|(y, p)| y - p).collect();
+    let after: Vec<f64> = s.force.iter().zip(&ext.prediction).map(|(y, p)| y - p).collect();
+    let regions: Vec<(f64, f64)> = d
+        .mismatch
+        .iter()
+        .map(|r| {
+            let range = &s.series[r.recording];
+            let shift = t[range.start] - s.time[range.start];
+            (r.from_s + shift, r.to_s + shift)
+        })
+        .collect();
+    let title = format!(
+        "diagnosis: {} (rms {:.2e} → {:.2e} N, noise {:.2e} N)",
+        d.verdict.id(),
+        d.baseline_rms(),
+        ext.rms(),
+        d.noise_n
+    );
+    plot::diagnosis_figure(
+        path,
+        force,
+        &plot::DiagnosisFigure {
+            title,
+            data: &zip(&s.force),
+            baseline: &segments(&d.baseline_prediction),
+            extended: &segments(&ext.prediction),
+            extended_label: format!("extended ({})", ext.kind.id()),
+            residual_before: &zip(&before),
+            residual_after: &zip(&after),
+            regions: &regions,
+        },
+    )?;
+    Ok(())
+}
+
+fn synth_cmd(a: SynthArgs) -> Result<()> {
+    use keyhole::diagnose::hypotheses::Kind;
+    use keyhole::synth;
+    if let Some(n) = a.evaluate {
+        if n == 0 {
+            bail!("--evaluate needs at least one case");
+        }
+        let bar = if std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(n as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} cases ({elapsed})").expect("template"),
+            );
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        let started = std::time::Instant::now();
+        let ev = synth::evaluate(n, a.seed, a.samples, Some(&bar)).map_err(|e| anyhow::anyhow!(e))?;
+        bar.finish_and_clear();
+        println!(
+            "blind evaluation: {n} cases, seed {}, {} samples each, {:.1} s",
+            a.seed,
+            a.samples,
+            started.elapsed().as_secs_f64()
+        );
+        print!("{}", ev.report());
+        return Ok(());
+    }
+    let kind = Kind::from_id(&a.effect).with_context(|| {
+        format!(
+            "unknown effect `{}`; the catalogue is: {}",
+            a.effect,
+            Kind::ALL.iter().map(|k| k.id()).collect::<Vec<_>>().join(", ")
+        )
+    })?;
+    let out = a.out.as_ref().context("--out is required without --evaluate")?;
+    let case = synth::generate(kind, a.seed, a.samples)?;
+    let stem = out.with_extension("");
+    let paths: Vec<PathBuf> = if case.recordings.len() == 1 {
+        vec![out.clone()]
+    } else {
+        (1..=case.recordings.len()).map(|i| PathBuf::from(format!("{}-{i}.csv", stem.display()))).collect()
+    };
+    let truth_path = PathBuf::from(format!("{}.truth.json", stem.display()));
+    for p in paths.iter().chain([&truth_path]) {
+        check_writable(&Some(p.clone()), a.force)?;
+    }
+    for (r, p) in case.recordings.iter().zip(&paths) {
+        r.write(p, a.force)?;
+        eprintln!("wrote {}", p.display());
+    }
+    let t = &case.truth;
+    let truth = serde_json::json!({
+        "effect": t.effect.id(),
+        "protocol": t.protocol.name(),
+        "mu_N_per_mm": t.mu,
+        "gamma": t.gamma,
+        "offset_N": t.offset_n,
+        "noise_N": t.noise_n,
+        "params": t.params.iter().map(|(n, v)| (n.clone(), serde_json::json!(v))).collect::<serde_json::Map<_, _>>(),
+        "main": t.main,
+        "recordings": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+    });
+    keyhole::preset::write_new_file(&truth_path, serde_json::to_string_pretty(&truth)?.as_bytes(), a.force)
+        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e:?}", truth_path.display()))?;
+    eprintln!("wrote {}", truth_path.display());
     Ok(())
 }

@@ -14,4 +14,5 @@ pub mod interior;
 pub mod mesh;
 pub mod organ;
 pub mod solver;
+pub mod viscous;
 pub mod volume;

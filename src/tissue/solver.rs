@@ -59,9 +59,25 @@ pub struct HessianSink<'s> {
     /// of its dense `(3n)×(3n)` Hessian, precomputed once in [`System::new`].
     stencil_slots: &'s [Vec<usize>],
     values: &'s mut [f64],
+    /// Factor applied to every entry added (1 unless [`HessianSink::scaled`]).
+    scale: f64,
 }
 
 impl HessianSink<'_> {
+    /// A sink into the same matrix whose entries are multiplied by `factor`,
+    /// for a field that wraps another and scales its stiffness (the
+    /// viscoelastic wrapper of [`super::viscous`]).
+    pub fn scaled(&mut self, factor: f64) -> HessianSink<'_> {
+        HessianSink {
+            dof: self.dof,
+            col_ptr: self.col_ptr,
+            row_idx: self.row_idx,
+            stencil_slots: self.stencil_slots,
+            values: self.values,
+            scale: self.scale * factor,
+        }
+    }
+
     /// Adds the dense, row-major `(3n)×(3n)` Hessian of the field's stencil
     /// number `stencil` (in [`ForceField::stencils`] order). This is the fast
     /// path: no search, one add per stored entry.
@@ -71,7 +87,7 @@ impl HessianSink<'_> {
         debug_assert_eq!(slots.len(), hess.len());
         for (&s, &v) in slots.iter().zip(hess) {
             if s != NO_SLOT {
-                self.values[s] += v;
+                self.values[s] += self.scale * v;
             }
         }
     }
@@ -87,7 +103,7 @@ impl HessianSink<'_> {
                 if r >= c {
                     let range = self.col_ptr[c]..self.col_ptr[c + 1];
                     let k = range.start + self.row_idx[range].binary_search(&r).expect("entry in pattern");
-                    self.values[k] += v;
+                    self.values[k] += self.scale * v;
                 }
             }
         }
@@ -398,6 +414,27 @@ impl<'f> System<'f> {
         self.dof[node].is_some()
     }
 
+    /// The fields' assembled Hessian over the free dofs as a dense symmetric
+    /// matrix (row-major, `n_free_dofs()²`). For checks of hand-coded
+    /// stiffness against finite differences on small systems, not for solving.
+    pub fn dense_hessian(&self, x: &[V3]) -> Result<Vec<f64>, EngineError> {
+        let mut values = vec![0.0; self.structure.row_idx().len()];
+        let mut grad = vec![[0.0; 3]; self.n_nodes];
+        let mut diag = vec![0.0; self.n_dof];
+        self.assemble(x, &mut values, &mut grad, &mut diag, None)?;
+        let n = self.n_dof;
+        let mut dense = vec![0.0; n * n];
+        let (col_ptr, row_idx) = (self.structure.col_ptr(), self.structure.row_idx());
+        for c in 0..n {
+            for k in col_ptr[c]..col_ptr[c + 1] {
+                let r = row_idx[k];
+                dense[r * n + c] = values[k];
+                dense[c * n + r] = values[k];
+            }
+        }
+        Ok(dense)
+    }
+
     /// Elastic energy and the gradient at every node (prescribed ones too).
     pub fn energy_and_forces(&self, x: &[V3], grad: &mut [V3]) -> Result<f64, EngineError> {
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
@@ -460,6 +497,7 @@ impl<'f> System<'f> {
                 row_idx: self.structure.row_idx(),
                 stencil_slots: slots,
                 values,
+                scale: 1.0,
             };
             e += f.accumulate(x, grad, Some(&mut sink))?;
         }

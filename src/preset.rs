@@ -111,6 +111,16 @@ pub struct Preconditioning {
     pub cycles_scale: f64,
 }
 
+impl Preconditioning {
+    /// Factor on the capsule modulus in loading cycle `cycle` (1-based):
+    /// `1 − s(1 − e^{−(c−1)/c0})`, the analysis' preconditioning model
+    /// (`crate::diagnose::hypotheses`, `preconditioning`). Cycle 1 is 1.
+    pub fn modulus_factor(&self, cycle: usize) -> f64 {
+        let c = cycle.max(1) as f64;
+        1.0 + self.softening * (-(c - 1.0) / self.cycles_scale).exp_m1()
+    }
+}
+
 /// `[extension]`: a diagnosed effect by catalogue id, with its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Extension {
@@ -206,6 +216,17 @@ impl Preset {
     /// The capsule law this preset describes.
     pub fn law(&self) -> Result<Law, MaterialError> {
         self.capsule.law.build(&self.law_params_unchecked())
+    }
+
+    /// The capsule law in loading cycle `cycle` (1-based): the modulus
+    /// softened by `[preconditioning]` when present (all three laws are
+    /// linear in their modulus, so this scales the capsule's stiffness).
+    pub fn law_for_cycle(&self, cycle: usize) -> Result<Law, MaterialError> {
+        let mut params = self.law_params_unchecked();
+        if let Some(p) = self.preconditioning {
+            params[0] *= p.modulus_factor(cycle);
+        }
+        self.capsule.law.build(&params)
     }
 
     fn law_params_unchecked(&self) -> Vec<f64> {
@@ -382,6 +403,24 @@ mod tests {
         let soft = with.replace("bulk_N_per_mm2 = 0.3", "bulk_N_per_mm2 = 0.003");
         let e = Preset::parse(&soft, Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("interior.bulk_N_per_mm2"), "{e}");
+    }
+
+    #[test]
+    fn preconditioning_softens_later_cycles() {
+        let mut p = Preset::new("cap1", LawKind::FungDemiray, &[0.2, 2.5], 0.0);
+        assert_eq!(p.law_for_cycle(3).unwrap().params(), vec![0.2, 2.5]);
+        p.preconditioning = Some(Preconditioning { softening: 0.3, cycles_scale: 1.5 });
+        let p = Preset::parse(&p.to_toml(), Path::new("x.toml")).unwrap();
+        let pc = p.preconditioning.unwrap();
+        assert_eq!(pc.modulus_factor(1), 1.0);
+        assert_eq!(p.law_for_cycle(1).unwrap().params(), vec![0.2, 2.5]);
+        for c in 2..6 {
+            let want = 1.0 - 0.3 * (1.0 - (-((c - 1) as f64) / 1.5).exp());
+            assert!((pc.modulus_factor(c) - want).abs() < 1e-15);
+            let mu = p.law_for_cycle(c).unwrap().params()[0];
+            assert!((mu - 0.2 * want).abs() < 1e-15 && mu < p.law_for_cycle(c - 1).unwrap().params()[0]);
+        }
+        assert!((pc.modulus_factor(1000) - 0.7).abs() < 1e-12);
     }
 
     #[test]

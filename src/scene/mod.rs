@@ -5,6 +5,7 @@
 //! rapier3d's own FEM soft bodies for the side-by-side benchmark; [`world`]
 //! is the rapier3d rigid world of instruments and surroundings.
 
+pub mod hold;
 pub mod patch;
 pub mod plates;
 pub mod rapier_patch;

@@ -154,6 +154,21 @@ struct IndentArgs {
     /// Mesh engine: probe–membrane contact.
     #[arg(long, value_enum, default_value_t = Contact::Stuck)]
     contact: Contact,
+    /// Mesh engine, stuck contact: ramp to --max-depth in --ramp-s, then hold
+    /// this long (s), stepping in time with the preset's [viscoelastic]
+    /// relaxation; prints and writes the force–time trace.
+    #[arg(long)]
+    hold_s: Option<f64>,
+    /// With --hold-s: duration of the loading ramp (s).
+    #[arg(long, default_value_t = 0.5, requires = "hold_s")]
+    ramp_s: f64,
+    /// With --hold-s: time step (s); ramp and hold are whole multiples of it.
+    #[arg(long, default_value_t = 0.05, requires = "hold_s")]
+    dt: f64,
+    /// With --hold-s: loading cycle (1-based), softened by the preset's
+    /// [preconditioning] when it has one.
+    #[arg(long, default_value_t = 1, requires = "hold_s")]
+    cycle: usize,
     /// Fung–Demiray stiffening exponent γ.
     #[arg(long)]
     gamma: Option<f64>,
@@ -292,17 +307,21 @@ fn depth_grid(max_depth: f64, step: f64) -> Result<Vec<f64>> {
 fn indent(a: IndentArgs) -> Result<()> {
     check_writable(&a.out, a.force)?;
     check_writable(&a.plot, a.force)?;
-    let (kind, params) = match &a.preset {
-        Some(p) => {
-            let preset = Preset::load(p)?;
-            (preset.capsule.law, preset.law()?.params())
-        }
+    let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;
+    let (kind, params) = match &preset {
+        Some(preset) => (preset.capsule.law, preset.law_for_cycle(a.cycle)?.params()),
         None => (a.law, law_params(a.law, a.mu.context("--mu is required without --preset")?, a.gamma, a.beta)?),
     };
     let law = kind.build(&params)?;
     let geometry = Geometry::new(a.rig.probe_radius, a.rig.clamp_radius)?;
     let solver = IndentationSolver::new(&law, geometry, SolverOptions::with_rtol(a.rtol))?;
     let depths = depth_grid(a.max_depth, a.step)?;
+    if let Some(hold_s) = a.hold_s {
+        if a.engine != Engine::Mesh || a.contact != Contact::Stuck {
+            bail!("--hold-s needs --engine mesh with stuck contact");
+        }
+        return indent_hold(&a, kind, &params, preset.as_ref(), geometry, hold_s);
+    }
     if a.engine == Engine::Mesh {
         return indent_mesh(&a, kind, &params, geometry, &depths);
     }
@@ -387,6 +406,61 @@ fn describe_recording(rec: &mut Recording, kind: LawKind, params: &[f64], offset
     }
     rec.set_meta("offset_N", offset.to_string());
     rec.set_meta("source", source);
+}
+
+/// `keyhole indent --engine mesh --hold-s T`: ramp and hold on the engine,
+/// the capsule relaxing by the preset's `[viscoelastic]` Prony series
+/// (elastic without one); the trace is written with a `time_s` column.
+fn indent_hold(
+    a: &IndentArgs,
+    kind: LawKind,
+    params: &[f64],
+    preset: Option<&Preset>,
+    geometry: Geometry,
+    hold_s: f64,
+) -> Result<()> {
+    use keyhole::scene::hold::HoldProtocol;
+    use keyhole::tissue::viscous::Prony;
+    if a.plot.is_some() {
+        bail!("--plot is not available with --hold-s (write the trace with --out)");
+    }
+    let law = kind.build(params)?;
+    let prony = match preset.and_then(|p| p.viscoelastic.as_ref()) {
+        Some(v) => Prony::from_preset(v)?,
+        None => Prony::new(vec![], vec![])?,
+    };
+    let protocol = HoldProtocol { depth: a.max_depth, ramp_s: a.ramp_s, hold_s, dt: a.dt };
+    let run = keyhole::scene::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
+    println!(
+        "# mesh engine hold ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N, Prony g {:?} tau_s {:?}, cycle {}",
+        run.nodes, run.elements, kind, params, a.offset, prony.g, prony.tau, a.cycle
+    );
+    println!("{:>10} {:>10} {:>16} {:>16}", "t_s", "d_mm", "force_N", "elastic_N");
+    for s in &run.samples {
+        println!("{:>10.4} {:>10.4} {:>16.10} {:>16.10}", s.time, s.depth, s.force + a.offset, s.elastic_force);
+    }
+    if let Some(out) = &a.out {
+        let mut rec = Recording::new(
+            geometry.probe_radius,
+            geometry.clamp_radius,
+            run.samples.iter().map(|s| s.depth).collect(),
+            run.samples.iter().map(|s| s.force + a.offset).collect(),
+        );
+        rec.time_s = Some(run.samples.iter().map(|s| s.time).collect());
+        describe_recording(
+            &mut rec,
+            kind,
+            params,
+            a.offset,
+            format!(
+                "keyhole indent --engine mesh --resolution {} --hold-s {hold_s} --ramp-s {} --dt {} --cycle {}",
+                a.resolution, a.ramp_s, a.dt, a.cycle
+            ),
+        );
+        rec.write(out, a.force)?;
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(())
 }
 
 /// `keyhole indent --engine mesh`: the clamped patch on the finite-element

@@ -243,3 +243,57 @@ fn compress_and_shear_commands() {
     let o = keyhole(&["shear", "--epsilon", "0.5"]);
     assert!(!o.status.success() && stderr(&o).contains("small-deformation"));
 }
+
+/// `indent --engine mesh --hold-s`: a preset's `[viscoelastic]` relaxes the
+/// engine's probe force during the hold, and the trace is a recording with
+/// `time_s`.
+#[test]
+fn mesh_engine_hold_honours_the_presets_relaxation() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = dir.path().join("visco.toml");
+    let csv = dir.path().join("hold.csv");
+    let mut p = keyhole::preset::Preset::new("visco", keyhole::material::LawKind::FungDemiray, &[0.2, 2.0], 0.0);
+    p.viscoelastic = Some(keyhole::preset::Viscoelastic { g: vec![0.3], tau_s: vec![1.0] });
+    p.save(&toml, false).unwrap();
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "indent",
+            "--engine",
+            "mesh",
+            "--preset",
+            toml.to_str().unwrap(),
+            "--resolution",
+            "16",
+            "--max-depth",
+            "4",
+            "--hold-s",
+            "3",
+            "--ramp-s",
+            "0.1",
+            "--dt",
+            "0.05",
+        ]
+        .map(String::from)
+        .to_vec();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |a: Vec<String>| keyhole(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    let o = run(args(&["--out", csv.to_str().unwrap()]));
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("mesh engine hold"));
+    let rec = keyhole::recording::Recording::read(&csv).unwrap();
+    let t = rec.time_s.as_ref().expect("time_s column");
+    assert_eq!(t.len(), 1 + 2 + 60);
+    let f = &rec.force_n;
+    let (peak, end) = (f[2], *f.last().unwrap());
+    // G(t) with g = 0.3, τ = 1 s, the 0.1 s ramp's history centred at 0.05 s.
+    let g = |t: f64| 1.0 - 0.3 * (1.0 - (-t).exp());
+    let want = g(3.05) / g(0.05);
+    assert!((end / peak - want).abs() < 0.01 * want, "relaxed to {} of the peak, QLV {want}", end / peak);
+    // Never overwrites; a hold needs the mesh engine.
+    let o = run(args(&["--out", csv.to_str().unwrap()]));
+    assert!(!o.status.success() && stderr(&o).contains("--force"));
+    let o = keyhole(&["indent", "--mu", "0.1", "--gamma", "1", "--max-depth", "3", "--hold-s", "1"]);
+    assert!(!o.status.success() && stderr(&o).contains("--engine mesh"), "{}", stderr(&o));
+}

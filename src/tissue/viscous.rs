@@ -39,7 +39,7 @@ impl Prony {
         if g.len() != tau.len() {
             return Err(EngineError::Invalid(format!("Prony series has {} g but {} τ", g.len(), tau.len())));
         }
-        if g.iter().any(|&v| !(v >= 0.0 && v.is_finite())) || !(g.iter().sum::<f64>() < 1.0) {
+        if g.iter().any(|&v| !(v >= 0.0 && v.is_finite())) || g.iter().sum::<f64>() >= 1.0 {
             return Err(EngineError::Invalid(format!("Prony fractions {g:?} must be ≥ 0 and sum below 1")));
         }
         if tau.iter().any(|&t| !(t > 0.0 && t.is_finite())) {

@@ -8,11 +8,10 @@
 //! `[preconditioning]` enters through the law of the loading cycle
 //! ([`crate::preset::Preset::law_for_cycle`]).
 
-use super::patch::STEPPED_AREAL_DENSITY;
+use super::patch::{stuck_patch, StuckPatch};
 use crate::material::MembraneLaw;
 use crate::membrane::Geometry;
 use crate::tissue::capsule::Capsule;
-use crate::tissue::mesh::annulus;
 use crate::tissue::solver::{EngineError, NewtonOptions, System};
 use crate::tissue::viscous::{Prony, Viscous};
 
@@ -74,19 +73,8 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
             "ramp {ramp_s} s and hold {hold_s} s must both be whole multiples of dt = {dt} s"
         )));
     }
-    let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
-    let (mesh, ring) = annulus(a, big_a, resolution);
-    let last_ring = *ring.iter().max().unwrap_or(&0);
-    let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last_ring).collect();
-    let probe: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] == 0).collect();
-    let mut mass = vec![0.0; mesh.vertices.len()];
-    for t in &mesh.triangles {
-        let [p, q, r] = t.map(|n| mesh.vertices[n]);
-        let area = 0.5 * ((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])).abs();
-        for &n in t {
-            mass[n] += STEPPED_AREAL_DENSITY * area / 3.0;
-        }
-    }
+    let big_a = geometry.clamp_radius;
+    let StuckPatch { mesh, fixed, probe, mass } = stuck_patch(geometry, resolution);
     let mut x = mesh.vertices.clone();
     let field = Viscous::new(Capsule::new(law, &mesh)?, prony.clone(), dt_ramp, &x)?;
     let mut system = System::new(&fixed, vec![Box::new(&field)])?;

@@ -211,19 +211,18 @@ impl Ramp {
     }
 }
 
-/// The clamped patch with the probe stuck to the membrane (as
-/// [`indent_stuck`]) but stepped in time by backward Euler
-/// ([`System::step`]) at the ramp's `dt`, each step converged to
-/// `force_tol` (N): the real-time engine on the seed's rig. Lumped masses
-/// from [`STEPPED_AREAL_DENSITY`]; mass-proportional damping 5 /s. The
-/// force is the elastic reaction on the stuck ring.
-pub fn indent_stepped<L: MembraneLaw + ?Sized>(
-    law: &L,
-    geometry: Geometry,
-    resolution: usize,
-    ramp: &Ramp,
-    force_tol: f64,
-) -> Result<SteppedRun, EngineError> {
+/// The clamped annulus of the stepped runs with its probe ring stuck: the
+/// mesh, which nodes are prescribed (probe ring and rim), the probe ring's
+/// nodes, and lumped masses from [`STEPPED_AREAL_DENSITY`].
+pub(crate) struct StuckPatch {
+    pub mesh: TriMesh,
+    pub fixed: Vec<bool>,
+    pub probe: Vec<usize>,
+    pub mass: Vec<f64>,
+}
+
+/// Builds the [`StuckPatch`] shared by [`indent_stepped`] and the hold scenario.
+pub(crate) fn stuck_patch(geometry: Geometry, resolution: usize) -> StuckPatch {
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
     let (mesh, ring) = annulus(a, big_a, resolution);
     let last_ring = *ring.iter().max().unwrap_or(&0);
@@ -237,6 +236,23 @@ pub fn indent_stepped<L: MembraneLaw + ?Sized>(
             mass[n] += STEPPED_AREAL_DENSITY * area / 3.0;
         }
     }
+    StuckPatch { mesh, fixed, probe, mass }
+}
+
+/// The clamped patch with the probe stuck to the membrane (as
+/// [`indent_stuck`]) but stepped in time by backward Euler
+/// ([`System::step`]) at the ramp's `dt`, each step converged to
+/// `force_tol` (N): the real-time engine on the seed's rig. Lumped masses
+/// from [`STEPPED_AREAL_DENSITY`]; mass-proportional damping 5 /s. The
+/// force is the elastic reaction on the stuck ring.
+pub fn indent_stepped<L: MembraneLaw + ?Sized>(
+    law: &L,
+    geometry: Geometry,
+    resolution: usize,
+    ramp: &Ramp,
+    force_tol: f64,
+) -> Result<SteppedRun, EngineError> {
+    let StuckPatch { mesh, fixed, probe, mass } = stuck_patch(geometry, resolution);
     let mut system = System::new(&fixed, vec![Box::new(Capsule::new(law, &mesh)?)])?;
     let opts = NewtonOptions { force_tol, max_iterations: 40 };
     let mut x = mesh.vertices.clone();

@@ -10,9 +10,11 @@
 //! constraints. Nothing here knows about rendering.
 
 pub mod capsule;
+pub mod factor;
 pub mod interior;
 pub mod mesh;
 pub mod organ;
 pub mod solver;
 pub mod viscous;
 pub mod volume;
+pub mod workers;

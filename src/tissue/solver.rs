@@ -13,9 +13,9 @@
 //!   is unconditionally stable for the stiff exponential laws, and the inertia
 //!   term makes the Hessian positive definite for any realistic step.
 //!
-//! Both use Newton's method with a sparse Cholesky factorisation (`faer`,
-//! approximate-minimum-degree ordering, symbolic analysis done once and
-//! reused), a Levenberg shift when the Hessian is not positive definite, and
+//! Both use Newton's method with a sparse Cholesky factorisation
+//! ([`super::factor::Factor`]: `faer`, approximate-minimum-degree ordering,
+//! symbolic analysis and buffers made once and reused), a Levenberg shift when the Hessian is not positive definite, and
 //! Armijo backtracking on the potential (a step that inverts an element or
 //! overflows a law is rejected, never taken). Prescribed nodes keep the
 //! positions given to them; the gradient there is the reaction the
@@ -25,11 +25,10 @@
 //! `m|Δx|²/h²` comes out in kg·mm²/s² = 1e-3 N·mm; [`System::step`] applies
 //! that factor.
 
+use super::factor::{Factor, FactorKind};
 use crate::material::MaterialError;
-use faer::linalg::solvers::SolveCore;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Mat, Side};
+use faer::sparse::SymbolicSparseColMat;
+use faer::Mat;
 
 pub type V3 = [f64; 3];
 
@@ -110,25 +109,44 @@ impl HessianSink<'_> {
     }
 }
 
-/// Elements per parallel chunk. Fixed chunks summed in order make every
-/// parallel sum independent of thread scheduling, so a run is bit-for-bit
-/// reproducible.
+/// Elements per parallel chunk (at least). Fixed chunks summed in order
+/// make every parallel sum independent of thread scheduling, so a run is
+/// bit-for-bit reproducible, serial or parallel.
 const CHUNK: usize = 256;
 
+/// Most chunks of one loop: their partial sums live on the stack, so a
+/// parallel loop allocates nothing.
+const MAX_CHUNKS: usize = 64;
+
+/// Chunk length for a loop over `n` elements (a function of `n` only).
+fn chunk_len(n: usize) -> usize {
+    CHUNK.max(n.div_ceil(MAX_CHUNKS))
+}
+
 /// Element loops shorter than this run on the calling thread (same chunks,
-/// same order, so the same bits). Measured on the 2-core machine shared
-/// with other jobs: for the spleen's few thousand elements the fork-join
-/// latency of a busy pool (a worker waiting for a time slice) costs more
-/// than the parallel loop saves: one energy-and-gradient evaluation of the
-/// default spleen (4,000 tets, 2,000 membrane triangles) took 2.5 ms wall
-/// through rayon and 1.6–1.7 ms serial, both at load ≈ 10
-/// (`examples/engine_figures`).
-const PARALLEL_MIN_ELEMENTS: usize = 50_000;
+/// same order, so the same bits); so do all loops unless
+/// [`super::workers::set_threads`] allows more than one thread.
+const PARALLEL_MIN_ELEMENTS: usize = 1024;
+
+/// Whether an element loop of `n` elements is spread over threads.
+fn run_parallel(n: usize) -> bool {
+    n >= PARALLEL_MIN_ELEMENTS && super::workers::threads() > 1
+}
+
+/// Sums chunk results in chunk order (the first error wins).
+fn sum_chunks(partials: &mut [Result<f64, EngineError>]) -> Result<f64, EngineError> {
+    let mut energy = 0.0;
+    for p in partials {
+        energy += std::mem::replace(p, Ok(0.0))?;
+    }
+    Ok(energy)
+}
 
 /// Element loops without a Hessian (energies, gradients) are the bulk of a
-/// time step once factorisations are reused; they run in parallel with
-/// rayon, each element writing its own slot of `scratch`, and the scatter
-/// into the nodal gradient stays serial (deterministic sums).
+/// time step once factorisations are reused; their chunks run on the
+/// engine's helper threads when allowed ([`super::workers`]), each element
+/// writing its own slot of `scratch`, and the scatter into the nodal
+/// gradient stays serial (deterministic sums).
 pub fn parallel_gradient<E, const N: usize>(
     elements: &[E],
     nodes: impl Fn(&E) -> [usize; N],
@@ -139,24 +157,29 @@ pub fn parallel_gradient<E, const N: usize>(
 where
     E: Sync,
 {
-    use rayon::prelude::*;
     let mut buf = scratch.lock().unwrap_or_else(|e| e.into_inner());
     buf.resize(elements.len(), [[0.0; 3]; N]);
-    let chunk_sum = |(es, gs): (&[E], &mut [[V3; N]])| -> Result<f64, EngineError> {
+    let chunk_sum = |es: &[E], gs: &mut [[V3; N]]| -> Result<f64, EngineError> {
         es.iter().zip(gs.iter_mut()).map(|(e, g)| eval(e, g)).sum()
     };
-    let mut energy = 0.0;
-    if elements.len() < PARALLEL_MIN_ELEMENTS {
-        for p in elements.chunks(CHUNK).zip(buf.chunks_mut(CHUNK)).map(chunk_sum) {
-            energy += p?;
+    let len = chunk_len(elements.len());
+    let mut partials: [Result<f64, EngineError>; MAX_CHUNKS] = std::array::from_fn(|_| Ok(0.0));
+    let partials = &mut partials[..elements.len().div_ceil(len)];
+    if !run_parallel(elements.len()) {
+        for (p, (es, gs)) in partials.iter_mut().zip(elements.chunks(len).zip(buf.chunks_mut(len))) {
+            *p = chunk_sum(es, gs);
         }
     } else {
-        let partial: Vec<Result<f64, EngineError>> =
-            elements.par_chunks(CHUNK).zip(buf.par_chunks_mut(CHUNK)).map(chunk_sum).collect();
-        for p in partial {
-            energy += p?;
-        }
+        let n_chunks = partials.len();
+        let (slots, grads) = (super::workers::Disjoint::new(partials), super::workers::Disjoint::new(&mut buf));
+        super::workers::for_each_chunk(n_chunks, &|k| {
+            let range = k * len..((k + 1) * len).min(elements.len());
+            // SAFETY: chunk k alone touches slot k and its element range.
+            let (p, gs) = unsafe { (&mut slots.slice(k..k + 1)[0], grads.slice(range.clone())) };
+            *p = chunk_sum(&elements[range], gs);
+        });
     }
+    let energy = sum_chunks(partials)?;
     for (e, g) in elements.iter().zip(buf.iter()) {
         for (k, &n) in nodes(e).iter().enumerate() {
             for i in 0..3 {
@@ -167,25 +190,29 @@ where
     Ok(energy)
 }
 
-/// Sum of per-element energies, in parallel (deterministic, see [`CHUNK`]).
+/// Sum of per-element energies, chunked like [`parallel_gradient`].
 pub fn parallel_energy<E: Sync>(
     elements: &[E],
     eval: impl Fn(&E) -> Result<f64, EngineError> + Sync + Send,
 ) -> Result<f64, EngineError> {
-    use rayon::prelude::*;
     let chunk_sum = |es: &[E]| -> Result<f64, EngineError> { es.iter().map(&eval).sum() };
-    let mut energy = 0.0;
-    if elements.len() < PARALLEL_MIN_ELEMENTS {
-        for p in elements.chunks(CHUNK).map(chunk_sum) {
-            energy += p?;
+    let len = chunk_len(elements.len());
+    let mut partials: [Result<f64, EngineError>; MAX_CHUNKS] = std::array::from_fn(|_| Ok(0.0));
+    let partials = &mut partials[..elements.len().div_ceil(len)];
+    if !run_parallel(elements.len()) {
+        for (p, chunk) in partials.iter_mut().zip(elements.chunks(len)) {
+            *p = chunk_sum(chunk);
         }
     } else {
-        let partial: Vec<Result<f64, EngineError>> = elements.par_chunks(CHUNK).map(chunk_sum).collect();
-        for p in partial {
-            energy += p?;
-        }
+        let n_chunks = partials.len();
+        let slots = super::workers::Disjoint::new(partials);
+        super::workers::for_each_chunk(n_chunks, &|k| {
+            let range = k * len..((k + 1) * len).min(elements.len());
+            // SAFETY: chunk k alone touches slot k.
+            unsafe { slots.slice(k..k + 1)[0] = chunk_sum(&elements[range]) };
+        });
     }
-    Ok(energy)
+    sum_chunks(partials)
 }
 
 /// An energy term over the nodes of a [`System`].
@@ -215,7 +242,7 @@ impl Default for NewtonOptions {
 }
 
 /// What one solve did (the engine reports this every step).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SolveReport {
     pub iterations: usize,
     /// Largest free nodal force imbalance at the end (N).
@@ -255,7 +282,10 @@ pub struct System<'f> {
     diag_slots: Vec<usize>,
     /// Per force field, per stencil: value slots of its dense Hessian.
     stencil_slots: Vec<Vec<Vec<usize>>>,
-    symbolic: Option<SymbolicLlt<usize>>,
+    /// The Cholesky factor, built (symbolic analysis and buffers) at the
+    /// first factorisation.
+    factor: Option<Factor>,
+    factor_kind: FactorKind,
     /// Work buffers reused across iterations and steps (no allocation in the
     /// Newton loop once warm).
     work: Work,
@@ -282,8 +312,9 @@ struct Work {
     grad: Vec<V3>,
     x0: Vec<V3>,
     diag: Vec<f64>,
-    /// Last factorisation and the time step it was made for (`None` = static).
-    cached: Option<(Option<f64>, Llt<usize, f64>)>,
+    /// The time step the factor in [`System::factor`] was made for (`None`
+    /// inside = static); `None` when there is no usable factor.
+    cached: Option<Option<f64>>,
     refactorisations: usize,
     timings: SolverTimings,
     /// Newton direction (right-hand side solved in place).
@@ -399,7 +430,8 @@ impl<'f> System<'f> {
             structure,
             diag_slots,
             stencil_slots,
-            symbolic: None,
+            factor: None,
+            factor_kind: FactorKind::Auto,
             work,
             step_buffers: StepBuffers::default(),
             reuse_factorisation: true,
@@ -519,27 +551,31 @@ impl<'f> System<'f> {
         grad.iter().zip(&self.dof).filter(|(_, d)| d.is_some()).flat_map(|(g, _)| *g).fold(0.0, |m, v| m.max(v.abs()))
     }
 
-    /// Factorises `H + shift·I` (lower triangle in `values`); `None` if not
-    /// positive definite.
-    fn factorise(
-        &mut self,
-        values: &[f64],
-        shifted: &mut [f64],
-        shift: f64,
-    ) -> Result<Option<Llt<usize, f64>>, EngineError> {
+    /// Factorises `H + shift·I` (lower triangle in `values`) into
+    /// [`System::factor`]; `false` if it is not positive definite.
+    fn factorise(&mut self, values: &[f64], shifted: &mut [f64], shift: f64) -> Result<bool, EngineError> {
         shifted.copy_from_slice(values);
         for &s in &self.diag_slots {
             shifted[s] += shift;
         }
-        if self.symbolic.is_none() {
-            self.symbolic = Some(
-                SymbolicLlt::try_new(self.structure.as_ref(), Side::Lower)
-                    .map_err(|e| EngineError::Factorisation(format!("{e:?}")))?,
-            );
+        if self.factor.is_none() {
+            self.factor = Some(Factor::new(&self.structure, self.factor_kind).map_err(EngineError::Factorisation)?);
         }
-        let symbolic = self.symbolic.clone().expect("set above");
-        let mat = SparseColMatRef::new(self.structure.as_ref(), shifted);
-        Ok(Llt::try_new_with_symbolic(symbolic, mat, Side::Lower).ok())
+        Ok(self.factor.as_mut().expect("built above").factorise(&self.structure, shifted))
+    }
+
+    /// Chooses the layout of the Cholesky factor (default: `faer`'s
+    /// heuristic); for benchmarks. Drops any factor already made.
+    pub fn set_factor_kind(&mut self, kind: FactorKind) {
+        self.factor_kind = kind;
+        self.factor = None;
+        self.work.cached = None;
+    }
+
+    /// Stored entries of the Cholesky factor (after the first factorisation)
+    /// and whether it is supernodal.
+    pub fn factor_size(&self) -> Option<(usize, bool)> {
+        self.factor.as_ref().map(|f| (f.nonzeros(), f.is_supernodal()))
     }
 
     /// Quasi-static equilibrium: moves the free nodes of `x` to a minimum of
@@ -649,8 +685,7 @@ impl<'f> System<'f> {
         // A factorisation kept from an earlier solve with the same step is
         // reused (modified Newton) until it stops paying: the matrix changes
         // slowly from step to step, and factorising is most of a step's cost.
-        let mut use_cached =
-            self.reuse_factorisation && key.is_some() && work.cached.as_ref().is_some_and(|c| c.0 == key);
+        let mut use_cached = self.reuse_factorisation && key.is_some() && work.cached == Some(key);
         let Work { values, shifted, grad, x0, diag, cached, refactorisations, timings, dir } = work;
         let clock = std::time::Instant::now;
         let dir = dir.get_or_insert_with(|| Mat::zeros(self.n_dof, 1));
@@ -699,9 +734,10 @@ impl<'f> System<'f> {
                 let started = clock();
                 let diag_max = self.diag_slots.iter().map(|&s| values[s].abs()).fold(0.0, f64::max);
                 let mut shift = 0.0;
-                let llt = loop {
-                    if let Some(l) = self.factorise(values, shifted, shift)? {
-                        break l;
+                *cached = None;
+                loop {
+                    if self.factorise(values, shifted, shift)? {
+                        break;
                     }
                     // Levenberg: growing shifts turn the step from Newton towards
                     // steepest descent, which the line search can always use.
@@ -711,13 +747,12 @@ impl<'f> System<'f> {
                             "Hessian not positive definite even with a large shift".into(),
                         ));
                     }
-                };
-                *cached = Some((key, llt));
+                }
+                *cached = Some(key);
                 *refactorisations += 1;
                 timings.factorise += started.elapsed();
             }
             let started = clock();
-            let llt = &cached.as_ref().expect("factorised above").1;
             for (g, d) in grad.iter().zip(&self.dof) {
                 if let Some(d) = *d {
                     for i in 0..3 {
@@ -725,7 +760,7 @@ impl<'f> System<'f> {
                     }
                 }
             }
-            llt.solve_in_place_with_conj(Conj::No, dir.as_mut());
+            self.factor.as_mut().expect("factorised above").solve_in_place(dir.as_mut());
             timings.solve += started.elapsed();
             timings.solves += 1;
             let slope: f64 = grad

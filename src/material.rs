@@ -111,6 +111,17 @@ pub trait MembraneLaw: fmt::Debug + Send + Sync {
         })
     }
 
+    /// Energy and gradient with respect to `c = (C11, C22, C12)`: what
+    /// [`MembraneLaw::tensor`] gives without the Hessian, for the energy and
+    /// force passes that make up most of a time step.
+    fn tensor_gradient(&self, c: [f64; 3]) -> Result<(f64, [f64; 3]), MaterialError> {
+        let i1 = c[0] + c[1];
+        let i2 = c[0] * c[1] - c[2] * c[2];
+        check_invariants(i1, i2)?;
+        let d = self.invariants(i1, i2)?;
+        Ok((d.w, [d.w1 + d.w2 * c[1], d.w1 + d.w2 * c[0], -2.0 * d.w2 * c[2]]))
+    }
+
     /// Energy, gradient and Hessian with respect to `c = (C11, C22, C12)`.
     /// With `a = ∂I1/∂c = (1, 1, 0)` and `b = ∂I2/∂c = (C22, C11, −2C12)`:
     /// `grad = W1 a + W2 b`, `hess = W11 aaᵀ + W12(abᵀ + baᵀ) + W22 bbᵀ + W2 ∂²I2/∂c²`.
@@ -132,6 +143,27 @@ pub trait MembraneLaw: fmt::Debug + Send + Sync {
             }
         }
         Ok(TensorResponse { w: d.w, grad, hess })
+    }
+}
+
+/// `(exp(γx), exp(γx) − 1)` for the exponential laws, from one
+/// transcendental call.
+///
+/// Why not always `expm1`: it is about 1.7× slower than `exp` here, and this
+/// is the hottest call of a time step. For `γ ≥ 1e-3`, `exp(γx) − 1` has an
+/// absolute error of a few ulp of 1, so the energy `μ/(2γ)(exp(γx) − 1)`
+/// is off by at most ~1e-13 μ per unit size: far below the rounding of any
+/// energy sum it enters (only its relative accuracy at strains below ~1e-8
+/// suffers, and nothing uses that), while the derivatives use `exp(γx)`
+/// itself. Below `γ = 1e-3` that bound grows like 1/γ, so `expm1` keeps
+/// the `γ → 0` (neo-Hookean) limit exact.
+pub(crate) fn exp_pair(exponent: f64, gamma: f64) -> (f64, f64) {
+    if gamma >= 1e-3 {
+        let e = exponent.exp();
+        (e, e - 1.0)
+    } else {
+        let em1 = exponent.exp_m1();
+        (em1 + 1.0, em1)
     }
 }
 
@@ -205,10 +237,7 @@ impl MembraneLaw for FungDemiray {
         if exponent > MAX_EXPONENT {
             return Err(MaterialError::EnergyOverflow { law: "fung-demiray", i1, i2, exponent });
         }
-        // expm1(γx)/γ → x as γ → 0, without cancellation; `exp(γx) =
-        // expm1(γx) + 1` to rounding, so one transcendental call serves both.
-        let em1 = exponent.exp_m1();
-        let e = em1 + 1.0;
+        let (e, em1) = exp_pair(exponent, g);
         let w = if g > 0.0 { 0.5 * mu * em1 / g } else { 0.5 * mu * x };
         let half = 0.5 * mu * e;
         Ok(InvariantDerivatives {
@@ -514,6 +543,12 @@ mod tests {
                         for j in 0..3 {
                             check(r.hess[j][i], (rp.grad[j] - rm.grad[j]) / (2.0 * h), &format!("{tag} hess[{j}]"));
                         }
+                    }
+                    let (w, grad) = law.tensor_gradient(cv).unwrap();
+                    assert_eq!(w, r.w);
+                    let scale = r.grad.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+                    for (g, e) in grad.iter().zip(&r.grad) {
+                        assert!((g - e).abs() <= 1e-14 * scale, "{} tensor_gradient {g} vs tensor {e}", law.name());
                     }
                     // Principal tension from S: t1 = λ1 S1 in principal axes.
                     let rp = law.tensor([a, b, 0.0]).unwrap();

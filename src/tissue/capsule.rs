@@ -102,8 +102,14 @@ impl MembraneElement {
         hess: Option<&mut [[f64; 9]; 9]>,
     ) -> Result<f64, MaterialError> {
         let f = self.deformation(x);
-        let r = law.tensor([dot(f[0], f[0]), dot(f[1], f[1]), dot(f[0], f[1])])?;
-        let g = r.grad;
+        let c = [dot(f[0], f[0]), dot(f[1], f[1]), dot(f[0], f[1])];
+        let (w, g, r) = if hess.is_some() {
+            let r = law.tensor(c)?;
+            (r.w, r.grad, Some(r))
+        } else {
+            let (w, g) = law.tensor_gradient(c)?;
+            (w, g, None)
+        };
         let p = [
             [
                 2.0 * g[0] * f[0][0] + g[2] * f[1][0],
@@ -121,7 +127,7 @@ impl MembraneElement {
                 gn[i] = self.area * (p[0][i] * dn[0] + p[1][i] * dn[1]);
             }
         }
-        if let Some(h) = hess {
+        if let (Some(h), Some(r)) = (hess, r) {
             // b vectors in F-space (6 = F0 then F1).
             let mut b = [[0.0; 6]; 3];
             for i in 0..3 {
@@ -162,7 +168,7 @@ impl MembraneElement {
                 }
             }
         }
-        Ok(self.area * r.w)
+        Ok(self.area * w)
     }
 }
 

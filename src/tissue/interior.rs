@@ -35,7 +35,7 @@
 //!   inversion.
 //!
 //! `γ = 0` is accepted and is the neo-Hookean limit `W = μ/2 (Ī1 − 3) + …`
-//! (evaluated with `exp_m1`, no cancellation for small `γ`). In the small-strain
+//! (evaluated with [`crate::material::exp_pair`], no cancellation for small `γ`). In the small-strain
 //! limit the law is linear elasticity with shear modulus `μ` and bulk modulus
 //! `κ` (checked in the tests). Units: N/mm² (MPa) for `μ` and `κ`, mm for
 //! positions, so element energies are in N·mm (mJ) and forces in N.
@@ -348,11 +348,9 @@ impl Demiray3d {
         if exponent > MAX_EXPONENT {
             return Err(overflow().into());
         }
-        // expm1(γx)/γ → x as γ → 0, without cancellation.
-        // `exp(γx) = expm1(γx) + 1` to rounding: one transcendental call, not two.
-        let em1 = exponent.exp_m1();
+        let (e, em1) = crate::material::exp_pair(exponent, g);
         let psi = if g > 0.0 { 0.5 * mu * em1 / g } else { 0.5 * mu * x };
-        let d1 = 0.5 * mu * (em1 + 1.0);
+        let d1 = 0.5 * mu * e;
         let d2 = g * d1;
         if !(psi.is_finite() && d1.is_finite() && d2.is_finite()) {
             return Err(overflow().into());

@@ -109,6 +109,9 @@ pub struct Instrument {
 impl Instrument {
     /// Projection of `p` onto the tip's surface if `p` is inside the tip.
     pub fn penetration(&self, p: DVec3) -> Option<DVec3> {
+        if !self.may_contain(p) {
+            return None;
+        }
         let rot = self.pose.rotation();
         let (proj, inside) = match self.shape {
             TipShape::FlatProbe { radius } => {
@@ -126,6 +129,31 @@ impl Instrument {
             }
         };
         inside.then_some(proj)
+    }
+}
+
+impl Instrument {
+    /// `false` when `p` is certainly outside the tip (strictly outside, or on
+    /// its surface, where the penetration is zero anyway).
+    ///
+    /// Why: contact asks this for every capsule node at every energy
+    /// evaluation, and nearly all nodes are far from every tool. Both tip
+    /// shapes are solids of revolution about the shaft, so the test needs
+    /// only the axis: no rotation (trigonometry) and no parry query for the
+    /// nodes it rejects; parry projects the few that remain.
+    fn may_contain(&self, p: DVec3) -> bool {
+        let axis = self.pose.direction;
+        match self.shape {
+            TipShape::FlatProbe { radius } => {
+                let half = 0.5 * SHAFT_LENGTH;
+                let r = p - (self.pose.tip() - axis * half);
+                let along = r.dot(axis);
+                along.abs() < half && (r - axis * along).length_squared() < radius * radius
+            }
+            TipShape::BallProbe { radius } => {
+                (p - (self.pose.tip() - axis * radius)).length_squared() < radius * radius
+            }
+        }
     }
 }
 
@@ -178,20 +206,37 @@ impl Contact {
 
     /// The tissue nodes touching each instrument.
     pub fn contact_sets(&self, x: &[V3]) -> Vec<Vec<usize>> {
+        let mut out = vec![];
+        self.contact_sets_into(x, &mut out);
+        out
+    }
+
+    /// [`Contact::contact_sets`] into `out`, reusing its vectors (no
+    /// allocation once they have grown to the contact sets' sizes).
+    pub fn contact_sets_into(&self, x: &[V3], out: &mut Vec<Vec<usize>>) {
         let tools = self.tools();
-        let mut out = vec![vec![]; tools.len()];
+        out.resize_with(tools.len(), Vec::new);
+        out.iter_mut().for_each(Vec::clear);
         for &n in &self.nodes {
             if let Some((k, _)) = self.closest_in(&tools, dv(x[n])) {
                 out[k].push(n);
             }
         }
-        out
     }
 
     /// What each instrument feels at node positions `x`.
     pub fn reactions(&self, x: &[V3]) -> Vec<Reaction> {
+        let mut out = vec![];
+        self.reactions_into(x, &mut out);
+        out
+    }
+
+    /// [`Contact::reactions`] into `out` (no allocation once it has one
+    /// entry per instrument).
+    pub fn reactions_into(&self, x: &[V3], out: &mut Vec<Reaction>) {
         let tools = self.tools();
-        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; tools.len()];
+        out.clear();
+        out.resize(tools.len(), Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 });
         for &n in &self.nodes {
             let p = dv(x[n]);
             if let Some((k, q)) = self.closest_in(&tools, p) {
@@ -203,7 +248,6 @@ impl Contact {
                 r.contacts += 1;
             }
         }
-        out
     }
 }
 
@@ -432,18 +476,24 @@ impl Friction {
     /// instrument: minus the friction on the tissue nodes stuck to it, at
     /// positions `x`, acting at their anchors.
     pub fn reactions(&self, x: &[V3], n_tools: usize) -> Vec<(DVec3, DVec3)> {
+        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; n_tools];
+        self.add_reactions(x, &mut out);
+        out.iter().map(|r| (r.force, r.torque)).collect()
+    }
+
+    /// Adds the friction force and torque on each instrument to `out` (one
+    /// entry per instrument; no allocation).
+    pub fn add_reactions(&self, x: &[V3], out: &mut [Reaction]) {
         let tools = self.tools();
-        let mut out = vec![(DVec3::ZERO, DVec3::ZERO); n_tools];
         for (s, &n) in self.sticks().iter().zip(&self.nodes) {
             let Some(s) = s else { continue };
             let Some(a) = Self::anchor(&tools, s) else { continue };
             let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
             if let Some(o) = out.get_mut(s.tool) {
-                o.0 += t.grad;
-                o.1 += (a - tools[s.tool].pose.tip()).cross(t.grad);
+                o.force += t.grad;
+                o.torque += (a - tools[s.tool].pose.tip()).cross(t.grad);
             }
         }
-        out
     }
 
     /// How many nodes are stuck or sliding on an instrument.
@@ -571,19 +621,27 @@ pub struct Grasp {
 }
 
 impl Grasp {
-    fn targets(&self) -> Vec<(usize, DVec3)> {
+    /// Calls `f(node, target)` for each held node with the point of the jaws
+    /// it is held to. No allocation: the solver calls this at every
+    /// evaluation.
+    fn for_each_target(&self, mut f: impl FnMut(usize, DVec3)) {
         let st = self.state.read().unwrap_or_else(|e| e.into_inner());
-        let Some(pose) = st.pose else { return vec![] };
+        let Some(pose) = st.pose else { return };
         let (rot, tip) = (pose.rotation(), pose.tip());
-        st.held.iter().map(|h| (h.node, tip + rot * h.local)).collect()
+        for h in &st.held {
+            f(h.node, tip + rot * h.local);
+        }
     }
 
     /// Total force the held tissue pulls on the jaws with (N), and the
     /// number of held nodes.
     pub fn holding_force(&self, x: &[V3]) -> (DVec3, usize) {
-        let t = self.targets();
-        let f = t.iter().map(|&(n, q)| (dv(x[n]) - q) * self.stiffness).fold(DVec3::ZERO, |a, b| a + b);
-        (f, t.len())
+        let (mut f, mut n) = (DVec3::ZERO, 0);
+        self.for_each_target(|node, q| {
+            f += (dv(x[node]) - q) * self.stiffness;
+            n += 1;
+        });
+        (f, n)
     }
 }
 
@@ -593,26 +651,25 @@ impl ForceField for Grasp {
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        Ok(self.targets().iter().map(|&(n, q)| 0.5 * self.stiffness * (dv(x[n]) - q).length_squared()).sum())
+        let mut e = 0.0;
+        self.for_each_target(|n, q| e += 0.5 * self.stiffness * (dv(x[n]) - q).length_squared());
+        Ok(e)
     }
 
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         let k = self.stiffness;
+        let block = [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]];
         let mut e = 0.0;
-        let targets = self.targets();
-        for &(n, q) in &targets {
+        self.for_each_target(|n, q| {
             let d = dv(x[n]) - q;
             e += 0.5 * k * d.length_squared();
             for i in 0..3 {
                 grad[n][i] += k * d[i];
             }
-        }
-        if let Some(h) = hess {
-            let block = [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]];
-            for &(n, _) in &targets {
+            if let Some(h) = hess.as_deref_mut() {
                 h.add_block(n, n, &block);
             }
-        }
+        });
         Ok(e)
     }
 }
@@ -652,6 +709,50 @@ mod tests {
         let ball = Instrument { shape: TipShape::BallProbe { radius: 2.0 }, ..probe };
         let q = ball.penetration(DVec3::new(0.0, 0.0, 4.5)).unwrap();
         assert!((q.z - 5.0).abs() < 1e-12);
+    }
+
+    /// The axis-only rejection never drops a point parry calls inside: over
+    /// points scattered round tilted, rolled tips of both shapes, the
+    /// penetration with the rejection equals parry's answer alone.
+    #[test]
+    fn cheap_rejection_agrees_with_parry() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let pose = TrocarPose::from_handle(DVec3::new(5.0, -3.0, 80.0), DVec3::new(40.0, 20.0, 190.0), 95.0, 0.8, 0.0)
+            .unwrap();
+        for shape in [TipShape::FlatProbe { radius: 2.25 }, TipShape::BallProbe { radius: 4.0 }] {
+            let tool = Instrument { shape, pose };
+            let (mut inside, mut outside) = (0, 0);
+            for _ in 0..20_000 {
+                let offset =
+                    DVec3::new(rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0));
+                let p = tool.pose.tip() + offset - tool.pose.direction * 2.0;
+                let rot = tool.pose.rotation();
+                let parry = match shape {
+                    TipShape::FlatProbe { radius } => {
+                        let c = tool.pose.tip() - tool.pose.direction * (0.5 * SHAFT_LENGTH);
+                        let pr = Cylinder::new(0.5 * SHAFT_LENGTH, radius).project_point(
+                            &Pose::from_parts(c, rot),
+                            p,
+                            false,
+                        );
+                        pr.is_inside.then_some(pr.point)
+                    }
+                    TipShape::BallProbe { radius } => {
+                        let c = tool.pose.tip() - tool.pose.direction * radius;
+                        let pr = Ball::new(radius).project_point(&Pose::from_parts(c, rot), p, false);
+                        pr.is_inside.then_some(pr.point)
+                    }
+                };
+                assert_eq!(tool.penetration(p), parry, "{shape:?} at {p}");
+                if parry.is_some() {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                }
+            }
+            assert!(inside > 1000 && outside > 1000, "{shape:?}: {inside} inside, {outside} outside");
+        }
     }
 
     /// The friction potential's gradient and Hessian match finite

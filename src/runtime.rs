@@ -200,12 +200,18 @@ impl TensionField {
     /// length), 0 for compressed or degenerate triangles and where the law
     /// cannot be evaluated (a collapsed triangle is not a tension).
     pub fn tensions<L: MembraneLaw + ?Sized>(&self, law: &L, x: &[V3]) -> Vec<f64> {
-        (0..self.len())
-            .map(|k| {
-                let (l1, l2) = self.stretches(x, k);
-                law.tensions(l1, l2).map(|t| t.t1.max(t.t2).max(0.0)).unwrap_or(0.0)
-            })
-            .collect()
+        let mut out = vec![];
+        self.tensions_into(law, x, &mut out);
+        out
+    }
+
+    /// [`TensionField::tensions`] into `out`, reusing its storage.
+    pub fn tensions_into<L: MembraneLaw + ?Sized>(&self, law: &L, x: &[V3], out: &mut Vec<f64>) {
+        out.clear();
+        out.extend((0..self.len()).map(|k| {
+            let (l1, l2) = self.stretches(x, k);
+            law.tensions(l1, l2).map(|t| t.t1.max(t.t2).max(0.0)).unwrap_or(0.0)
+        }));
     }
 }
 
@@ -545,6 +551,9 @@ pub struct Physics<'l> {
     damage_per_mu: Option<((LawKind, Option<u64>), f64)>,
     last_report: Option<StepReport>,
     last_tensions: Vec<f64>,
+    /// Positions and velocities before the current step, to undo a failed one.
+    undo_x: Vec<V3>,
+    undo_v: Vec<V3>,
     error: Option<String>,
     step_ms: f64,
 }
@@ -632,6 +641,8 @@ impl<'l> Physics<'l> {
             damage_per_mu,
             last_report: None,
             last_tensions: vec![],
+            undo_x: vec![],
+            undo_v: vec![],
             error: None,
             step_ms: 0.0,
         })
@@ -895,12 +906,19 @@ impl<'l> Physics<'l> {
             self.sim.set_instrument_pose(i, pose);
         }
         self.drive_grasp();
-        let (x0, v0) = (self.sim.x.clone(), self.sim.v.clone());
-        let report = match self.sim.step() {
-            Ok(r) => r,
+        // Undo copies in buffers kept between steps (a step that fails
+        // after a successful sub-step has moved the nodes).
+        self.undo_x.clone_from(&self.sim.x);
+        self.undo_v.clone_from(&self.sim.v);
+        let had_report = self.last_report.is_some();
+        let mut report = self.last_report.take().unwrap_or_default();
+        match self.sim.step_into(&mut report) {
+            Ok(()) => {}
             Err(e) => {
-                self.sim.x = x0;
-                self.sim.v = v0;
+                // The last good report stays (step_into left it untouched).
+                self.last_report = had_report.then_some(report);
+                self.sim.x.clone_from(&self.undo_x);
+                self.sim.v.clone_from(&self.undo_v);
                 let msg = format!("step {} at t = {:.3} s failed and was undone: {e}", self.steps + 1, self.time());
                 self.error = Some(msg.clone());
                 return Err(RuntimeError::Engine(msg));
@@ -909,7 +927,7 @@ impl<'l> Physics<'l> {
         if report.slipped {
             self.held = 0;
         }
-        self.last_tensions = self.tension.tensions(self.law, &self.sim.x);
+        self.tension.tensions_into(self.law, &self.sim.x, &mut self.last_tensions);
         let max_ratio = self.last_tensions.iter().fold(0.0, |a: f64, &t| a.max(t)) / self.damage_tension;
         let time = self.time();
         let tips = [self.targets[0].tip(), self.targets[1].tip()];

@@ -226,7 +226,7 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
 }
 
 /// What one real-time step did and what the instruments feel.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct StepReport {
     /// Simulated time at the end of the step (s).
     pub time: f64,
@@ -271,8 +271,11 @@ pub struct Simulation<'l> {
     pub gravity: V3,
     pub newton: NewtonOptions,
     time: f64,
-    /// Instrument poses at the end of the last step (for sub-stepping).
-    last_poses: Option<Vec<Instrument>>,
+    /// Instrument poses at the end of the last step (for sub-stepping;
+    /// empty before the first step) and the targets of the current one:
+    /// buffers kept so that a step does not allocate.
+    last_poses: Vec<Instrument>,
+    target_poses: Vec<Instrument>,
 }
 
 impl<'l> Simulation<'l> {
@@ -331,7 +334,8 @@ impl<'l> Simulation<'l> {
             gravity: [0.0; 3],
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             time: 0.0,
-            last_poses: None,
+            last_poses: vec![],
+            target_poses: vec![],
         })
     }
 
@@ -386,17 +390,6 @@ impl<'l> Simulation<'l> {
         }
     }
 
-    /// Normal and friction forces on each instrument, with their torques.
-    fn reactions(&self) -> Vec<Reaction> {
-        let mut out = self.contact.reactions(&self.x);
-        let friction = self.friction.reactions(&self.x, out.len());
-        for (r, (f, t)) in out.iter_mut().zip(friction) {
-            r.force += f;
-            r.torque += t;
-        }
-        out
-    }
-
     /// Nodes stuck or sliding on an instrument (friction engaged).
     pub fn friction_engaged(&self) -> usize {
         self.friction.engaged()
@@ -436,9 +429,31 @@ impl<'l> Simulation<'l> {
     /// motion, so every tissue node it reaches is caught on the near side and
     /// pushed ahead of it, whatever the step size.
     pub fn step(&mut self) -> Result<StepReport, SceneError> {
+        let mut report = StepReport::default();
+        self.step_into(&mut report)?;
+        Ok(report)
+    }
+
+    /// [`Simulation::step`] writing into `report`, whose vectors are reused.
+    /// On error `report` is left as it was.
+    pub fn step_into(&mut self, report: &mut StepReport) -> Result<(), SceneError> {
         self.world.step(self.dt);
-        let target: Vec<Instrument> = self.instruments.read().unwrap_or_else(|e| e.into_inner()).clone();
-        let start = self.last_poses.clone().unwrap_or_else(|| target.clone());
+        self.step_tissue_into(report)
+    }
+
+    /// The tissue part of [`Simulation::step_into`]: everything but the
+    /// rapier3d pipeline step (which moves the kinematic instrument bodies).
+    /// Once its buffers are warm this allocates nothing — the simulator's
+    /// physics thread runs it 500 times a second, and `tests/allocation.rs`
+    /// counts. (rapier's own step allocates two small blocks per call inside
+    /// its island solver and body set; that is rapier's.)
+    pub fn step_tissue_into(&mut self, report: &mut StepReport) -> Result<(), SceneError> {
+        let mut target = std::mem::take(&mut self.target_poses);
+        target.clone_from(&self.instruments.read().unwrap_or_else(|e| e.into_inner()));
+        let mut start = std::mem::take(&mut self.last_poses);
+        if start.len() != target.len() {
+            start.clone_from(&target);
+        }
         let substeps = target
             .iter()
             .zip(&start)
@@ -446,26 +461,35 @@ impl<'l> Simulation<'l> {
             .max()
             .unwrap_or(1)
             .clamp(1, 1000);
-        let mut solve = None;
+        let mut solve = Ok(SolveReport::default());
         for k in 1..=substeps {
             let (t0, t1) = ((k - 1) as f64 / substeps as f64, k as f64 / substeps as f64);
-            solve = Some(self.advance(&start, &target, t0, t1, self.dt / substeps as f64, 0)?);
+            solve = self.advance(&start, &target, t0, t1, self.dt / substeps as f64, 0);
+            if solve.is_err() {
+                break;
+            }
         }
-        let solve = solve.expect("at least one sub-step");
-        self.last_poses = Some(target);
+        // After a failed step the tissue is where it was, so the next step
+        // must sweep the instruments from the same start again.
+        if solve.is_ok() {
+            (self.last_poses, self.target_poses) = (target, start);
+        } else {
+            (self.last_poses, self.target_poses) = (start, target);
+        }
+        let solve = solve?;
         self.time += self.dt;
         let (grasp_force, _) = self.grasp_field.holding_force(&self.x);
         let slipped = grasp_force.length() > self.holding_limit;
         if slipped {
             self.release();
         }
-        Ok(StepReport {
-            time: self.time,
-            solve,
-            reactions: self.reactions(),
-            contact_sets: self.contact.contact_sets(&self.x),
-            grasp_force,
-            slipped,
-        })
+        report.time = self.time;
+        report.solve = solve;
+        self.contact.reactions_into(&self.x, &mut report.reactions);
+        self.friction.add_reactions(&self.x, &mut report.reactions);
+        self.contact.contact_sets_into(&self.x, &mut report.contact_sets);
+        report.grasp_force = grasp_force;
+        report.slipped = slipped;
+        Ok(())
     }
 }

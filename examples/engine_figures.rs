@@ -10,7 +10,8 @@
 //!    stepped clamped-patch indentation (neo-Hookean in both).
 //!
 //! Run: `cargo run --release --example engine_figures` (add `quick` as an
-//! argument to skip the slow rows).
+//! argument to skip the slow rows, `default` to step only the default
+//! spleen scene, e.g. under a profiler).
 
 use glam::DVec3;
 use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
@@ -19,6 +20,7 @@ use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
 use keyhole::scene::rapier_patch::indent_rapier;
 use keyhole::scene::spleen::{self, Attachment, Organ};
+use keyhole::tissue::factor::FactorKind;
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
 use std::time::Instant;
@@ -64,6 +66,9 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         Some(friction.clone()),
         vec![],
     )?;
+    if let Some(kind) = factor_kind() {
+        sys.set_factor_kind(kind);
+    }
     let mut x = rest.clone();
     sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
     friction.update(&x);
@@ -111,7 +116,25 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         per(tm.evaluate),
         tm.evaluations as f64 / steps as f64,
     );
+    if let Some((nnz, supernodal)) = sys.factor_size() {
+        println!(
+            "{:>12} Cholesky factor: {} dofs, {} stored entries, {}",
+            "",
+            3 * x.len(),
+            nnz,
+            if supernodal { "supernodal" } else { "simplicial" }
+        );
+    }
     Ok(())
+}
+
+/// `factor=simplicial|supernodal` on the command line forces the Cholesky layout.
+fn factor_kind() -> Option<FactorKind> {
+    std::env::args().find_map(|a| match a.strip_prefix("factor=")? {
+        "simplicial" => Some(FactorKind::Simplicial),
+        "supernodal" => Some(FactorKind::Supernodal),
+        _ => None,
+    })
 }
 
 /// The per-step force tolerance (N): `tol=…` on the command line, 1e-6 by default.
@@ -151,6 +174,9 @@ fn stepped_row(engine: &str, run: &SteppedRun, reference: &[(f64, f64)]) {
 
 fn main() -> Res<()> {
     let quick = std::env::args().any(|a| a == "quick");
+    if let Some(n) = std::env::args().find_map(|a| a.strip_prefix("threads=").and_then(|v| v.parse().ok())) {
+        keyhole::tissue::workers::set_threads(n);
+    }
     let attachment = Attachment::default();
     println!(
         "1. spleen scene, dt = 2 ms, ball probe (r = 10 mm) oscillating 2 ± 1.5 mm at 1 Hz, Newton to {:.0e} N \
@@ -178,6 +204,11 @@ fn main() -> Res<()> {
     );
     println!("   (steps/s: wall clock; cpu_st/s: per CPU second of the stepping thread; ms/st and breakdown: wall)");
     let steps = if quick { 200 } else { 1000 };
+    if std::env::args().any(|a| a == "default") {
+        // Only the default scene, for profiling.
+        let organ = Organ::default_spleen(attachment)?;
+        return spleen_row("default", &organ, 5 * steps);
+    }
     for f in [8, 10, 12] {
         let organ = Organ::graded_spleen(f, attachment)?;
         spleen_row(&format!("graded f={f}"), &organ, steps)?;

@@ -167,6 +167,25 @@ pub enum PadButton {
     DPadDown,
 }
 
+impl PadButton {
+    /// The button's label for the help overlay (position in the standard
+    /// layout, with the Xbox-style name: pads print different symbols).
+    pub fn label(self) -> &'static str {
+        match self {
+            PadButton::South => "South (A)",
+            PadButton::East => "East (B)",
+            PadButton::West => "West (X)",
+            PadButton::North => "North (Y)",
+            PadButton::LeftBumper => "left bumper",
+            PadButton::RightBumper => "right bumper",
+            PadButton::Start => "Start",
+            PadButton::Select => "Select (Back)",
+            PadButton::DPadUp => "D-pad up",
+            PadButton::DPadDown => "D-pad down",
+        }
+    }
+}
+
 /// Gamepad axes, each in [−1, 1] (triggers in [0, 1]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PadAxis {
@@ -174,6 +193,18 @@ pub enum PadAxis {
     RightStick,
     LeftTrigger,
     RightTrigger,
+}
+
+impl PadAxis {
+    /// The axis's label for the help overlay.
+    pub fn label(self) -> &'static str {
+        match self {
+            PadAxis::LeftStick => "left stick",
+            PadAxis::RightStick => "right stick",
+            PadAxis::LeftTrigger => "left trigger",
+            PadAxis::RightTrigger => "right trigger",
+        }
+    }
 }
 
 /// A gamepad's state this frame.
@@ -349,8 +380,8 @@ impl Trigger {
             Trigger::KeyHeld(k) | Trigger::KeyPressed(k) => k.label().into(),
             Trigger::MouseDrag(b) => format!("{b:?} mouse drag"),
             Trigger::Wheel => "mouse wheel".into(),
-            Trigger::PadAxis(a) => format!("gamepad {a:?}"),
-            Trigger::PadHeld(b) | Trigger::PadPressed(b) => format!("gamepad {b:?}"),
+            Trigger::PadAxis(a) => format!("gamepad {}", a.label()),
+            Trigger::PadHeld(b) | Trigger::PadPressed(b) => format!("gamepad {}", b.label()),
         }
     }
 }
@@ -814,7 +845,7 @@ impl Controls {
         let mut insert = axis(Key::R, Key::F);
         let mut roll = axis(Key::E, Key::Q);
         if let Some(p) = pad {
-            insert += p.right_trigger.clamp(0.0, 1.0) - p.left_trigger.clamp(0.0, 1.0);
+            insert += trigger_rest(p.right_trigger) - trigger_rest(p.left_trigger);
         }
         roll += f64::from(u8::from(pad_held(PadButton::RightBumper)))
             - f64::from(u8::from(pad_held(PadButton::LeftBumper)));
@@ -876,6 +907,16 @@ fn deadzone(v: f64) -> f64 {
         0.0
     } else {
         v.clamp(-1.0, 1.0)
+    }
+}
+
+/// Trigger values below 0.05 are treated as released (an analogue trigger
+/// at rest may read slightly above zero); the rest is clamped to [0, 1].
+fn trigger_rest(v: f64) -> f64 {
+    if !v.is_finite() || v < 0.05 {
+        0.0
+    } else {
+        v.min(1.0)
     }
 }
 
@@ -987,6 +1028,50 @@ mod tests {
         assert_eq!(c.handles[0], before);
         c.update(&pad(1.0), 0.1);
         assert!((c.handles[0].handle_point() - before.handle_point()).dot(c.camera.right()) > 1.0);
+    }
+
+    #[test]
+    fn gamepad_bindings_act_and_triggers_rest() {
+        // Every pad button and axis the table names changes something.
+        for b in bindings() {
+            let mut pad = Gamepad::default();
+            match b.trigger {
+                Trigger::PadHeld(p) | Trigger::PadPressed(p) => {
+                    pad.held.push(p);
+                    pad.pressed.push(p);
+                }
+                Trigger::PadAxis(PadAxis::LeftStick) => pad.left_stick = [0.8, 0.5],
+                Trigger::PadAxis(PadAxis::RightStick) => pad.right_stick = [0.8, 0.5],
+                Trigger::PadAxis(PadAxis::LeftTrigger) => pad.left_trigger = 0.7,
+                Trigger::PadAxis(PadAxis::RightTrigger) => pad.right_trigger = 0.7,
+                _ => continue,
+            }
+            let mut c = controls();
+            c.active = 1;
+            c.handles[1].insertion = 100.0;
+            c.camera.insertion = 100.0;
+            let before = c.clone();
+            let f = c.update(&InputState { gamepad: Some(pad), ..Default::default() }, 0.1);
+            assert!(c != before || f.events != Events::default(), "{:?} does nothing", b.trigger);
+        }
+        // A trigger resting slightly above zero does not creep the instrument
+        // in; a pulled one inserts in proportion, clamped at 1.
+        let insertion = |t: f64| {
+            let mut c = controls();
+            c.handles[0].insertion = 100.0;
+            let pad = Gamepad { right_trigger: t, ..Default::default() };
+            c.update(&InputState { gamepad: Some(pad), ..Default::default() }, 0.1);
+            c.handles[0].insertion - 100.0
+        };
+        assert_eq!(insertion(0.03), 0.0);
+        assert_eq!(insertion(f64::NAN), 0.0);
+        let (half, full) = (insertion(0.5), insertion(1.0));
+        assert!(half > 0.0 && (full - 2.0 * half).abs() < 1e-9, "{half} {full}");
+        assert_eq!(insertion(3.0), full);
+        // The help overlay names the pad inputs.
+        let help = help_lines();
+        assert!(help.iter().any(|(k, what)| k.contains("gamepad South (A)") && what.contains("grasper")));
+        assert!(help.iter().any(|(k, what)| k.contains("gamepad left stick") && what.contains("handle")));
     }
 
     #[test]

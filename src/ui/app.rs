@@ -1,7 +1,9 @@
 //! The window, its event loop and the per-frame work: input to instrument
-//! commands, the latest physics snapshot to geometry, the scene and the
-//! egui panels drawn into the swap chain.
+//! commands (keyboard, mouse and a gamepad if one is connected), the latest
+//! physics snapshot to geometry, the scene and the egui panels drawn into the
+//! swap chain.
 
+use super::gamepad::GamepadReader;
 use super::panels::Panels;
 use super::script;
 use crate::controls::{Controls, InputState, Key, KeySet};
@@ -142,6 +144,8 @@ struct Running {
     controls: Controls,
     panels: Panels,
     input: InputState,
+    /// The gamepad, read each frame (no pad: `None` in the input).
+    pad: GamepadReader,
     paused: bool,
     frames: u64,
     started: Instant,
@@ -351,6 +355,7 @@ impl Running {
             layout,
             panels: Panels::new(opts.preset_file.clone()),
             input: InputState::default(),
+            pad: GamepadReader::new(),
             paused: false,
             frames: 0,
             started: now,
@@ -380,8 +385,16 @@ impl Running {
     /// This frame's instrument targets and camera: the script's in a
     /// scripted run, else the trainee's input through the controls.
     fn steer(&mut self, dt: f64) -> Result<View, AppError> {
+        // The pad is read in scripted runs too (its events drained, its
+        // notices printed); only the trainee's runs act on it.
+        let pad = self.pad.poll();
+        for n in &pad.notices {
+            eprintln!("{n}");
+        }
+        self.input.gamepad = pad.pad;
         let input = std::mem::take(&mut self.input);
-        // Held keys and buttons carry over to the next frame; one-shot input does not.
+        // Held keys and buttons carry over to the next frame; one-shot input
+        // does not, and the gamepad is read afresh each frame.
         self.input = InputState {
             held: input.held,
             pressed: KeySet::default(),

@@ -1,14 +1,15 @@
 //! The interactive simulator (feature `gui`): a winit window showing the
 //! laparoscopic view through [`crate::render`], egui panels for the trainee
 //! (force gauges, force plots, metrics, help) and the clinician (tissue
-//! presets, live law edits, save-as-new), and the physics on its own thread
-//! ([`crate::runtime`]).
+//! presets, live law edits, save-as-new), the physics on its own thread
+//! ([`crate::runtime`]) and an optional gamepad ([`gamepad`], gilrs).
 //!
 //! [`run`] opens the window; with [`AppOptions::frames`] it runs a scripted
 //! instrument motion for that many frames, writes the metrics and exits —
 //! what the window test and the README's frame-time figure use.
 
 mod app;
+pub mod gamepad;
 mod panels;
 pub mod script;
 

@@ -1,7 +1,8 @@
 //! Speed of the tissue engine:
 //! * one backward-Euler step of the default spleen scene (surface-graded
 //!   mesh, dt = 2 ms, ball probe in contact with friction, converged to
-//!   1e-6 N) at three capsule resolutions;
+//!   1e-6 N) at three capsule resolutions, with the element loops on one
+//!   thread and on two (`tissue::workers`);
 //! * the quasi-static clamped-patch indentation;
 //! * side by side, 20 steps of the stepped clamped-patch indentation
 //!   (neo-Hookean, dt = 1 ms) on keyhole and on rapier3d's FEM soft bodies
@@ -28,7 +29,8 @@ fn spleen_step(c: &mut Criterion) {
     let attachment = Attachment::default();
     let mut group = c.benchmark_group("spleen_step_dt2ms");
     group.measurement_time(Duration::from_secs(6));
-    for frequency in [8, 10, 12] {
+    for (frequency, threads) in [(8, 1), (10, 1), (12, 1), (8, 2), (10, 2), (12, 2)] {
+        keyhole::tissue::workers::set_threads(threads);
         let organ = Organ::graded_spleen(frequency, attachment).unwrap();
         let rest = organ.tets.vertices.clone();
         let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
@@ -56,8 +58,12 @@ fn spleen_step(c: &mut Criterion) {
         let mut v = vec![[0.0; 3]; x.len()];
         let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
         let mut t = 0.0;
-        let name =
-            format!("graded_f{frequency}_{}tets_{}capsule_vertices", organ.tets.tets.len(), organ.surface_nodes.len());
+        let name = format!(
+            "graded_f{frequency}_{}tets_{}capsule_vertices_{threads}thread{}",
+            organ.tets.tets.len(),
+            organ.surface_nodes.len(),
+            if threads > 1 { "s" } else { "" }
+        );
         group.bench_function(name, |b| {
             b.iter(|| {
                 t += 0.002;
@@ -68,6 +74,7 @@ fn spleen_step(c: &mut Criterion) {
             })
         });
     }
+    keyhole::tissue::workers::set_threads(1);
     group.finish();
 }
 

@@ -1,7 +1,8 @@
 //! Prints the real-time engine's figures:
 //! 1. steps per second of the spleen scene (dt = 2 ms, a ball probe
 //!    oscillating in contact) at three capsule resolutions of the default
-//!    surface-graded mesh (and the uniform lattice for comparison), with the
+//!    surface-graded mesh, with the element loops on one thread and on two
+//!    (`tissue::workers`), and the uniform lattice for comparison, with the
 //!    per-step convergence reached and where a step's time goes (contact
 //!    with friction, coefficient 0.2);
 //! 2. the accuracy of the clamped-patch indentation against the
@@ -116,7 +117,7 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         per(tm.evaluate),
         tm.evaluations as f64 / steps as f64,
     );
-    if let Some((nnz, supernodal)) = sys.factor_size() {
+    if let (true, Some((nnz, supernodal))) = (label == "default", sys.factor_size()) {
         println!(
             "{:>12} Cholesky factor: {} dofs, {} stored entries, {}",
             "",
@@ -202,17 +203,25 @@ fn main() -> Res<()> {
         "eval",
         "evals"
     );
-    println!("   (steps/s: wall clock; cpu_st/s: per CPU second of the stepping thread; ms/st and breakdown: wall)");
+    println!(
+        "   (steps/s: wall clock; cpu_st/s: per CPU second of the stepping thread (with 2 threads the helper's \
+         time is not counted); ms/st and breakdown: wall)"
+    );
     let steps = if quick { 200 } else { 1000 };
     if std::env::args().any(|a| a == "default") {
         // Only the default scene, for profiling.
         let organ = Organ::default_spleen(attachment)?;
         return spleen_row("default", &organ, 5 * steps);
     }
-    for f in [8, 10, 12] {
-        let organ = Organ::graded_spleen(f, attachment)?;
-        spleen_row(&format!("graded f={f}"), &organ, steps)?;
+    let chosen = keyhole::tissue::workers::threads();
+    for threads in [1, 2] {
+        keyhole::tissue::workers::set_threads(threads);
+        for f in [8, 10, 12] {
+            let organ = Organ::graded_spleen(f, attachment)?;
+            spleen_row(&format!("f={f} {threads}thr"), &organ, steps)?;
+        }
     }
+    keyhole::tissue::workers::set_threads(chosen);
     if !quick {
         for spacing in [8.0, 6.0] {
             let organ = Organ::bundled_spleen(5, spacing, attachment)?;

@@ -47,6 +47,11 @@ struct SimulatorArgs {
     /// Overwrite an existing metrics file.
     #[arg(long)]
     force: bool,
+    /// Threads for the tissue engine's element loops (helpers spin while
+    /// the engine runs). Default: 2 on machines with 4 or more cores, else 1
+    /// (the software renderer needs the other core).
+    #[arg(long)]
+    engine_threads: Option<usize>,
 }
 
 #[derive(Subcommand)]
@@ -349,6 +354,8 @@ fn simulator(a: SimulatorArgs) -> Result<()> {
         width: a.width,
         height: a.height,
     };
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    keyhole::tissue::workers::set_threads(a.engine_threads.unwrap_or(if cores >= 4 { 2 } else { 1 }));
     let s = keyhole::ui::run(opts)?;
     if a.frames.is_some() {
         eprintln!(

@@ -8,6 +8,11 @@
 //! lower-level API with the factor values and the scratch space allocated
 //! once, at the first factorisation.
 //!
+//! It also keeps a single-precision copy of the factor for the solves of
+//! time steps ([`Factor::solve_in_place_single`]): triangular solves are
+//! bound by memory bandwidth (the default spleen's factor is 4.7 MB, read
+//! twice per solve), so half the bytes is close to half the time.
+//!
 //! The symbolic analysis (approximate-minimum-degree ordering, elimination
 //! tree, supernodes) is done once per sparsity pattern. Whether the numeric
 //! factor is simplicial or supernodal is `faer`'s choice from its flop-ratio
@@ -20,7 +25,7 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par, Side};
+use faer::{Conj, Mat, MatMut, Par, Side};
 
 /// How the numeric factor is laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -41,6 +46,9 @@ pub struct Factor {
     factor_scratch: MemBuffer,
     solve_scratch: MemBuffer,
     valid: bool,
+    /// `L` rounded to `f32`, and a right-hand side in `f32`.
+    single: Vec<f32>,
+    rhs_single: Mat<f32>,
 }
 
 impl Factor {
@@ -65,7 +73,9 @@ impl Factor {
         let solve_scratch =
             MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)).map_err(|e| format!("{e:?}"))?;
         let values = vec![0.0; symbolic.len_val()];
-        Ok(Self { symbolic, values, factor_scratch, solve_scratch, valid: false })
+        let single = vec![0.0; symbolic.len_val()];
+        let rhs_single = Mat::zeros(pattern.nrows(), 1);
+        Ok(Self { symbolic, values, factor_scratch, solve_scratch, valid: false, single, rhs_single })
     }
 
     /// Stored entries of `L` (fill included): what a solve reads twice.
@@ -95,6 +105,11 @@ impl Factor {
                 Default::default(),
             )
             .is_ok();
+        if self.valid {
+            for (s, &v) in self.single.iter_mut().zip(&self.values) {
+                *s = v as f32;
+            }
+        }
         self.valid
     }
 
@@ -118,12 +133,38 @@ impl Factor {
             MemStack::new(&mut self.solve_scratch),
         );
     }
+
+    /// Solves `A x = rhs` in place approximately: with `L` rounded to `f32`
+    /// and the solve done in `f32`, a relative error of about
+    /// `κ(A) · 6e-8`.
+    ///
+    /// For the modified-Newton iterations of a time step, whose factor is
+    /// already up to ~100 steps old (contraction ≈ 3e-3 per iteration on
+    /// the spleen): the rounding is far below that staleness, and the
+    /// convergence test uses the `f64` residual, so the answer is as
+    /// accurate as before. Measured on the default spleen
+    /// (`examples/engine_figures`): Newton iterations per step 1.17 → 1.15,
+    /// solve time 0.53–0.75 → 0.36–0.39 ms per step.
+    pub fn solve_in_place_single(&mut self, mut rhs: MatMut<'_, f64>) {
+        debug_assert!(self.valid, "solve with no valid factor");
+        for i in 0..rhs.nrows() {
+            self.rhs_single[(i, 0)] = rhs[(i, 0)] as f32;
+        }
+        LltRef::new(&self.symbolic, &self.single).solve_in_place_with_conj(
+            Conj::No,
+            self.rhs_single.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut self.solve_scratch),
+        );
+        for i in 0..rhs.nrows() {
+            rhs[(i, 0)] = f64::from(self.rhs_single[(i, 0)]);
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use faer::Mat;
 
     /// The 1-D Laplacian plus a shift (lower triangle), and its dense product.
     fn laplacian(n: usize, shift: f64) -> (SymbolicSparseColMat<usize>, Vec<f64>) {
@@ -175,6 +216,23 @@ mod tests {
                 assert!(err < 1e-10, "{kind:?}: residual {err}");
             }
         }
+    }
+
+    #[test]
+    fn the_single_precision_solve_is_accurate_to_its_rounding() {
+        let n = 200;
+        let (pattern, vals) = laplacian(n, 0.01);
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut f = Factor::new(&pattern, FactorKind::Auto).unwrap();
+        assert!(f.factorise(&pattern, &vals));
+        let mut exact = Mat::from_fn(n, 1, |i, _| rhs[i]);
+        f.solve_in_place(exact.as_mut());
+        let mut single = Mat::from_fn(n, 1, |i, _| rhs[i]);
+        f.solve_in_place_single(single.as_mut());
+        let scale = (0..n).map(|i| exact[(i, 0)].abs()).fold(0.0, f64::max);
+        let err = (0..n).map(|i| (exact[(i, 0)] - single[(i, 0)]).abs()).fold(0.0, f64::max) / scale;
+        // κ ≈ 400 here: a few times κ · 6e-8, and not exact (it is f32).
+        assert!(err < 1e-4 && err > 0.0, "relative error {err:e}");
     }
 
     #[test]

@@ -760,7 +760,15 @@ impl<'f> System<'f> {
                     }
                 }
             }
-            self.factor.as_mut().expect("factorised above").solve_in_place(dir.as_mut());
+            // Time steps solve in single precision (see
+            // `Factor::solve_in_place_single`); static solves, whose factor is
+            // fresh and whose Newton converges quadratically, in double.
+            let factor = self.factor.as_mut().expect("factorised above");
+            if inertia.is_some() {
+                factor.solve_in_place_single(dir.as_mut());
+            } else {
+                factor.solve_in_place(dir.as_mut());
+            }
             timings.solve += started.elapsed();
             timings.solves += 1;
             let slope: f64 = grad

@@ -73,7 +73,12 @@ impl Gpu {
     }
 
     /// The MSAA sample count to use for `format`: 4 where supported, else 1.
+    /// A software rasteriser (lavapipe/llvmpipe, device type `Cpu`) gets 1:
+    /// it shades every sample on the CPU the physics thread also needs.
     pub fn msaa_samples(&self, format: wgpu::TextureFormat) -> u32 {
+        if self.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+            return 1;
+        }
         let flags = self.adapter.get_texture_format_features(format).flags;
         if flags.sample_count_supported(4)
             && self.adapter.get_texture_format_features(DEPTH).flags.sample_count_supported(4)

@@ -9,6 +9,7 @@ use crate::instrument::{penalty_accumulate, penalty_energy, Instrument, TipShape
 use crate::tissue::solver::{EngineError, ForceField, HessianSink, V3};
 use glam::DVec3;
 use rapier3d_f64::math::Pose;
+use rapier3d_f64::parry::bounding_volume::Aabb;
 use rapier3d_f64::prelude::{
     ColliderBuilder, ColliderHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle, SharedShape,
 };
@@ -114,7 +115,11 @@ impl RigidWorld {
             .statics
             .iter()
             .filter_map(|&h| self.physics.colliders.get(h))
-            .map(|c| (c.shared_shape().clone(), *c.position()))
+            .map(|c| {
+                let (shape, pose) = (c.shared_shape().clone(), *c.position());
+                let aabb = shape.compute_aabb(&pose);
+                (shape, pose, aabb)
+            })
             .collect();
         Surroundings { shapes, nodes, stiffness }
     }
@@ -122,7 +127,9 @@ impl RigidWorld {
 
 /// Tissue against the static colliders of the rigid world.
 pub struct Surroundings {
-    shapes: Vec<(SharedShape, Pose)>,
+    /// Each static shape, its pose and its bounding box (nodes outside the
+    /// box are rejected without a parry query: most nodes, every evaluation).
+    shapes: Vec<(SharedShape, Pose, Aabb)>,
     pub nodes: Vec<usize>,
     pub stiffness: f64,
 }
@@ -131,7 +138,8 @@ impl Surroundings {
     fn closest(&self, p: DVec3) -> Option<DVec3> {
         self.shapes
             .iter()
-            .filter_map(|(s, pose)| {
+            .filter(|(_, _, aabb)| aabb.contains_local_point(p))
+            .filter_map(|(s, pose, _)| {
                 let pr = s.project_point(pose, p, false);
                 pr.is_inside.then_some(pr.point)
             })

@@ -6,8 +6,9 @@
 //! topology and reference geometry, force fields ([`capsule`], [`interior`],
 //! and the contact and attachment fields elsewhere) turn positions into
 //! energy, forces and stiffness, and the solver ([`solver`]) owns the Newton
-//! iteration, the time integration, the sparse factorisation and the
-//! constraints. Nothing here knows about rendering.
+//! iteration, the time integration and the constraints, with the sparse
+//! factor in [`factor`] and the element loops' helper threads in
+//! [`workers`]. Nothing here knows about rendering.
 
 pub mod capsule;
 pub mod factor;

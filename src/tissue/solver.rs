@@ -15,9 +15,12 @@
 //!
 //! Both use Newton's method with a sparse Cholesky factorisation
 //! ([`super::factor::Factor`]: `faer`, approximate-minimum-degree ordering,
-//! symbolic analysis and buffers made once and reused), a Levenberg shift when the Hessian is not positive definite, and
-//! Armijo backtracking on the potential (a step that inverts an element or
-//! overflows a law is rejected, never taken). Prescribed nodes keep the
+//! symbolic analysis and buffers made once and reused), a Levenberg shift
+//! when the Hessian is not positive definite, and Armijo backtracking on
+//! the potential (a step that inverts an element or overflows a law is
+//! rejected, never taken). Time steps reuse a factorisation while it still
+//! contracts the residual fast (modified Newton) and solve with it in single
+//! precision (see [`super::factor`]). Prescribed nodes keep the
 //! positions given to them; the gradient there is the reaction the
 //! constraint (a clamp, a stuck probe face) exerts.
 //!

@@ -35,7 +35,7 @@
 //!   inversion.
 //!
 //! `γ = 0` is accepted and is the neo-Hookean limit `W = μ/2 (Ī1 − 3) + …`
-//! (evaluated with [`crate::material::exp_pair`], no cancellation for small `γ`). In the small-strain
+//! (evaluated with `material::exp_pair`, no cancellation for small `γ`). In the small-strain
 //! limit the law is linear elasticity with shear modulus `μ` and bulk modulus
 //! `κ` (checked in the tests). Units: N/mm² (MPa) for `μ` and `κ`, mm for
 //! positions, so element energies are in N·mm (mJ) and forces in N.

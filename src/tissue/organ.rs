@@ -1260,7 +1260,7 @@ pub const SPLEEN_CAPSULE_FREQUENCY: usize = 10;
 ///   conform;
 /// * the core: every triangle of that inner shell coned to the centre.
 ///
-/// The result is mapped by [`spleen_point`], centred and scaled as
+/// The result is mapped by `spleen_point`, centred and scaled as
 /// [`generate_spleen`] + [`normalise`] to `longest_extent_mm`, and checked:
 /// every tetrahedron positive, the boundary a closed manifold made of the
 /// capsule grid. The resulting capsule is finer than a lattice's at equal

@@ -7,7 +7,7 @@
 //! wakes them through the kernel, which on the 2-core test machine (a VM)
 //! costs a good part of the pass, so rayon gained about 10 % where 40 % was
 //! there to take (`examples/engine_figures`). These helpers instead *spin*
-//! for [`SPIN`] after each job — across the solve and from one step to the
+//! for 20 ms (`SPIN`) after each job — across the solve and from one step to the
 //! next — and only then park. The price is a core kept busy while the
 //! engine runs, so it is opt-in: [`set_threads`] (default 1, all loops on
 //! the calling thread).

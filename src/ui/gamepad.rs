@@ -1,5 +1,5 @@
 //! The window's gamepad input: gilrs' standard layout mapped onto
-//! [`controls::Gamepad`], read once per frame.
+//! [`crate::controls::Gamepad`], read once per frame.
 //!
 //! This module owns the gilrs context and nothing of the controls: what each
 //! button does is [`crate::controls`]' binding table. It has two parts:

@@ -12,13 +12,11 @@
 //! the same figures with iteration counts, time breakdown and accuracy.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use glam::DVec3;
-use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose, TISSUE_FRICTION};
 use keyhole::material::{FungDemiray, NeoHookean};
 use keyhole::membrane::Geometry;
 use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp};
 use keyhole::scene::rapier_patch::indent_rapier;
-use keyhole::scene::spleen::{self, Attachment, Organ};
+use keyhole::scene::spleen::{Attachment, Organ, OscillatingProbe};
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
 use std::time::Duration;
@@ -32,47 +30,15 @@ fn spleen_step(c: &mut Criterion) {
     for (frequency, threads) in [(8, 1), (10, 1), (12, 1), (8, 2), (10, 2), (12, 2)] {
         keyhole::tissue::workers::set_threads(threads);
         let organ = Organ::graded_spleen(frequency, attachment).unwrap();
-        let rest = organ.tets.vertices.clone();
-        let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
-        let p = DVec3::from_array(rest[top]);
-        let probe_at =
-            |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
-        let set = instrument_set(vec![probe_at(2.0)]);
-        let k = spleen::contact_stiffness(&capsule);
-        let friction = spleen::friction(&organ, set.clone(), k, TISSUE_FRICTION);
-        let mut sys = spleen::system_with_friction(
-            &organ,
-            &capsule,
-            interior,
-            attachment,
-            set.clone(),
-            k,
-            None,
-            Some(friction.clone()),
-            vec![],
-        )
-        .unwrap();
-        let mut x = rest.clone();
-        sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 }).unwrap();
-        friction.update(&x);
-        let mut v = vec![[0.0; 3]; x.len()];
+        let mut scene = OscillatingProbe::new(&organ, &capsule, interior, attachment).unwrap();
         let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
-        let mut t = 0.0;
         let name = format!(
             "graded_f{frequency}_{}tets_{}capsule_vertices_{threads}thread{}",
             organ.tets.tets.len(),
             organ.surface_nodes.len(),
             if threads > 1 { "s" } else { "" }
         );
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                t += 0.002;
-                *set.write().unwrap() = vec![probe_at(2.0 + 1.5 * (2.0 * std::f64::consts::PI * t).sin())];
-                let r = sys.step(&mut x, &mut v, &organ.mass, 0.002, [0.0; 3], 5.0, opts).unwrap();
-                friction.update(&x);
-                r
-            })
-        });
+        group.bench_function(name, |b| b.iter(|| scene.step(opts).unwrap()));
     }
     keyhole::tissue::workers::set_threads(1);
     group.finish();

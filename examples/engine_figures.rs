@@ -14,13 +14,11 @@
 //! argument to skip the slow rows, `default` to step only the default
 //! spleen scene, e.g. under a profiler).
 
-use glam::DVec3;
-use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
 use keyhole::material::{FungDemiray, NeoHookean};
 use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
 use keyhole::scene::rapier_patch::indent_rapier;
-use keyhole::scene::spleen::{self, Attachment, Organ};
+use keyhole::scene::spleen::{Attachment, Organ, OscillatingProbe};
 use keyhole::tissue::factor::FactorKind;
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
@@ -44,47 +42,18 @@ fn thread_cpu_seconds() -> Option<f64> {
 
 fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
     let capsule = FungDemiray::new(0.174839, 2.68764)?;
-    let interior = Demiray3d::spleen_default();
-    let attachment = Attachment::default();
-    let dt = 0.002;
     let opts = NewtonOptions { force_tol: tolerance(), max_iterations: 30 };
-    let rest = organ.tets.vertices.clone();
-    let top = organ.top_node_near(0.0, 0.0, 8.0).ok_or("no top node")?;
-    let p = DVec3::from_array(rest[top]);
-    let probe_at =
-        |depth: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
-    let set = instrument_set(vec![probe_at(2.0)]);
-    let k = spleen::contact_stiffness(&capsule);
-    let friction = spleen::friction(organ, set.clone(), k, keyhole::instrument::TISSUE_FRICTION);
-    let mut sys = spleen::system_with_friction(
-        organ,
-        &capsule,
-        interior,
-        attachment,
-        set.clone(),
-        k,
-        None,
-        Some(friction.clone()),
-        vec![],
-    )?;
+    let mut scene = OscillatingProbe::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default())?;
     if let Some(kind) = factor_kind() {
-        sys.set_factor_kind(kind);
+        scene.system.set_factor_kind(kind);
     }
-    let mut x = rest.clone();
-    sys.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
-    friction.update(&x);
-    let mut v = vec![[0.0; 3]; x.len()];
     let (mut iterations, mut worst) = (0usize, 0.0f64);
-    let factorisations = sys.factorisations();
-    sys.reset_timings();
+    let factorisations = scene.system.factorisations();
+    scene.system.reset_timings();
     let started = Instant::now();
     let cpu_started = thread_cpu_seconds();
-    for s in 0..steps {
-        let t = (s + 1) as f64 * dt;
-        *set.write().map_err(|_| "instrument lock")? =
-            vec![probe_at(2.0 + 1.5 * (2.0 * std::f64::consts::PI * t).sin())];
-        let r = sys.step(&mut x, &mut v, &organ.mass, dt, [0.0; 3], 5.0, opts)?;
-        friction.update(&x);
+    for _ in 0..steps {
+        let r = scene.step(opts)?;
         iterations += r.iterations;
         worst = worst.max(r.residual);
     }
@@ -93,11 +62,11 @@ fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
         (Some(a), Some(b)) if b > a => steps as f64 / (b - a),
         _ => f64::NAN,
     };
+    let sys = &scene.system;
+    let x = &scene.x;
     let tm = sys.timings();
     let per = |d: std::time::Duration| 1e3 * d.as_secs_f64() / steps as f64;
-    let contacts = keyhole::instrument::Contact { instruments: set, nodes: organ.surface_nodes.clone(), stiffness: k }
-        .reactions(&x)[0]
-        .contacts;
+    let contacts = scene.contacts();
     println!(
         "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1}",
         label,

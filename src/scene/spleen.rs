@@ -3,7 +3,8 @@
 //! attachment springs — probed by instruments.
 
 use crate::instrument::{
-    instrument_set, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet, Reaction, TISSUE_FRICTION,
+    instrument_set, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet, Reaction, TipShape, TrocarPose,
+    TISSUE_FRICTION,
 };
 use crate::material::MembraneLaw;
 use crate::tissue::capsule::Capsule;
@@ -491,5 +492,79 @@ impl<'l> Simulation<'l> {
         report.grasp_force = grasp_force;
         report.slipped = slipped;
         Ok(())
+    }
+}
+
+/// The engine's speed scenario, shared by `benches/engine.rs` and
+/// `examples/engine_figures.rs`: the organ with a 10 mm ball probe above
+/// its top node (near the vertical axis), oscillating 2 ± 1.5 mm deep at
+/// 1 Hz, instrument friction on, started from static equilibrium with the
+/// probe 2 mm in, stepped at dt = 2 ms with damping 5/s and no gravity.
+pub struct OscillatingProbe<'l> {
+    pub system: System<'l>,
+    pub x: Vec<V3>,
+    pub v: Vec<V3>,
+    mass: Vec<f64>,
+    contact: Contact,
+    friction: Friction,
+    top: glam::DVec3,
+    /// Simulated time (s).
+    pub time: f64,
+    pub dt: f64,
+}
+
+impl<'l> OscillatingProbe<'l> {
+    const RADIUS: f64 = 10.0;
+
+    fn probe(top: glam::DVec3, time: f64) -> Instrument {
+        let depth = 2.0 + 1.5 * (2.0 * std::f64::consts::PI * time).sin();
+        Instrument { shape: TipShape::BallProbe { radius: Self::RADIUS }, pose: TrocarPose::above(top, depth) }
+    }
+
+    pub fn new<L: MembraneLaw + ?Sized>(
+        organ: &Organ,
+        capsule_law: &'l L,
+        interior: Demiray3d,
+        attachment: Attachment,
+    ) -> Result<Self, SceneError> {
+        let top = organ
+            .top_node_near(0.0, 0.0, 8.0)
+            .ok_or_else(|| EngineError::Invalid("no capsule node within 8 mm of the vertical axis".into()))?;
+        let top = glam::DVec3::from_array(organ.tets.vertices[top]);
+        let instruments = instrument_set(vec![Self::probe(top, 0.0)]);
+        let k = contact_stiffness(capsule_law);
+        let friction = friction(organ, instruments.clone(), k, TISSUE_FRICTION);
+        let mut system = system_with_friction(
+            organ,
+            capsule_law,
+            interior,
+            attachment,
+            instruments.clone(),
+            k,
+            None,
+            Some(friction.clone()),
+            vec![],
+        )?;
+        let mut x = organ.tets.vertices.clone();
+        system.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
+        friction.update(&x);
+        let v = vec![[0.0; 3]; x.len()];
+        let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: k };
+        Ok(Self { system, x, v, mass: organ.mass.clone(), contact, friction, top, time: 0.0, dt: 0.002 })
+    }
+
+    /// One time step with the probe moved to its pose at the step's end.
+    pub fn step(&mut self, newton: NewtonOptions) -> Result<SolveReport, SceneError> {
+        self.time += self.dt;
+        let probe = Self::probe(self.top, self.time);
+        self.contact.instruments.write().unwrap_or_else(|e| e.into_inner())[0] = probe;
+        let r = self.system.step(&mut self.x, &mut self.v, &self.mass, self.dt, [0.0; 3], 5.0, newton)?;
+        self.friction.update(&self.x);
+        Ok(r)
+    }
+
+    /// Capsule nodes touching the probe now.
+    pub fn contacts(&self) -> usize {
+        self.contact.reactions(&self.x)[0].contacts
     }
 }

@@ -751,28 +751,10 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
             SolverOptions::with_rtol(a.rtol),
         )?;
         let model: Vec<(f64, f64)> = grid.iter().copied().zip(model).collect();
-        let residuals: Vec<(f64, f64)> = pts.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
-        let title = format!(
-            "{}: {} fit, {}, rms {:.3e} N",
-            rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
-            a.law,
-            res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
-            res.rms
-        );
-        plot::fit_figure(
-            p,
-            a.force,
-            &FitFigure { title, data: &data, used: &pts, model: &model, residuals: &residuals },
-        )?;
-        if !a.json {
-            eprintln!("wrote {}", p.display());
-        }
+        write_fit_figure(&a, p, &rec, &res, "fit", &data, &pts, &model)?;
     }
     if let Some(p) = &a.preset_out {
-        let name = rec
-            .sample
-            .clone()
-            .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+        let name = preset_name(&a, &rec);
         let mut preset = Preset::new(&name, a.law, &res.values[..n_law], res.values[n_law]);
         preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
             mu: res.stderr[0],
@@ -886,28 +868,10 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         let unit_curve = model.unit_curve(&shape, &grid)?;
         let to_mm = 2.0 * capsule_radius_mm * prestretch;
         let curve: Vec<(f64, f64)> = grid.iter().zip(&unit_curve).map(|(g, f)| (g * to_mm, mu * f + offset)).collect();
-        let residuals: Vec<(f64, f64)> = pts.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
-        let title = format!(
-            "{}: {} fit between plates, {}, rms {:.3e} N",
-            rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
-            a.law,
-            res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
-            res.rms
-        );
-        plot::fit_figure(
-            p,
-            a.force,
-            &FitFigure { title, data: &data, used: &pts, model: &curve, residuals: &residuals },
-        )?;
-        if !a.json {
-            eprintln!("wrote {}", p.display());
-        }
+        write_fit_figure(&a, p, &rec, &res, "fit between plates", &data, &pts, &curve)?;
     }
     if let Some(p) = &a.preset_out {
-        let name = rec
-            .sample
-            .clone()
-            .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+        let name = preset_name(&a, &rec);
         // Presets hold μ in N/mm (engine units).
         let mut params = vec![mu * 1e-3];
         params.extend_from_slice(&shape);
@@ -932,6 +896,43 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         if !a.json {
             eprintln!("wrote {}", p.display());
         }
+    }
+    Ok(())
+}
+
+/// The name of a preset fitted to `rec`: its sample, else the file's stem.
+fn preset_name(a: &FitArgs, rec: &Recording) -> String {
+    rec.sample
+        .clone()
+        .unwrap_or_else(|| a.recording.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
+}
+
+/// The fit figure of `keyhole fit` (indentation or compression): the
+/// recording, the points used, the fitted `model` curve and the residuals,
+/// titled with the sample, the law (`what`: "fit", "fit between plates")
+/// and the fitted parameters.
+#[allow(clippy::too_many_arguments)]
+fn write_fit_figure(
+    a: &FitArgs,
+    path: &Path,
+    rec: &Recording,
+    res: &FitResult,
+    what: &str,
+    data: &[(f64, f64)],
+    used: &[(f64, f64)],
+    model: &[(f64, f64)],
+) -> Result<()> {
+    let residuals: Vec<(f64, f64)> = used.iter().zip(&res.residuals).map(|(p, r)| (p.0, *r)).collect();
+    let title = format!(
+        "{}: {} {what}, {}, rms {:.3e} N",
+        rec.sample.clone().unwrap_or_else(|| a.recording.display().to_string()),
+        a.law,
+        res.names.iter().zip(&res.values).map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
+        res.rms
+    );
+    plot::fit_figure(path, a.force, &FitFigure { title, data, used, model, residuals: &residuals })?;
+    if !a.json {
+        eprintln!("wrote {}", path.display());
     }
     Ok(())
 }

@@ -472,17 +472,10 @@ impl Friction {
         }
     }
 
-    /// Friction force (N) and its torque about the tip (N·mm) on each
-    /// instrument: minus the friction on the tissue nodes stuck to it, at
-    /// positions `x`, acting at their anchors.
-    pub fn reactions(&self, x: &[V3], n_tools: usize) -> Vec<(DVec3, DVec3)> {
-        let mut out = vec![Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }; n_tools];
-        self.add_reactions(x, &mut out);
-        out.iter().map(|r| (r.force, r.torque)).collect()
-    }
-
-    /// Adds the friction force and torque on each instrument to `out` (one
-    /// entry per instrument; no allocation).
+    /// Adds the friction force (N) and its torque about the tip (N·mm) on
+    /// each instrument to `out` (one entry per instrument; no allocation):
+    /// minus the friction on the tissue nodes stuck to it, at positions `x`,
+    /// acting at their anchors.
     pub fn add_reactions(&self, x: &[V3], out: &mut [Reaction]) {
         let tools = self.tools();
         for (s, &n) in self.sticks().iter().zip(&self.nodes) {
@@ -821,7 +814,9 @@ mod tests {
         let f = force(1.0);
         assert!((f.x + 0.3).abs() < 1e-9, "{f}");
         // Reaction on the tool: opposite to the force on the node.
-        assert!((friction.reactions(&x, 1)[0].0.x + 0.3).abs() < 1e-9);
+        let mut on_tool = [Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 }];
+        friction.add_reactions(&x, &mut on_tool);
+        assert!((on_tool[0].force.x + 0.3).abs() < 1e-9);
         // Lifting the tool off releases the node.
         *set.write().unwrap() = vec![Instrument { pose: TrocarPose { insertion: 90.0, ..pose(1.0) }, ..probe(1.0) }];
         friction.update(&x);

@@ -118,11 +118,6 @@ impl Factor {
         self.valid
     }
 
-    /// Forgets the factor (the next use must factorise).
-    pub fn invalidate(&mut self) {
-        self.valid = false;
-    }
-
     /// Solves `A x = rhs` in place with the last (valid) factor.
     pub fn solve_in_place(&mut self, rhs: MatMut<'_, f64>) {
         debug_assert!(self.valid, "solve with no valid factor");

@@ -6,11 +6,13 @@
 //! angle)*, so a handle moved one way moves the tip the other way
 //! ([`TrocarPose::from_handle`]). Tip shapes are parry3d colliders; tissue
 //! contact is a penalty force field resolved *inside* the implicit solve
-//! (never by moving nodes after the fact): every candidate tissue node found
-//! inside a tip shape by parry's point query is pulled back to the shape's
-//! surface by a stiff spring, energy `k/2 |x − proj(x)|²`. Its gradient is
-//! exact (`k (x − proj)`, the projection moves orthogonally to first order
-//! on a convex shape) and its Hessian is the Gauss–Newton `k n nᵀ`.
+//! (never by moving nodes after the fact): every tissue surface point — a
+//! capsule node or a point inside a capsule triangle ([`SurfacePoint`]) —
+//! found inside a tip shape by parry's point query is pulled back to the
+//! shape's surface by a stiff spring, energy `k/2 |x − proj(x)|²`. Its
+//! gradient is exact (`k (x − proj)`, the projection moves orthogonally to
+//! first order on a convex shape) and its Hessian is the Gauss–Newton
+//! `k n nᵀ`, spread over a triangle's nodes by the barycentric weights.
 
 use crate::tissue::solver::{EngineError, ForceField, HessianSink, V3};
 use glam::DVec3;
@@ -166,12 +168,107 @@ pub fn instrument_set(instruments: Vec<Instrument>) -> InstrumentSet {
     std::sync::Arc::new(std::sync::RwLock::new(instruments))
 }
 
-/// Penalty contact between tissue nodes and instruments.
+/// A point of the tissue surface that instruments touch: a node, or a
+/// fixed barycentric point inside a surface triangle, moving with the
+/// triangle's nodes (`p = Σ wᵢ xᵢ`).
+///
+/// Why points inside triangles: with contact on nodes only, a tip pressed
+/// deep into a coarse capsule pushes the nodes round its surface until they
+/// pass behind it, and the tip goes through the net of nodes into the organ.
+/// With points inside each triangle the triangle itself is pushed, so the
+/// capsule holds the tip at any node spacing. A point's force on the nodes
+/// is `wᵢ f` (the gradient through `p`), its Hessian blocks `wᵢ wⱼ H`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    nodes: [usize; 3],
+    weights: [f64; 3],
+    len: usize,
+}
+
+/// Barycentric points each surface triangle adds to the contact
+/// ([`surface_points`]): the three points half-way from the centroid to
+/// the corners. With the nodes they sample the capsule about four times as
+/// densely as the nodes alone (tested: a 10 mm ball then presses 16 mm into
+/// the 8 mm lattice spleen without passing through).
+pub const TRIANGLE_POINTS: [[f64; 3]; 3] =
+    [[2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0], [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0]];
+
+impl SurfacePoint {
+    /// A tissue node.
+    pub fn node(n: usize) -> Self {
+        Self { nodes: [n, n, n], weights: [1.0, 0.0, 0.0], len: 1 }
+    }
+
+    /// The point with barycentric weights `w` (summing to 1) of triangle `t`.
+    pub fn in_triangle(t: [usize; 3], w: [f64; 3]) -> Self {
+        Self { nodes: t, weights: w, len: 3 }
+    }
+
+    /// The nodes the point moves with.
+    pub fn nodes(&self) -> &[usize] {
+        &self.nodes[..self.len]
+    }
+
+    fn weights(&self) -> &[f64] {
+        &self.weights[..self.len]
+    }
+
+    /// `Σ wᵢ²`: the share of the point's penalty on its nodes' diagonal.
+    pub fn weight_squared(&self) -> f64 {
+        self.weights().iter().map(|w| w * w).sum()
+    }
+
+    pub fn position(&self, x: &[V3]) -> DVec3 {
+        self.nodes().iter().zip(self.weights()).fold(DVec3::ZERO, |p, (&n, &w)| p + dv(x[n]) * w)
+    }
+
+    /// Adds the gradient `g` with respect to the point's position to the
+    /// gradient of its nodes.
+    fn add_gradient(&self, grad: &mut [V3], g: DVec3) {
+        for (&n, &w) in self.nodes().iter().zip(self.weights()) {
+            for i in 0..3 {
+                grad[n][i] += w * g[i];
+            }
+        }
+    }
+
+    /// The stencil Hessian (row-major `(3·len)²`, nodes in order) of a term
+    /// whose Hessian with respect to the point's position is `block`.
+    fn stencil_hessian<'a>(&self, block: &[f64; 9], out: &'a mut [f64; 81]) -> &'a [f64] {
+        let m = 3 * self.len;
+        for a in 0..self.len {
+            for b in 0..self.len {
+                let wab = self.weights[a] * self.weights[b];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        out[(3 * a + i) * m + 3 * b + j] = wab * block[3 * i + j];
+                    }
+                }
+            }
+        }
+        &out[..m * m]
+    }
+}
+
+/// The contact points of a tissue surface: each of `nodes`, then the
+/// [`TRIANGLE_POINTS`] of each of `triangles`.
+pub fn surface_points(nodes: &[usize], triangles: &[[usize; 3]]) -> Vec<SurfacePoint> {
+    let inside = triangles.iter().flat_map(|&t| TRIANGLE_POINTS.iter().map(move |&w| SurfacePoint::in_triangle(t, w)));
+    nodes.iter().map(|&n| SurfacePoint::node(n)).chain(inside).collect()
+}
+
+/// Points on nodes only.
+pub fn node_points(nodes: &[usize]) -> Vec<SurfacePoint> {
+    nodes.iter().map(|&n| SurfacePoint::node(n)).collect()
+}
+
+/// Penalty contact between tissue surface points and instruments.
 pub struct Contact {
     pub instruments: InstrumentSet,
-    /// Tissue nodes that may touch an instrument (e.g. the capsule's nodes).
-    pub nodes: Vec<usize>,
-    /// Penalty stiffness per node (N/mm).
+    /// Tissue points that may touch an instrument (e.g. the capsule's nodes
+    /// and points inside its triangles, [`surface_points`]).
+    pub points: Vec<SurfacePoint>,
+    /// Penalty stiffness per point (N/mm).
     pub stiffness: f64,
 }
 
@@ -180,7 +277,7 @@ pub struct Contact {
 pub struct Reaction {
     pub force: DVec3,
     pub torque: DVec3,
-    /// Number of tissue nodes in contact.
+    /// Number of tissue surface points in contact.
     pub contacts: usize,
 }
 
@@ -204,7 +301,7 @@ impl Contact {
             .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()))
     }
 
-    /// The tissue nodes touching each instrument.
+    /// The contact points (indices into `points`) touching each instrument.
     pub fn contact_sets(&self, x: &[V3]) -> Vec<Vec<usize>> {
         let mut out = vec![];
         self.contact_sets_into(x, &mut out);
@@ -217,9 +314,9 @@ impl Contact {
         let tools = self.tools();
         out.resize_with(tools.len(), Vec::new);
         out.iter_mut().for_each(Vec::clear);
-        for &n in &self.nodes {
-            if let Some((k, _)) = self.closest_in(&tools, dv(x[n])) {
-                out[k].push(n);
+        for (i, pt) in self.points.iter().enumerate() {
+            if let Some((k, _)) = self.closest_in(&tools, pt.position(x)) {
+                out[k].push(i);
             }
         }
     }
@@ -237,10 +334,10 @@ impl Contact {
         let tools = self.tools();
         out.clear();
         out.resize(tools.len(), Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 });
-        for &n in &self.nodes {
-            let p = dv(x[n]);
+        for pt in &self.points {
+            let p = pt.position(x);
             if let Some((k, q)) = self.closest_in(&tools, p) {
-                // The node is pushed towards q; the instrument is pushed back.
+                // The point is pushed towards q; the instrument is pushed back.
                 let f_tool = (p - q) * self.stiffness;
                 let r = &mut out[k];
                 r.force += f_tool;
@@ -249,12 +346,35 @@ impl Contact {
             }
         }
     }
+
+    /// Energy, and gradient and Gauss–Newton Hessian when asked, of the
+    /// penalty over all points.
+    fn penalty(&self, x: &[V3], mut grad: Option<&mut [V3]>, mut hess: Option<&mut HessianSink>) -> f64 {
+        let tools = self.tools();
+        let k = self.stiffness;
+        let mut scratch = [0.0; 81];
+        let mut e = 0.0;
+        for (stencil, pt) in self.points.iter().enumerate() {
+            let p = pt.position(x);
+            let Some((_, q)) = self.closest_in(&tools, p) else { continue };
+            let d = p - q;
+            e += 0.5 * k * d.length_squared();
+            if let Some(g) = grad.as_deref_mut() {
+                pt.add_gradient(g, d * k);
+            }
+            if let (Some(h), Some(nrm)) = (hess.as_deref_mut(), d.try_normalize()) {
+                let block: [f64; 9] = std::array::from_fn(|ij| k * nrm[ij / 3] * nrm[ij % 3]);
+                h.add_stencil(stencil, pt.stencil_hessian(&block, &mut scratch));
+            }
+        }
+        e
+    }
 }
 
 /// The penalty energy, gradient and Gauss–Newton Hessian of nodes pushed
 /// out of shapes: `closest(p)` is the surface point a penetrating node must
-/// return to (None when outside). Shared by instrument contact and the
-/// static surroundings.
+/// return to (None when outside). Used by the static surroundings and the
+/// compression plates (node contact; instruments use [`Contact`]).
 pub(crate) fn penalty_accumulate(
     nodes: &[usize],
     x: &[V3],
@@ -287,19 +407,15 @@ pub(crate) fn penalty_energy(nodes: &[usize], x: &[V3], k: f64, closest: impl Fn
 
 impl ForceField for Contact {
     fn stencils(&self) -> Vec<Vec<usize>> {
-        self.nodes.iter().map(|&n| vec![n]).collect()
+        self.points.iter().map(|p| p.nodes().to_vec()).collect()
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        let tools = self.tools();
-        Ok(penalty_energy(&self.nodes, x, self.stiffness, |p| self.closest_in(&tools, p).map(|(_, q)| q)))
+        Ok(self.penalty(x, None, None))
     }
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        let tools = self.tools();
-        Ok(penalty_accumulate(&self.nodes, x, grad, hess, self.stiffness, |p| {
-            self.closest_in(&tools, p).map(|(_, q)| q)
-        }))
+        Ok(self.penalty(x, Some(grad), hess))
     }
 }
 
@@ -341,14 +457,14 @@ pub struct Stick {
 /// anchors new contacts and drops nodes that left every instrument.
 pub struct Friction {
     pub instruments: InstrumentSet,
-    pub nodes: Vec<usize>,
+    pub points: Vec<SurfacePoint>,
     /// Normal penalty stiffness of the matching [`Contact`] (N/mm): normal
     /// forces are `stiffness × penetration`.
     pub stiffness: f64,
     /// Tangential stick stiffness (N/mm).
     pub tangential_stiffness: f64,
     pub coefficient: f64,
-    /// One entry per node of `nodes`; shared with clones of this field.
+    /// One entry per point of `points`; shared with clones of this field.
     state: std::sync::Arc<std::sync::RwLock<Vec<Option<Stick>>>>,
 }
 
@@ -358,7 +474,7 @@ impl Clone for Friction {
     fn clone(&self) -> Self {
         Self {
             instruments: self.instruments.clone(),
-            nodes: self.nodes.clone(),
+            points: self.points.clone(),
             stiffness: self.stiffness,
             tangential_stiffness: self.tangential_stiffness,
             coefficient: self.coefficient,
@@ -395,17 +511,17 @@ fn friction_term(p: DVec3, anchor: DVec3, normal: DVec3, k_t: f64, limit: f64) -
 }
 
 impl Friction {
-    /// Friction for the nodes of `contact`, coefficient `coefficient`, stick
+    /// Friction for the points of `contact`, coefficient `coefficient`, stick
     /// stiffness equal to the normal stiffness (the stick offset then stays
     /// `μ` times the penetration: well under a millimetre).
     pub fn new(contact: &Contact, coefficient: f64) -> Self {
         Self {
             instruments: contact.instruments.clone(),
-            nodes: contact.nodes.clone(),
+            points: contact.points.clone(),
             stiffness: contact.stiffness,
             tangential_stiffness: contact.stiffness,
             coefficient,
-            state: std::sync::Arc::new(std::sync::RwLock::new(vec![None; contact.nodes.len()])),
+            state: std::sync::Arc::new(std::sync::RwLock::new(vec![None; contact.points.len()])),
         }
     }
 
@@ -429,8 +545,8 @@ impl Friction {
     pub fn update(&self, x: &[V3]) {
         let tools = self.tools();
         let mut sticks = self.state.write().unwrap_or_else(|e| e.into_inner());
-        for (slot, &n) in sticks.iter_mut().zip(&self.nodes) {
-            let p = dv(x[n]);
+        for (slot, pt) in sticks.iter_mut().zip(&self.points) {
+            let p = pt.position(x);
             let deepest = tools
                 .iter()
                 .enumerate()
@@ -478,10 +594,16 @@ impl Friction {
     /// acting at their anchors.
     pub fn add_reactions(&self, x: &[V3], out: &mut [Reaction]) {
         let tools = self.tools();
-        for (s, &n) in self.sticks().iter().zip(&self.nodes) {
+        for (s, pt) in self.sticks().iter().zip(&self.points) {
             let Some(s) = s else { continue };
             let Some(a) = Self::anchor(&tools, s) else { continue };
-            let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
+            let t = friction_term(
+                pt.position(x),
+                a,
+                s.normal,
+                self.tangential_stiffness,
+                self.coefficient * s.normal_force,
+            );
             if let Some(o) = out.get_mut(s.tool) {
                 o.force += t.grad;
                 o.torque += (a - tools[s.tool].pose.tip()).cross(t.grad);
@@ -489,7 +611,7 @@ impl Friction {
         }
     }
 
-    /// How many nodes are stuck or sliding on an instrument.
+    /// How many points are stuck or sliding on an instrument.
     pub fn engaged(&self) -> usize {
         self.sticks().iter().flatten().count()
     }
@@ -497,7 +619,7 @@ impl Friction {
 
 impl ForceField for Friction {
     fn stencils(&self) -> Vec<Vec<usize>> {
-        self.nodes.iter().map(|&n| vec![n]).collect()
+        self.points.iter().map(|p| p.nodes().to_vec()).collect()
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
@@ -519,19 +641,24 @@ impl Friction {
         with_grad: bool,
     ) -> Result<f64, EngineError> {
         let tools = self.tools();
+        let mut scratch = [0.0; 81];
         let mut e = 0.0;
-        for (stencil, (s, &n)) in self.sticks().iter().zip(&self.nodes).enumerate() {
+        for (stencil, (s, pt)) in self.sticks().iter().zip(&self.points).enumerate() {
             let Some(s) = s else { continue };
             let Some(a) = Self::anchor(&tools, s) else { continue };
-            let t = friction_term(dv(x[n]), a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force);
+            let t = friction_term(
+                pt.position(x),
+                a,
+                s.normal,
+                self.tangential_stiffness,
+                self.coefficient * s.normal_force,
+            );
             e += t.energy;
             if with_grad {
-                for (g, d) in grad[n].iter_mut().zip(t.grad.to_array()) {
-                    *g += d;
-                }
+                pt.add_gradient(grad, t.grad);
             }
             if let Some(h) = hess.as_deref_mut() {
-                h.add_stencil(stencil, &t.hess);
+                h.add_stencil(stencil, pt.stencil_hessian(&t.hess, &mut scratch));
             }
         }
         Ok(e)
@@ -790,7 +917,7 @@ mod tests {
         };
         let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 5.0 }, pose: pose(x) };
         let set = instrument_set(vec![probe(0.0)]);
-        let contact = Contact { instruments: set.clone(), nodes: vec![0], stiffness: 100.0 };
+        let contact = Contact { instruments: set.clone(), points: node_points(&[0]), stiffness: 100.0 };
         let friction = Friction::new(&contact, 0.3);
         // The node 0.01 mm behind the face: normal force 1 N, limit 0.3 N.
         let x = vec![[0.0, 0.0, 0.01]];
@@ -835,7 +962,7 @@ mod tests {
                 jaw: 0.0,
             },
         };
-        let c = Contact { instruments: instrument_set(vec![probe]), nodes: vec![0, 1], stiffness: 10.0 };
+        let c = Contact { instruments: instrument_set(vec![probe]), points: node_points(&[0, 1]), stiffness: 10.0 };
         let x = vec![[0.4, 0.3, -0.5], [5.0, 0.0, 0.0]];
         let mut g = vec![[0.0; 3]; 2];
         c.accumulate(&x, &mut g, None).unwrap();
@@ -852,5 +979,76 @@ mod tests {
         assert_eq!(r[0].contacts, 1);
         // Newton's third law: the tool feels minus the force on the nodes.
         assert!((r[0].force - DVec3::new(g[0][0], g[0][1], g[0][2])).length() < 1e-12);
+    }
+
+    /// A point inside a triangle pressed by a flat probe: contact and
+    /// friction spread their force and stiffness over the triangle's nodes
+    /// by the barycentric weights. On a flat face both penalty Hessians are
+    /// exact (the projection is affine), so the assembled stencil Hessians
+    /// are checked against finite differences of the gradients, and the
+    /// gradients against differences of the energies.
+    #[test]
+    fn triangle_points_spread_contact_and_friction_over_their_nodes() {
+        use crate::tissue::solver::System;
+        let pose = |x: f64| TrocarPose {
+            pivot: DVec3::new(x, 0.0, 100.0),
+            direction: DVec3::NEG_Z,
+            insertion: 100.0,
+            roll: 0.0,
+            jaw: 0.0,
+        };
+        let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 20.0 }, pose: pose(x) };
+        let set = instrument_set(vec![probe(0.0)]);
+        let point = SurfacePoint::in_triangle([0, 1, 2], TRIANGLE_POINTS[0]);
+        let contact = Contact { instruments: set.clone(), points: vec![point], stiffness: 10.0 };
+        // The face is at z = 0; the point is 0.15 mm behind it, one node is in front.
+        let x = vec![[-3.0, -2.0, 0.3], [3.0, -1.0, -0.5], [0.0, 3.0, 0.2]];
+        assert!((point.position(&x).z - 0.15).abs() < 1e-12);
+        let friction = Friction::new(&contact, 0.3);
+        friction.update(&x);
+        assert_eq!(friction.engaged(), 1);
+        // The tool moved 10 µm sideways: friction in its stick range.
+        *set.write().unwrap() = vec![probe(0.01)];
+        let h = 1e-6;
+        for which in ["contact", "friction"] {
+            let boxed = || -> Box<dyn ForceField + '_> {
+                if which == "contact" {
+                    Box::new(Contact { instruments: set.clone(), points: vec![point], stiffness: 10.0 })
+                } else {
+                    Box::new(friction.clone())
+                }
+            };
+            let field = boxed();
+            let grad = |x: &[V3]| {
+                let mut g = vec![[0.0; 3]; 3];
+                field.accumulate(x, &mut g, None).unwrap();
+                g
+            };
+            let g = grad(&x);
+            assert!(g.iter().flatten().any(|v| v.abs() > 1e-3), "{which} acts: {g:?}");
+            let k = System::new(&[false; 3], vec![boxed()]).unwrap().dense_hessian(&x).unwrap();
+            for (n, i) in (0..3).flat_map(|n| (0..3).map(move |i| (n, i))) {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[n][i] += h;
+                xm[n][i] -= h;
+                let fd = (field.energy(&xp).unwrap() - field.energy(&xm).unwrap()) / (2.0 * h);
+                assert!((fd - g[n][i]).abs() < 1e-6, "{which} grad {n}.{i}: {fd} vs {}", g[n][i]);
+                let (gp, gm) = (grad(&xp), grad(&xm));
+                for (m, j) in (0..3).flat_map(|m| (0..3).map(move |j| (m, j))) {
+                    let fd = (gp[m][j] - gm[m][j]) / (2.0 * h);
+                    let an = k[(3 * m + j) * 9 + 3 * n + i];
+                    assert!((fd - an).abs() < 1e-5, "{which} hess {m}.{j},{n}.{i}: {fd} vs {an}");
+                }
+            }
+        }
+        // Newton's third law over the triangle: the tool feels minus the sum
+        // of the forces on the three nodes, and the weights share the push.
+        let mut g = vec![[0.0; 3]; 3];
+        contact.accumulate(&x, &mut g, None).unwrap();
+        let on_nodes = g.iter().fold(DVec3::ZERO, |a, v| a + DVec3::from_array(*v));
+        let r = contact.reactions(&x);
+        assert_eq!(r[0].contacts, 1);
+        assert!((r[0].force - on_nodes).length() < 1e-12 && (on_nodes.z - 10.0 * 0.15).abs() < 1e-12);
+        assert!((g[0][2] / g[1][2] - 4.0).abs() < 1e-12, "weights 2/3 : 1/6");
     }
 }

@@ -34,7 +34,7 @@ use crate::material::{Law, LawKind, MaterialError, MembraneLaw};
 use crate::metrics::{Exercise, Report, Sample, Thresholds};
 use crate::preset::Preset;
 use crate::presets::{self, Parameter};
-use crate::scene::spleen::{Attachment, Organ, SceneError, Simulation, StepReport};
+use crate::scene::spleen::{Attachment, ContactSampling, Organ, SceneError, Simulation, StepReport};
 use crate::tissue::interior::Demiray3d;
 use crate::tissue::solver::{NewtonOptions, V3};
 use glam::DVec3;
@@ -290,14 +290,19 @@ pub struct SceneConfig {
     pub damping: f64,
     /// Accuracy and effort limit of each step's Newton solve.
     pub newton: NewtonOptions,
-    /// Tip of instrument 0, the probe. Contact is between the tip shape and
-    /// the capsule's *nodes*, so a tip much smaller than the node spacing
-    /// slips between nodes into the organ: the default 10 mm ball suits the
-    /// default 8 mm spacing (the engine's tests use the same).
+    /// Tip of instrument 0, the probe (default: a 10 mm ball, as in the
+    /// engine's tests). Contact acts on the capsule's nodes and on points
+    /// inside its triangles ([`crate::instrument::SurfacePoint`]), so the
+    /// ball holds on the 8 mm lattice past the seed's 16 mm depth; a tip much
+    /// smaller than the triangles could still slip between those points.
     pub probe: TipShape,
     /// Contact shape of instrument 1, the grasper's closed jaws (5 mm: it
     /// grasps rather than pushes, see [`SceneConfig::probe`] on size).
     pub grasper_shape: TipShape,
+    /// Where the instruments touch the capsule: points inside the lattice's
+    /// triangles too by default, so that the probe holds at any depth a
+    /// trainee presses to (see [`ContactSampling`]).
+    pub contact_sampling: ContactSampling,
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
     /// Initial instrument poses (None: [`Controls::around`] the organ's top).
@@ -335,6 +340,7 @@ impl Default for SceneConfig {
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             probe: TipShape::BallProbe { radius: 10.0 },
             grasper_shape: TipShape::BallProbe { radius: 5.0 },
+            contact_sampling: ContactSampling::Triangles,
             // Reach 5 mm (the engine's grasp test uses the same): with the
             // default 3 mm, jaws closed between the 8 mm-spaced capsule
             // nodes often catch none.
@@ -564,6 +570,7 @@ fn copy_organ(o: &Organ) -> Organ {
         mass: o.mass.clone(),
         attached: o.attached.clone(),
         surface_nodes: o.surface_nodes.clone(),
+        contact_sampling: o.contact_sampling,
     }
 }
 
@@ -596,7 +603,8 @@ impl<'l> Physics<'l> {
                 config.dt, config.damping
             )));
         }
-        let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?;
+        let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
+            .with_contact_sampling(config.contact_sampling);
         let template = copy_organ(&organ);
         let initial = config.poses.unwrap_or_else(|| default_poses(&organ));
         let interior = config.preset.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;

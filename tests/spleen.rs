@@ -49,6 +49,53 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
     eprintln!("took {:.1} s", started.elapsed().as_secs_f64());
 }
 
+/// The simulator's coarse spleen (8 mm lattice, 297 capsule nodes) holds
+/// the 10 mm ball probe past the seed's deepest indentation (16 mm), pressed
+/// straight down and 30° off vertical: at every millimetre the force along the
+/// shaft rises and the tip is still outside the organ (winding number, 1 mm
+/// behind the tip). With
+/// contact on the capsule nodes alone the ball went through the net of nodes
+/// from about 7 mm; the points inside the triangles hold it.
+#[test]
+fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
+    use keyhole::scene::spleen::{encloses, press_static, ContactSampling};
+    let organ =
+        Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap().with_contact_sampling(ContactSampling::Triangles);
+    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let interior = Demiray3d::spleen_default();
+    let top = DVec3::from_array(organ.tets.vertices[organ.top_node_near(0.0, 0.0, 8.0).unwrap()]);
+    for tilt_deg in [0.0f64, 30.0] {
+        let direction = DVec3::new(tilt_deg.to_radians().sin(), 0.0, -tilt_deg.to_radians().cos());
+        // The shaft points at the top node; depth is along the shaft past it.
+        let pose = |depth: f64| TrocarPose {
+            pivot: top - direction * 100.0,
+            insertion: 100.0 + depth,
+            ..TrocarPose::above(top, 0.0)
+        };
+        let pose = |depth: f64| TrocarPose { direction, ..pose(depth) };
+        let tools = |depth: f64| vec![Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(depth) }];
+        let mut x = organ.tets.vertices.clone();
+        let mut last = 0.0;
+        for depth in 1..=16 {
+            let d = depth as f64;
+            let (_, r) =
+                press_static(&organ, &capsule, interior, Attachment::default(), tools, (d - 1.0, d), 1e-5, &mut x)
+                    .unwrap();
+            let along = -r[0].force.dot(direction);
+            // 1 mm behind the tip: penalty contact lets the tip itself sink a
+            // fraction of a millimetre into the capsule.
+            let behind_tip = pose(d).tip() - direction;
+            assert!(
+                !encloses(&x, &organ.tets.boundary, behind_tip),
+                "tilt {tilt_deg}°: at {d} mm the probe is inside the organ"
+            );
+            assert!(along > last, "tilt {tilt_deg}°: force {along} N at {d} mm after {last} N");
+            last = along;
+        }
+        eprintln!("tilt {tilt_deg}°: {last:.2} N at 16 mm");
+    }
+}
+
 #[test]
 fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     use keyhole::instrument::{instrument_set, Grasp, GraspState, Grasper};

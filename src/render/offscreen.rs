@@ -7,11 +7,11 @@ use crate::instrument::Instrument;
 use crate::preset::Preset;
 use crate::presets::{self, PresetsError};
 use crate::runtime::{SceneConfig, TensionField};
-use crate::scene::spleen::{probe_static, Organ, SceneError};
+use crate::scene::spleen::{encloses, press_static, Organ, SceneError};
 
-/// Probe depths `keyhole render` accepts (mm past the organ's top).
-/// (Deeper presses of the 10 mm ball pass through the 8 mm lattice's capsule.)
-pub const PROBE_DEPTH_RANGE: (f64, f64) = (-40.0, 8.0);
+/// Probe depths `keyhole render` accepts (mm past the organ's top): up to
+/// beyond the seed's deepest indentation (16 mm).
+pub const PROBE_DEPTH_RANGE: (f64, f64) = (-40.0, 20.0);
 
 /// What to render.
 #[derive(Debug, Clone)]
@@ -46,8 +46,8 @@ pub enum OffscreenError {
     #[error("--probe-depth {0} mm is out of range [{lo}, {hi}] mm", lo = PROBE_DEPTH_RANGE.0, hi = PROBE_DEPTH_RANGE.1)]
     ProbeDepth(f64),
     #[error(
-        "at --probe-depth {0} mm the probe passed through the capsule between its nodes \
-         (node-on-surface contact on the coarse lattice); use a smaller depth"
+        "at --probe-depth {0} mm the probe passed through the capsule into the organ; \
+         use a smaller depth"
     )]
     PassedThrough(f64),
 }
@@ -89,7 +89,8 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     // The GPU first: with no adapter, fail before any physics.
     let gpu = Gpu::headless()?;
     let config = SceneConfig { preset: preset.clone(), ..SceneConfig::default() };
-    let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?;
+    let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
+        .with_contact_sampling(config.contact_sampling);
     let layout = Layout::around(&organ);
     let tools_at = |depth: f64| {
         vec![
@@ -97,13 +98,18 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
             Instrument { shape: config.grasper_shape, pose: layout.grasper_pose() },
         ]
     };
-    // One static solve from rest. (A continuation in small steps lets the
-    // capsule node under the oblique probe slide off the ball, which then
-    // passes between the nodes of the coarse lattice: node-on-surface
-    // contact. That failure is reported below, never drawn as a result.)
+    // Pressed from first touch in 1 mm steps (see `press_static`); the
+    // static state never shows the probe inside the organ: if it went
+    // through the capsule, that is reported, not drawn as a result.
     let mut x = organ.tets.vertices.clone();
-    let reactions = probe_static(&organ, &law, interior, config.attachment, tools_at(req.probe_depth), &mut x)?.1;
-    if req.probe_depth > 1.0 && (reactions[0].contacts == 0 || reactions[0].force.length() < 1e-3) {
+    let from = req.probe_depth.min(0.0);
+    let press =
+        press_static(&organ, &law, interior, config.attachment, tools_at, (from, req.probe_depth), 1e-5, &mut x);
+    let reactions = press?.1;
+    // 1 mm behind the tip: penalty contact lets the tip itself sink a
+    // fraction of a millimetre into the capsule.
+    let pose = layout.probe_pose(req.probe_depth);
+    if encloses(&x, &organ.tets.boundary, pose.tip() - pose.direction) {
         return Err(OffscreenError::PassedThrough(req.probe_depth));
     }
     let instruments = tools_at(req.probe_depth);

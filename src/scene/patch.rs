@@ -5,7 +5,7 @@
 //! stuck contact only the annulus `a ≤ R ≤ A` deforms (the disc under the
 //! probe moves rigidly and stores no energy), so only the annulus is meshed.
 
-use crate::instrument::{instrument_set, Contact, Instrument, TipShape, TrocarPose};
+use crate::instrument::{instrument_set, node_points, Contact, Instrument, TipShape, TrocarPose};
 use crate::material::MembraneLaw;
 use crate::membrane::Geometry;
 use crate::tissue::capsule::Capsule;
@@ -144,10 +144,12 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
     for &d in depths {
         predict(&mut x, &reference, prev_depth, d, geometry);
         let capsule = Capsule::new(law, &mesh)?;
-        let contact = Contact { instruments: instrument_set(vec![probe_at(d)]), nodes: nodes.clone(), stiffness };
+        let contact =
+            Contact { instruments: instrument_set(vec![probe_at(d)]), points: node_points(&nodes), stiffness };
         let mut system = System::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;
         let report = system.equilibrate(&mut x, opts)?;
-        let contact = Contact { instruments: instrument_set(vec![probe_at(d)]), nodes: nodes.clone(), stiffness };
+        let contact =
+            Contact { instruments: instrument_set(vec![probe_at(d)]), points: node_points(&nodes), stiffness };
         let force = -contact.reactions(&x)[0].force.z;
         out.push(PatchPoint { depth: d, force, newton_iterations: report.iterations, residual: report.residual });
         prev_depth = Some(d);

@@ -3,8 +3,8 @@
 //! attachment springs — probed by instruments.
 
 use crate::instrument::{
-    instrument_set, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet, Reaction, TipShape, TrocarPose,
-    TISSUE_FRICTION,
+    instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
+    Reaction, SurfacePoint, TipShape, TrocarPose, TISSUE_FRICTION,
 };
 use crate::material::MembraneLaw;
 use crate::tissue::capsule::Capsule;
@@ -14,6 +14,7 @@ use crate::tissue::organ::{
     generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
 };
 use crate::tissue::solver::{Anchors, EngineError, NewtonOptions, SolveReport, System, V3};
+use glam::DVec3;
 
 /// Density of spleen tissue (kg/mm³), ≈ 1.05 g/cm³.
 pub const DENSITY: f64 = 1.05e-6;
@@ -42,6 +43,29 @@ pub struct Organ {
     pub attached: Vec<usize>,
     /// Nodes on the capsule (candidates for instrument contact).
     pub surface_nodes: Vec<usize>,
+    /// Where instruments touch the capsule (see [`ContactSampling`]).
+    pub contact_sampling: ContactSampling,
+}
+
+/// Where instrument contact acts on an organ's capsule.
+///
+/// With contact on the nodes only, a tip pressed deep into a capsule whose
+/// triangles are not much smaller than the tip goes through the net of
+/// nodes: the 10 mm ball did from 5–7 mm on the 8 mm lattice. Points inside
+/// the triangles hold it past the seed's 16 mm (tested), at a price: more
+/// points enter and leave contact as a tip moves, so the reused
+/// factorisation goes stale sooner (on the default graded spleen, about 0.09
+/// refactorisations and 1.5 Newton iterations per step against 0.01 and
+/// 1.15, roughly half the step rate). So it is a choice per organ: the
+/// simulator's coarse lattice samples triangles; the engine's default
+/// graded mesh, whose capsule is finer, keeps node contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ContactSampling {
+    /// The capsule's nodes.
+    #[default]
+    Nodes,
+    /// The nodes and [`crate::instrument::TRIANGLE_POINTS`] in each capsule triangle.
+    Triangles,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -104,7 +128,13 @@ impl Organ {
                     < attachment.radius
             })
             .collect();
-        Self { tets, mass, attached, surface_nodes }
+        Self { tets, mass, attached, surface_nodes, contact_sampling: ContactSampling::Nodes }
+    }
+
+    /// The organ with instrument contact sampled as `sampling`.
+    pub fn with_contact_sampling(mut self, sampling: ContactSampling) -> Self {
+        self.contact_sampling = sampling;
+        self
     }
 
     /// The highest capsule node (rest position) within `within` mm of
@@ -116,6 +146,31 @@ impl Organ {
             .copied()
             .filter(|&k| (rest[k][0] - x).abs() < within && (rest[k][1] - y).abs() < within)
             .max_by(|&a, &b| rest[a][2].total_cmp(&rest[b][2]))
+    }
+
+    /// Where instruments touch the organ: the capsule's nodes, and with
+    /// [`ContactSampling::Triangles`] points inside its triangles
+    /// ([`surface_points`]).
+    pub fn contact_points(&self) -> Vec<SurfacePoint> {
+        match self.contact_sampling {
+            ContactSampling::Nodes => node_points(&self.surface_nodes),
+            ContactSampling::Triangles => surface_points(&self.surface_nodes, &self.tets.boundary),
+        }
+    }
+
+    /// Instrument contact on [`Organ::contact_points`] with penalty
+    /// `stiffness` per capsule node (N/mm), shared among the points: each
+    /// point gets `stiffness × nodes / Σ_points Σ_i wᵢ²`, so a patch of
+    /// capsule pressed flat has the same contact stiffness on its nodes as
+    /// with node contact (about a quarter each on a closed triangulation;
+    /// exactly `stiffness` with node contact). Why: four times the penalty
+    /// would only stiffen the solve (twice the refactorisations as contact
+    /// changes) for a penetration already a small fraction of a millimetre.
+    pub fn contact(&self, instruments: InstrumentSet, stiffness: f64) -> Contact {
+        let points = self.contact_points();
+        let weight: f64 = points.iter().map(SurfacePoint::weight_squared).sum();
+        let share = self.surface_nodes.len() as f64 / weight.max(1.0);
+        Contact { instruments, points, stiffness: stiffness * share }
     }
 
     pub fn capsule_mesh(&self) -> TriMesh {
@@ -153,7 +208,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
 /// of [`system`] (coefficient `coefficient`, e.g. [`TISSUE_FRICTION`]). Keep
 /// a clone to call [`Friction::update`] after each step.
 pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f64, coefficient: f64) -> Friction {
-    let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: contact_stiffness };
+    let contact = organ.contact(instruments, contact_stiffness);
     Friction::new(&contact, coefficient)
 }
 
@@ -177,7 +232,7 @@ pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
         points: organ.attached.iter().map(|&n| organ.tets.vertices[n]).collect(),
         stiffness: attachment.stiffness,
     };
-    let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: contact_stiffness };
+    let contact = organ.contact(instruments, contact_stiffness);
     let fixed = vec![false; organ.tets.vertices.len()];
     let mut fields: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>> =
         vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
@@ -220,10 +275,68 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
 ) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
     let k = contact_stiffness(capsule_law);
     let set = instrument_set(instruments);
-    let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
+    let contact = organ.contact(set.clone(), k);
     let mut sys = system(organ, capsule_law, interior, attachment, set, k, None, vec![])?;
     let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
     Ok((report, contact.reactions(x)))
+}
+
+/// Largest depth step (mm) of [`press_static`]'s continuation.
+pub const PRESS_STEP_MM: f64 = 1.0;
+
+/// A quasi-static press: equilibria (gravity off) with the instruments at
+/// `tools_at(d)` for depths `d` from `from` to `to` in steps of at most
+/// [`PRESS_STEP_MM`], starting from positions `x` (in equilibrium at
+/// `from`). Returns the last solve and what each instrument feels at `to`.
+///
+/// Why a continuation rather than one solve at `to`: a tip placed deep in
+/// the undeformed organ has capsule points inside it whose nearest way out
+/// is *through* the tip, so one solve can wrap the capsule round the far
+/// side of the tip. Pressed in steps, every point enters the tip from the
+/// side it touched first. Intermediate equilibria are solved to 1e-4 N
+/// (they only carry the state forward), the last to `force_tol`.
+#[allow(clippy::too_many_arguments)]
+pub fn press_static<L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    tools_at: impl Fn(f64) -> Vec<Instrument>,
+    (from, to): (f64, f64),
+    force_tol: f64,
+    x: &mut [V3],
+) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
+    let k = contact_stiffness(capsule_law);
+    let set = instrument_set(tools_at(from));
+    let contact = organ.contact(set.clone(), k);
+    let mut sys = system(organ, capsule_law, interior, attachment, set.clone(), k, None, vec![])?;
+    let steps = ((to - from).abs() / PRESS_STEP_MM).ceil().max(1.0) as usize;
+    let mut report = None;
+    for i in 1..=steps {
+        let d = from + (to - from) * i as f64 / steps as f64;
+        *set.write().unwrap_or_else(|e| e.into_inner()) = tools_at(d);
+        let tol = if i == steps { force_tol } else { force_tol.max(1e-4) };
+        report = Some(sys.equilibrate(x, NewtonOptions { force_tol: tol, max_iterations: 200 })?);
+    }
+    Ok((report.expect("at least one step"), contact.reactions(x)))
+}
+
+/// Whether `point` is inside the closed surface `triangles` at positions
+/// `x`: its generalised winding number (the solid angle the surface
+/// subtends at it over 4π, van Oosterom and Strackee's formula per
+/// triangle) is above ½ in magnitude (either orientation). Exact 1 inside and 0 outside a closed surface, and
+/// robust to the surface folding or touching itself, which is why it is used
+/// to tell that an instrument has pushed through the capsule.
+pub fn encloses(x: &[V3], triangles: &[[usize; 3]], point: DVec3) -> bool {
+    let solid: f64 = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|n| DVec3::from_array(x[n]) - point);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            2.0 * a.dot(b.cross(c)).atan2(la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la)
+        })
+        .sum();
+    (solid / (4.0 * std::f64::consts::PI)).abs() > 0.5
 }
 
 /// What one real-time step did and what the instruments feel.
@@ -312,7 +425,7 @@ impl<'l> Simulation<'l> {
             Some(friction.clone()),
             extra,
         )?;
-        let contact = Contact { instruments: set.clone(), nodes: organ.surface_nodes.clone(), stiffness: k };
+        let contact = organ.contact(set.clone(), k);
         let grasp_field =
             Grasp { state: grasp.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
         let x = organ.tets.vertices.clone();
@@ -549,7 +662,7 @@ impl<'l> OscillatingProbe<'l> {
         system.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
         friction.update(&x);
         let v = vec![[0.0; 3]; x.len()];
-        let contact = Contact { instruments, nodes: organ.surface_nodes.clone(), stiffness: k };
+        let contact = organ.contact(instruments, k);
         Ok(Self { system, x, v, mass: organ.mass.clone(), contact, friction, top, time: 0.0, dt: 0.002 })
     }
 

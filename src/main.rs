@@ -30,10 +30,18 @@ struct Cli {
 #[cfg(feature = "gui")]
 #[derive(Args)]
 struct SimulatorArgs {
-    /// Run the scripted exercise for N frames, print frame time and physics
-    /// real-time factor, and exit.
+    /// Run the scripted exercise for N frames (with --live-input: the live
+    /// input), print frame time and physics real-time factor, and exit.
     #[arg(long)]
     frames: Option<u64>,
+    /// With --frames N and/or --seconds S: steer by the live keyboard, mouse
+    /// and gamepad instead of the script, then exit after N frames or S
+    /// seconds (whichever comes first) with the same summary and metrics.
+    #[arg(long)]
+    live_input: bool,
+    /// With --live-input: exit after S seconds of wall clock (from the first frame).
+    #[arg(long, requires = "live_input")]
+    seconds: Option<f64>,
     /// Write the exercise metrics (JSON) here on exit.
     #[arg(long)]
     metrics_out: Option<PathBuf>,
@@ -345,8 +353,16 @@ fn main() {
 #[cfg(feature = "gui")]
 fn simulator(a: SimulatorArgs) -> Result<()> {
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    if a.live_input && a.frames.is_none() && a.seconds.is_none() {
+        bail!(
+            "--live-input needs --frames N or --seconds S (without them the simulator takes live input until closed)"
+        );
+    }
+    let bounded = a.frames.is_some() || a.seconds.is_some();
     let opts = keyhole::ui::AppOptions {
         frames: a.frames,
+        seconds: a.seconds,
+        live_input: a.live_input,
         metrics_out: a.metrics_out,
         force: a.force,
         preset,
@@ -357,11 +373,12 @@ fn simulator(a: SimulatorArgs) -> Result<()> {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     keyhole::tissue::workers::set_threads(a.engine_threads.unwrap_or(if cores >= 4 { 2 } else { 1 }));
     let s = keyhole::ui::run(opts)?;
-    if a.frames.is_some() {
+    if bounded {
         eprintln!(
-            "{} frames at {}x{} on {}: frame time mean {:.1} ms (p95 {:.1} ms); physics {} steps, {:.2} s simulated, \
+            "{} frames ({} input) at {}x{} on {}: frame time mean {:.1} ms (p95 {:.1} ms); physics {} steps, {:.2} s simulated, \
              real-time factor {:.2} while rendering{}",
             s.frames,
+            s.input,
             s.width,
             s.height,
             s.adapter,

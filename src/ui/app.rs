@@ -26,8 +26,15 @@ use winit::window::{Window, WindowId};
 /// How to run the simulator.
 #[derive(Debug, Clone)]
 pub struct AppOptions {
-    /// Run the scripted exercise for this many frames, then exit.
+    /// Run for this many frames, then exit: the scripted exercise, or the
+    /// trainee's input with [`AppOptions::live_input`].
     pub frames: Option<u64>,
+    /// Run for this many seconds of wall clock (from the first frame), then
+    /// exit; with `frames` too, whichever comes first.
+    pub seconds: Option<f64>,
+    /// In a run bounded by `frames` or `seconds`, steer by the live input
+    /// (keyboard, mouse, gamepad) instead of the script.
+    pub live_input: bool,
     /// Where to write the exercise metrics (JSON) at the end.
     pub metrics_out: Option<PathBuf>,
     /// Overwrite an existing metrics file.
@@ -43,6 +50,8 @@ impl Default for AppOptions {
     fn default() -> Self {
         Self {
             frames: None,
+            seconds: None,
+            live_input: false,
             metrics_out: None,
             force: false,
             preset: None,
@@ -67,6 +76,8 @@ pub enum AppError {
     Physics(String),
     #[error("{0}")]
     Metrics(String),
+    #[error("{0}")]
+    Options(String),
 }
 
 /// Figures of a finished run.
@@ -87,12 +98,76 @@ pub struct RunSummary {
     pub real_time_factor: f64,
     /// Frames during which the physics was behind real time.
     pub behind_frames: u64,
+    /// What steered the instruments: `"script"` or `"live"` (the trainee's input).
+    pub input: &'static str,
+    /// The most capsule nodes held in the grasper's jaws at any frame.
+    pub grasper_held_max: usize,
+    /// The trainee's controls at the start and at the end (a scripted run
+    /// leaves them untouched: the script sets the poses directly).
+    pub controls_start: ControlsState,
+    pub controls_end: ControlsState,
     /// The exercise metrics at the end.
     pub metrics: crate::metrics::Report,
 }
 
-/// Opens the simulator window and runs it until closed (or for the scripted frames).
+/// The trainee's controls at one moment, as written in [`RunSummary`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ControlsState {
+    /// The active instrument (0 probe, 1 grasper).
+    pub active: usize,
+    /// Target poses of the probe and the grasper.
+    pub instruments: [PoseState; 2],
+    /// The laparoscope's lens position (mm), view direction and up vector.
+    pub camera_eye_mm: [f64; 3],
+    pub camera_view: [f64; 3],
+    pub camera_up: [f64; 3],
+    /// Optics angle (degrees: 0 or 30).
+    pub camera_optics_deg: f64,
+}
+
+/// One instrument's target pose, as written in [`ControlsState`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PoseState {
+    pub tip_mm: [f64; 3],
+    /// Shaft direction into the body (unit).
+    pub direction: [f64; 3],
+    pub insertion_mm: f64,
+    pub roll_rad: f64,
+    pub jaw_rad: f64,
+}
+
+impl ControlsState {
+    pub fn of(c: &Controls) -> Self {
+        let pose = |i: usize| {
+            let p = c.handles[i].pose();
+            PoseState {
+                tip_mm: p.tip().to_array(),
+                direction: p.direction.to_array(),
+                insertion_mm: p.insertion,
+                roll_rad: p.roll,
+                jaw_rad: p.jaw,
+            }
+        };
+        let cam = &c.camera;
+        ControlsState {
+            active: c.active,
+            instruments: [pose(0), pose(1)],
+            camera_eye_mm: cam.eye().to_array(),
+            camera_view: cam.view_direction().to_array(),
+            camera_up: cam.up().to_array(),
+            camera_optics_deg: cam.optics.angle().to_degrees(),
+        }
+    }
+}
+
+/// Opens the simulator window and runs it until closed (or for the given
+/// frames or seconds).
 pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
+    if let Some(s) = opts.seconds {
+        if !(s > 0.0 && s.is_finite()) {
+            return Err(AppError::Options(format!("the run's length must be a positive number of seconds, got {s}")));
+        }
+    }
     if let Some(p) = &opts.metrics_out {
         if p.exists() && !opts.force {
             return Err(AppError::Metrics(format!("{} exists; pass --force to overwrite it", p.display())));
@@ -154,8 +229,15 @@ struct Running {
     behind_frames: u64,
     /// Simulated time and wall clock when the first step was seen.
     first_step: Option<(f64, Instant)>,
+    /// When the first frame started (a run of `seconds` counts from it).
+    first_frame: Option<Instant>,
     /// Frames of the scripted exercise, if this is a scripted run.
     scripted: Option<u64>,
+    /// The run ends after a number of frames or seconds (no vsync; an engine
+    /// failure ends it with an error).
+    bounded: bool,
+    grasper_held_max: usize,
+    controls_start: ControlsState,
     cursor: Option<[f64; 2]>,
     /// Probe tip radius and hilum attachment radius (mm), for the exported trace.
     probe_radius: f64,
@@ -219,7 +301,10 @@ impl ApplicationHandler for App {
             WindowEvent::Resized(size) => r.resize(size.width, size.height),
             WindowEvent::RedrawRequested => match r.frame() {
                 Ok(()) => {
-                    if self.opts.frames.is_some_and(|n| r.frames >= n) {
+                    let seconds = r.first_frame.map_or(0.0, |t| t.elapsed().as_secs_f64());
+                    if self.opts.frames.is_some_and(|n| r.frames >= n)
+                        || self.opts.seconds.is_some_and(|s| seconds >= s)
+                    {
                         self.summary = Some(r.summary());
                         event_loop.exit();
                     }
@@ -299,9 +384,9 @@ impl Running {
             .find(|f| f.is_srgb())
             .or_else(|| caps.formats.first().copied())
             .ok_or_else(|| AppError::Surface("the surface offers no colour format".into()))?;
-        // A scripted run measures frame time: do not wait for vertical sync.
-        let present_mode =
-            if opts.frames.is_some() { wgpu::PresentMode::AutoNoVsync } else { wgpu::PresentMode::AutoVsync };
+        // A bounded run measures frame time: do not wait for vertical sync.
+        let bounded = opts.frames.is_some() || opts.seconds.is_some();
+        let present_mode = if bounded { wgpu::PresentMode::AutoNoVsync } else { wgpu::PresentMode::AutoVsync };
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
             format,
@@ -340,6 +425,7 @@ impl Running {
         let mesh = runtime.surface();
         let now = Instant::now();
         Ok(Running {
+            controls_start: ControlsState::of(&layout.controls),
             controls: layout.controls.clone(),
             window,
             gpu,
@@ -363,7 +449,10 @@ impl Running {
             intervals: vec![],
             behind_frames: 0,
             first_step: None,
-            scripted: opts.frames,
+            scripted: opts.frames.filter(|_| !opts.live_input),
+            bounded,
+            grasper_held_max: 0,
+            first_frame: None,
             cursor: None,
             probe_radius,
             support_radius,
@@ -431,6 +520,7 @@ impl Running {
 
     fn frame(&mut self) -> Result<(), AppError> {
         let now = Instant::now();
+        self.first_frame.get_or_insert(now);
         let dt = (now - self.last_frame).as_secs_f64();
         if self.frames > 0 {
             self.intervals.push(dt);
@@ -439,14 +529,16 @@ impl Running {
         let view = self.steer(dt)?;
         let snap = self.runtime.snapshot();
         if let Some(e) = &snap.error {
-            // A scripted run must not hide an engine failure; a trainee sees it in the panel.
-            if self.scripted.is_some() {
+            // A bounded (scripted or measured) run must not hide an engine
+            // failure; a trainee sees it in the panel.
+            if self.bounded {
                 return Err(AppError::Physics(e.clone()));
             }
         }
         if snap.behind_real_time {
             self.behind_frames += 1;
         }
+        self.grasper_held_max = self.grasper_held_max.max(snap.instruments[1].held);
         if self.first_step.is_none() && snap.step > 0 {
             self.first_step = Some((snap.time, Instant::now()));
         }
@@ -534,6 +626,10 @@ impl Running {
         self.gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
         self.gpu.queue.present(surface_texture);
         self.frames += 1;
+        if self.frames == 1 && self.bounded && self.scripted.is_none() {
+            // What a driver of a bounded live run (the XTest window test) waits for.
+            eprintln!("live input: first frame shown, steering by keyboard, mouse and gamepad");
+        }
         Ok(())
     }
 
@@ -562,6 +658,10 @@ impl Running {
             sim_time_s: snap.time,
             real_time_factor: rtf,
             behind_frames: self.behind_frames,
+            input: if self.scripted.is_some() { "script" } else { "live" },
+            grasper_held_max: self.grasper_held_max,
+            controls_start: self.controls_start.clone(),
+            controls_end: ControlsState::of(&self.controls),
             metrics: snap.metrics.clone(),
         }
     }

@@ -6,11 +6,14 @@
 //!
 //! [`run`] opens the window; with [`AppOptions::frames`] it runs a scripted
 //! instrument motion for that many frames, writes the metrics and exits —
-//! what the window test and the README's frame-time figure use.
+//! what the window test and the README's frame-time figure use. With
+//! [`AppOptions::live_input`] such a bounded run (frames or
+//! [`AppOptions::seconds`]) takes the trainee's input instead of the script:
+//! what the live-input window test drives with synthetic X events.
 
 mod app;
 pub mod gamepad;
 mod panels;
 pub mod script;
 
-pub use app::{run, write_error, AppError, AppOptions, RunSummary};
+pub use app::{run, write_error, AppError, AppOptions, ControlsState, PoseState, RunSummary};

@@ -22,21 +22,33 @@ fn skip(why: &str) {
 /// An Xvfb server on a free display number, killed on drop.
 struct Xvfb {
     child: Child,
+    n: u32,
     display: String,
+}
+
+/// The pid in display `n`'s lock file, if there is one.
+fn lock_pid(n: u32) -> Option<u32> {
+    std::fs::read_to_string(format!("/tmp/.X{n}-lock")).ok()?.trim().parse().ok()
 }
 
 impl Drop for Xvfb {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
+        // Killed, the server leaves its lock and socket behind: remove them
+        // (while the lock is still ours) so the display number is free again.
+        if lock_pid(self.n) == Some(self.child.id()) {
+            let _ = std::fs::remove_file(format!("/tmp/.X11-unix/X{}", self.n));
+            let _ = std::fs::remove_file(format!("/tmp/.X{}-lock", self.n));
+        }
     }
 }
 
 fn start_xvfb() -> Option<Xvfb> {
     for n in 90..110 {
-        if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-            || std::path::Path::new(&format!("/tmp/.X{n}-lock")).exists()
-        {
+        // A lock naming a live process: the display is taken. A stale one
+        // (its server killed) the new server replaces.
+        if lock_pid(n).is_some_and(|pid| std::path::Path::new(&format!("/proc/{pid}")).exists()) {
             continue;
         }
         let display = format!(":{n}");
@@ -46,10 +58,15 @@ fn start_xvfb() -> Option<Xvfb> {
             .stderr(Stdio::null())
             .spawn()
             .ok()?;
-        let mut x = Xvfb { child, display };
+        let mut x = Xvfb { child, n, display };
         let start = Instant::now();
         while start.elapsed() < Duration::from_secs(10) {
-            if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+            // Ours once its lock names it and its socket takes connections
+            // (tests run in parallel: another test's server may have taken
+            // the number first, and then ours exits).
+            if lock_pid(n) == Some(x.child.id())
+                && std::os::unix::net::UnixStream::connect(format!("/tmp/.X11-unix/X{n}")).is_ok()
+            {
                 return Some(x);
             }
             if let Ok(Some(_)) = x.child.try_wait() {
@@ -62,15 +79,26 @@ fn start_xvfb() -> Option<Xvfb> {
     None
 }
 
-#[test]
-fn scripted_window_run_exits_cleanly_with_metrics() {
+/// A running Xvfb, or `None` after [`skip`] said why there is none.
+fn display() -> Option<Xvfb> {
     if Command::new("Xvfb").arg("-help").stdout(Stdio::null()).stderr(Stdio::null()).status().is_err() {
-        return skip("Xvfb is not installed");
+        skip("Xvfb is not installed");
+        return None;
     }
     if let Err(e) = keyhole::render::Gpu::headless() {
-        return skip(&format!("no GPU adapter: {e}"));
+        skip(&format!("no GPU adapter: {e}"));
+        return None;
     }
-    let Some(x) = start_xvfb() else { return skip("Xvfb did not start") };
+    let x = start_xvfb();
+    if x.is_none() {
+        skip("Xvfb did not start");
+    }
+    x
+}
+
+#[test]
+fn scripted_window_run_exits_cleanly_with_metrics() {
+    let Some(x) = display() else { return };
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("metrics.json");
     let out = Command::new(env!("CARGO_BIN_EXE_keyhole"))

@@ -1,6 +1,7 @@
 //! The simulator window under a virtual X server: `keyhole --frames N` runs
 //! the scripted exercise (probe presses, grasper lifts a fold) and exits
-//! cleanly with the metrics written.
+//! cleanly with the metrics written; `keyhole --live-input` takes real X key
+//! and pointer events (sent through XTest) to the instruments and the physics.
 //!
 //! Needs `Xvfb` and a GPU adapter (lavapipe is enough). Without them the
 //! test prints why and passes, unless `KEYHOLE_REQUIRE_DISPLAY=1` (set by
@@ -79,6 +80,11 @@ fn start_xvfb() -> Option<Xvfb> {
     None
 }
 
+/// One simulator window at a time: on a software rasteriser two windows
+/// (and their physics threads) would share the CPU, and the live-input run
+/// needs its physics to keep some pace with the wall clock.
+static ONE_WINDOW: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// A running Xvfb, or `None` after [`skip`] said why there is none.
 fn display() -> Option<Xvfb> {
     if Command::new("Xvfb").arg("-help").stdout(Stdio::null()).stderr(Stdio::null()).status().is_err() {
@@ -98,6 +104,7 @@ fn display() -> Option<Xvfb> {
 
 #[test]
 fn scripted_window_run_exits_cleanly_with_metrics() {
+    let _one = ONE_WINDOW.lock().unwrap_or_else(|e| e.into_inner());
     let Some(x) = display() else { return };
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("metrics.json");
@@ -129,4 +136,308 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
         .unwrap();
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+}
+
+/// Synthetic input on an X display through the XTest extension: what a
+/// user's keyboard and mouse send, as far as the window can tell.
+struct Driver {
+    conn: x11rb::rust_connection::RustConnection,
+    root: u32,
+    /// Keysyms of each keycode, `per` columns per keycode from `min_keycode`.
+    keysyms: Vec<u32>,
+    per: usize,
+    min_keycode: u8,
+}
+
+/// X keysyms (Latin-1 keysyms are their characters' codes).
+const XK_SPACE: u32 = 0x20;
+const XK_2: u32 = 0x32;
+const XK_F: u32 = 0x66;
+const XK_R: u32 = 0x72;
+
+impl Driver {
+    fn connect(display: &str) -> Driver {
+        use x11rb::connection::Connection;
+        use x11rb::protocol::xproto::ConnectionExt;
+        use x11rb::protocol::xtest::ConnectionExt as _;
+        let (conn, screen) = x11rb::connect(Some(display)).expect("connect to Xvfb");
+        let setup = conn.setup();
+        let root = setup.roots[screen].root;
+        let (min_keycode, max_keycode) = (setup.min_keycode, setup.max_keycode);
+        let map = conn.get_keyboard_mapping(min_keycode, max_keycode - min_keycode + 1).unwrap().reply().unwrap();
+        let v = conn.xtest_get_version(2, 2).unwrap().reply().expect("the display has the XTest extension");
+        eprintln!("XTest {}.{}", v.major_version, v.minor_version);
+        Driver { conn, root, keysyms: map.keysyms, per: map.keysyms_per_keycode as usize, min_keycode }
+    }
+
+    /// The keycode that types `keysym` unshifted (its first column).
+    fn keycode(&self, keysym: u32) -> u8 {
+        let i = self
+            .keysyms
+            .chunks(self.per)
+            .position(|syms| syms[0] == keysym)
+            .unwrap_or_else(|| panic!("no keycode for keysym {keysym:#x} in the display's keyboard map"));
+        self.min_keycode + i as u8
+    }
+
+    fn fake(&self, kind: u8, detail: u8, x: i16, y: i16) {
+        use x11rb::connection::Connection;
+        use x11rb::protocol::xtest::ConnectionExt;
+        self.conn.xtest_fake_input(kind, detail, x11rb::CURRENT_TIME, self.root, x, y, 0).unwrap();
+        self.conn.flush().unwrap();
+    }
+
+    fn key(&self, keysym: u32, down: bool) {
+        use x11rb::protocol::xproto::{KEY_PRESS_EVENT, KEY_RELEASE_EVENT};
+        self.fake(if down { KEY_PRESS_EVENT } else { KEY_RELEASE_EVENT }, self.keycode(keysym), 0, 0);
+    }
+
+    /// Holds a key for `seconds`.
+    fn hold(&self, keysym: u32, seconds: f64) {
+        self.key(keysym, true);
+        sleep(seconds);
+        self.key(keysym, false);
+    }
+
+    /// A short press (toggles act on the press).
+    fn tap(&self, keysym: u32) {
+        self.hold(keysym, 0.08);
+    }
+
+    /// Moves the pointer to `(x, y)` on the root window.
+    fn move_to(&self, x: i32, y: i32) {
+        self.fake(x11rb::protocol::xproto::MOTION_NOTIFY_EVENT, 0, x as i16, y as i16);
+    }
+
+    fn button(&self, button: u8, down: bool) {
+        use x11rb::protocol::xproto::{BUTTON_PRESS_EVENT, BUTTON_RELEASE_EVENT};
+        self.fake(if down { BUTTON_PRESS_EVENT } else { BUTTON_RELEASE_EVENT }, button, 0, 0);
+    }
+
+    /// The viewable top-level window of process `pid` (its `_NET_WM_PID`)
+    /// whose title names keyhole, as `(window, x, y, width, height)` on the root.
+    fn simulator_window(&self, pid: u32) -> Option<(u32, i32, i32, i32, i32)> {
+        use x11rb::protocol::xproto::{AtomEnum, ConnectionExt, MapState};
+        let atom = |name: &[u8]| self.conn.intern_atom(false, name).ok()?.reply().ok().map(|r| r.atom);
+        let (net_wm_name, net_wm_pid) = (atom(b"_NET_WM_NAME")?, atom(b"_NET_WM_PID")?);
+        for w in self.conn.query_tree(self.root).ok()?.reply().ok()?.children {
+            let Ok(Ok(a)) = self.conn.get_window_attributes(w).map(|c| c.reply()) else { continue };
+            if a.map_state != MapState::VIEWABLE {
+                continue;
+            }
+            let property =
+                |p: u32| self.conn.get_property(false, w, p, AtomEnum::ANY, 0, 256).ok().and_then(|c| c.reply().ok());
+            let ours = property(net_wm_pid).and_then(|r| r.value32().and_then(|mut v| v.next())) == Some(pid);
+            let named = property(net_wm_name).is_some_and(|r| String::from_utf8_lossy(&r.value).contains("keyhole"));
+            if !(ours && named) {
+                continue;
+            }
+            let g = self.conn.get_geometry(w).ok()?.reply().ok()?;
+            let at = self.conn.translate_coordinates(w, self.root, 0, 0).ok()?.reply().ok()?;
+            return Some((w, at.dst_x.into(), at.dst_y.into(), g.width.into(), g.height.into()));
+        }
+        None
+    }
+
+    /// Gives the window the keyboard focus (no window manager runs on Xvfb).
+    fn focus(&self, w: u32) {
+        use x11rb::connection::Connection;
+        use x11rb::protocol::xproto::{ConnectionExt, InputFocus};
+        self.conn.set_input_focus(InputFocus::POINTER_ROOT, w, x11rb::CURRENT_TIME).unwrap();
+        self.conn.flush().unwrap();
+    }
+}
+
+/// A child process killed on drop (a failing test leaves no simulator running).
+struct Running(Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
+fn vec3(v: &serde_json::Value) -> [f64; 3] {
+    serde_json::from_value(v.clone()).unwrap_or_else(|e| panic!("not a 3-vector: {v}: {e}"))
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn sleep(seconds: f64) {
+    std::thread::sleep(Duration::from_secs_f64(seconds));
+}
+
+/// The simulator window under live input: real X key and pointer events
+/// (XTest) press the probe into the spleen and have the grasper take hold
+/// of the capsule and lift it; the metrics the run writes must show it, and
+/// show nothing moved that the input did not touch.
+#[test]
+fn live_input_window_run_steers_the_instruments() {
+    use std::io::BufRead;
+    let _one = ONE_WINDOW.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = display() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let metrics = dir.path().join("metrics.json");
+    // Long enough for the sequence below (about 8 s) after the first frame.
+    let seconds = 12.0;
+    let mut child = Running(
+        Command::new(env!("CARGO_BIN_EXE_keyhole"))
+            .env("DISPLAY", &x.display)
+            .env_remove("WAYLAND_DISPLAY")
+            .args(["--live-input", "--seconds", &seconds.to_string(), "--width", "960", "--height", "540"])
+            .arg("--metrics-out")
+            .arg(&metrics)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    // Its stderr, line by line; the first frame is the signal to start.
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let stderr = child.0.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            all.push_str(&line);
+            all.push('\n');
+            let _ = tx.send(line);
+        }
+        all
+    });
+    let started = Instant::now();
+    let drive = Driver::connect(&x.display);
+    let (win, wx, wy, ww, wh) = loop {
+        if let Some(w) = drive.simulator_window(child.0.id()) {
+            break w;
+        }
+        if let Ok(Some(status)) = child.0.try_wait() {
+            panic!("the simulator exited ({status}) before its window was mapped: {}", reader.join().unwrap());
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "no simulator window was mapped within 60 s");
+        sleep(0.1);
+    };
+    eprintln!("window {win:#x} at ({wx}, {wy}), {ww}x{wh}");
+    // The 3D view between the clinician panel (left, 280 px) and the
+    // trainee panel (right, 340 px).
+    assert!(ww > 280 + 340 + 100, "the window is too narrow for a view between the panels: {ww}");
+    let (cx, cy) = (wx + 280 + (ww - 280 - 340) / 2, wy + wh / 2);
+    drive.move_to(cx, cy);
+    drive.focus(win);
+    loop {
+        match rx.recv_timeout(Duration::from_secs(60)) {
+            Ok(line) if line.starts_with("live input: first frame") => break,
+            Ok(_) => {}
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                panic!("the simulator showed no first frame within 60 s")
+            }
+            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                let _ = child.0.wait();
+                panic!("the simulator exited before its first frame: {}", reader.join().unwrap());
+            }
+        }
+    }
+    let t0 = Instant::now();
+
+    // A held key moves at its rate times the frame intervals that saw it
+    // held: the hold time to within one frame (the controls clamp a frame's
+    // dt at 0.25 s, so on frames slower than that it moves less; here they
+    // take 0.08-0.25 s). The depths below hold over that spread.
+    //
+    // The probe (active at the start, tip 15 mm short of the organ's top):
+    // R inserts it at 30 mm/s, about 12 mm into the capsule (5-20 mm;
+    // 12 mm in, 3 mm short, it touches nothing); held; F takes it out.
+    sleep(0.5);
+    drive.hold(XK_R, 0.9);
+    sleep(1.0);
+    drive.hold(XK_F, 0.9);
+    // The grasper: 2 selects it, Space opens the jaws, R inserts it about
+    // 8 mm past the organ's top (0-15 mm; it takes hold from 4 mm short),
+    // Space closes the jaws on the capsule, a left drag down on the view
+    // moves the handle down and so the tip up, lifting what it holds.
+    drive.tap(XK_2);
+    drive.tap(XK_SPACE);
+    sleep(0.6);
+    drive.hold(XK_R, 0.75);
+    sleep(0.5);
+    drive.tap(XK_SPACE);
+    sleep(1.0);
+    drive.button(1, true);
+    for step in 1..=10 {
+        sleep(0.06);
+        drive.move_to(cx, cy + 4 * step);
+    }
+    sleep(0.2);
+    drive.button(1, false);
+    eprintln!("input sent in {:.1} s", t0.elapsed().as_secs_f64());
+
+    let status = loop {
+        if let Some(status) = child.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs_f64(seconds + 60.0),
+            "the simulator did not exit after its --seconds"
+        );
+        sleep(0.1);
+    };
+    let err = reader.join().unwrap();
+    eprintln!("{err}");
+    assert!(status.success(), "the simulator failed: {err}");
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(&m).unwrap());
+    assert_eq!(m["input"], "live");
+    let (probe, grasper) = (&m["metrics"]["instruments"][0], &m["metrics"]["instruments"][1]);
+    assert_eq!(probe["name"], "probe");
+    assert_eq!(grasper["name"], "grasper");
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
+    // The probe went in and out (about 2 × 27 mm) and pressed on the organ.
+    assert!(num(&probe["path_length_mm"]) > 30.0, "the probe did not move: {m}");
+    assert!(num(&probe["max_force_n"]) > 0.2, "the probe never pressed on the organ: {m}");
+    // The grasper went in, closed on the capsule and lifted it.
+    assert!(num(&grasper["path_length_mm"]) > 15.0, "the grasper did not move: {m}");
+    assert!(num(&grasper["max_force_n"]) > 0.2, "the grasper never touched the organ: {m}");
+    // Whether closing jaws catch a node depends on where the contact has
+    // pushed the capsule by then (the jaws' reach is the contact ball's
+    // radius): with the physics starved of CPU (a tenth of real time on a
+    // loaded machine) the grasper arrives in a few large steps and may catch
+    // nothing. At a fair pace it caught 1-3 nodes in every run here.
+    let rtf = num(&m["real_time_factor"]);
+    if rtf >= 0.15 {
+        assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the grasper never took hold: {m}");
+    } else {
+        eprintln!("note: the grasp is not checked: the physics ran at {rtf:.2}x real time (the machine is loaded)");
+    }
+    let (start, end) = (&m["controls_start"], &m["controls_end"]);
+    assert_eq!(start["active"], 0);
+    assert_eq!(end["active"], 1, "2 did not select the grasper: {m}");
+    let (g0, g1) = (&start["instruments"][1], &end["instruments"][1]);
+    let turned = dot(vec3(&g0["direction"]), vec3(&g1["direction"])).clamp(-1.0, 1.0).acos().to_degrees();
+    assert!(turned > 1.0, "the left drag did not turn the grasper's shaft: {m}");
+    // The drag (40 px down, 0.15 mm of handle a pixel) took the tip about
+    // 6 mm up the screen from where R alone would have put it.
+    let (tip0, d0, tip1) = (vec3(&g0["tip_mm"]), vec3(&g0["direction"]), vec3(&g1["tip_mm"]));
+    let shift = num(&g1["insertion_mm"]) - num(&g0["insertion_mm"]);
+    let lateral = [0, 1, 2].map(|i| tip1[i] - tip0[i] - d0[i] * shift);
+    let (up, view) = (vec3(&start["camera_up"]), vec3(&start["camera_view"]));
+    let right =
+        [view[1] * up[2] - view[2] * up[1], view[2] * up[0] - view[0] * up[2], view[0] * up[1] - view[1] * up[0]];
+    assert!((3.0..10.0).contains(&dot(lateral, up)), "the grasper's tip did not go up the screen: {lateral:?}, {m}");
+    assert!(dot(lateral, right).abs() < 1.5, "the grasper's tip went sideways: {lateral:?}, {m}");
+    assert!(num(&g1["jaw_rad"]) < 0.05, "the grasper's jaws are not closed: {m}");
+    // What the input did not touch did not move: the laparoscope (no arrow
+    // keys, right or middle drag, wheel), the probe's shaft direction (no
+    // A/D/W/S while it was active) and both rolls (no Q/E).
+    for k in ["camera_eye_mm", "camera_view", "camera_up", "camera_optics_deg"] {
+        assert_eq!(start[k], end[k], "the laparoscope moved ({k}): {m}");
+    }
+    let (p0, p1) = (&start["instruments"][0], &end["instruments"][0]);
+    assert_eq!(p0["direction"], p1["direction"], "the probe's shaft turned: {m}");
+    for (a, b) in [(p0, p1), (g0, g1)] {
+        assert_eq!(a["roll_rad"], b["roll_rad"], "an instrument rolled: {m}");
+    }
 }

@@ -667,7 +667,8 @@ impl Friction {
 
 /// A grasper: two jaws of length `jaw_length` hinged at the tip end of the
 /// shaft. Closing the jaws (jaw angle → 0) on tissue takes hold of the
-/// capsule nodes between them; the hold is a set of stiff zero-length springs
+/// capsule surface points (nodes, and triangle points where the organ
+/// samples them, [`SurfacePoint`]) between them; the hold is a set of stiff zero-length springs
 /// that move rigidly with the jaws ([`Grasp`]), and it lets go — the tissue
 /// slips — once the force needed to hold it exceeds `holding_limit` (N).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -701,23 +702,26 @@ impl Grasper {
         (p - (tip + back * t)).length()
     }
 
-    /// The nodes the closing jaws take hold of, with their positions in the
-    /// jaw frame.
-    pub fn catch(&self, x: &[V3], candidates: &[usize]) -> Vec<Held> {
+    /// The candidate points the closing jaws take hold of, with their
+    /// positions in the jaw frame.
+    pub fn catch(&self, x: &[V3], candidates: &[SurfacePoint]) -> Vec<Held> {
         let rot = self.pose.rotation();
         let tip = self.pose.tip();
         candidates
             .iter()
-            .filter(|&&n| self.distance_to_jaws(dv(x[n])) <= self.reach)
-            .map(|&n| Held { node: n, local: rot.inverse() * (dv(x[n]) - tip) })
+            .enumerate()
+            .map(|(i, c)| (i, c.position(x)))
+            .filter(|&(_, p)| self.distance_to_jaws(p) <= self.reach)
+            .map(|(i, p)| Held { candidate: i, local: rot.inverse() * (p - tip) })
             .collect()
     }
 }
 
-/// One tissue node held by the jaws, at `local` in the jaw frame.
+/// One tissue point held by the jaws: candidate number `candidate` of the
+/// [`Grasp`], at `local` in the jaw frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Held {
-    pub node: usize,
+    pub candidate: usize,
     pub local: DVec3,
 }
 
@@ -730,35 +734,38 @@ pub struct GraspState {
     pub pose: Option<TrocarPose>,
 }
 
-/// The grasp as a force field: `k/2 |x_n − (tip + R·local_n)|²` for each held
-/// node. Its stencils are all candidate nodes (the held set changes between
-/// steps without rebuilding the solver's sparsity pattern).
+/// The grasp as a force field: `k/2 |p − (tip + R·local)|²` for each held
+/// point `p`. Its stencils are all candidate points (the held set changes
+/// between steps without rebuilding the solver's sparsity pattern).
 pub struct Grasp {
     pub state: std::sync::Arc<std::sync::RwLock<GraspState>>,
-    pub candidates: Vec<usize>,
-    /// Spring stiffness per held node (N/mm).
+    /// The points the jaws may take hold of ([`Held::candidate`] indexes them).
+    pub candidates: Vec<SurfacePoint>,
+    /// Spring stiffness per held point (N/mm).
     pub stiffness: f64,
 }
 
 impl Grasp {
-    /// Calls `f(node, target)` for each held node with the point of the jaws
-    /// it is held to. No allocation: the solver calls this at every
-    /// evaluation.
-    fn for_each_target(&self, mut f: impl FnMut(usize, DVec3)) {
+    /// Calls `f(candidate, point, target)` for each held point with the
+    /// point of the jaws it is held to. No allocation: the solver calls this
+    /// at every evaluation.
+    fn for_each_target(&self, mut f: impl FnMut(usize, &SurfacePoint, DVec3)) {
         let st = self.state.read().unwrap_or_else(|e| e.into_inner());
         let Some(pose) = st.pose else { return };
         let (rot, tip) = (pose.rotation(), pose.tip());
         for h in &st.held {
-            f(h.node, tip + rot * h.local);
+            if let Some(c) = self.candidates.get(h.candidate) {
+                f(h.candidate, c, tip + rot * h.local);
+            }
         }
     }
 
     /// Total force the held tissue pulls on the jaws with (N), and the
-    /// number of held nodes.
+    /// number of held points.
     pub fn holding_force(&self, x: &[V3]) -> (DVec3, usize) {
         let (mut f, mut n) = (DVec3::ZERO, 0);
-        self.for_each_target(|node, q| {
-            f += (dv(x[node]) - q) * self.stiffness;
+        self.for_each_target(|_, c, q| {
+            f += (c.position(x) - q) * self.stiffness;
             n += 1;
         });
         (f, n)
@@ -767,27 +774,26 @@ impl Grasp {
 
 impl ForceField for Grasp {
     fn stencils(&self) -> Vec<Vec<usize>> {
-        self.candidates.iter().map(|&n| vec![n]).collect()
+        self.candidates.iter().map(|c| c.nodes().to_vec()).collect()
     }
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
         let mut e = 0.0;
-        self.for_each_target(|n, q| e += 0.5 * self.stiffness * (dv(x[n]) - q).length_squared());
+        self.for_each_target(|_, c, q| e += 0.5 * self.stiffness * (c.position(x) - q).length_squared());
         Ok(e)
     }
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         let k = self.stiffness;
-        let block = [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]];
+        let block = [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, k];
+        let mut scratch = [0.0; 81];
         let mut e = 0.0;
-        self.for_each_target(|n, q| {
-            let d = dv(x[n]) - q;
+        self.for_each_target(|i, c, q| {
+            let d = c.position(x) - q;
             e += 0.5 * k * d.length_squared();
-            for i in 0..3 {
-                grad[n][i] += k * d[i];
-            }
+            c.add_gradient(grad, d * k);
             if let Some(h) = hess.as_deref_mut() {
-                h.add_block(n, n, &block);
+                h.add_stencil(i, c.stencil_hessian(&block, &mut scratch));
             }
         });
         Ok(e)
@@ -981,8 +987,8 @@ mod tests {
         assert!((r[0].force - DVec3::new(g[0][0], g[0][1], g[0][2])).length() < 1e-12);
     }
 
-    /// A point inside a triangle pressed by a flat probe: contact and
-    /// friction spread their force and stiffness over the triangle's nodes
+    /// A point inside a triangle pressed by a flat probe (and held by jaws):
+    /// contact, friction and grasp spread their force and stiffness over the triangle's nodes
     /// by the barycentric weights. On a flat face both penalty Hessians are
     /// exact (the projection is affine), so the assembled stencil Hessians
     /// are checked against finite differences of the gradients, and the
@@ -1009,13 +1015,16 @@ mod tests {
         assert_eq!(friction.engaged(), 1);
         // The tool moved 10 µm sideways: friction in its stick range.
         *set.write().unwrap() = vec![probe(0.01)];
+        // Jaws holding the point 1 mm off where it is.
+        let held = Held { candidate: 0, local: DVec3::new(0.3, -1.0, 0.2) };
+        let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState { held: vec![held], pose: Some(pose(0.0)) }));
         let h = 1e-6;
-        for which in ["contact", "friction"] {
+        for which in ["contact", "friction", "grasp"] {
             let boxed = || -> Box<dyn ForceField + '_> {
-                if which == "contact" {
-                    Box::new(Contact { instruments: set.clone(), points: vec![point], stiffness: 10.0 })
-                } else {
-                    Box::new(friction.clone())
+                match which {
+                    "contact" => Box::new(Contact { instruments: set.clone(), points: vec![point], stiffness: 10.0 }),
+                    "friction" => Box::new(friction.clone()),
+                    _ => Box::new(Grasp { state: grasp.clone(), candidates: vec![point], stiffness: 7.0 }),
                 }
             };
             let field = boxed();

@@ -387,7 +387,7 @@ pub struct InstrumentState {
     pub torque: DVec3,
     /// Capsule nodes touching it.
     pub contacts: usize,
-    /// Capsule nodes held in the jaws (grasper only).
+    /// Capsule surface points held in the jaws (grasper only).
     pub held: usize,
 }
 
@@ -544,7 +544,7 @@ pub struct Physics<'l> {
     steps: u64,
     /// Jaws were open at the last step (closing them grasps).
     jaw_open: bool,
-    /// Capsule nodes held in the grasper's jaws.
+    /// Capsule surface points held in the grasper's jaws.
     held: usize,
     /// The interior law in force, and whether the fields must be rebuilt
     /// for it before the next step.

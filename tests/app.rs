@@ -111,7 +111,7 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     let out = Command::new(env!("CARGO_BIN_EXE_keyhole"))
         .env("DISPLAY", &x.display)
         .env_remove("WAYLAND_DISPLAY")
-        .args(["--frames", "30", "--width", "480", "--height", "300", "--metrics-out"])
+        .args(["--frames", "60", "--width", "480", "--height", "300", "--metrics-out"])
         .arg(&metrics)
         .output()
         .unwrap();
@@ -120,13 +120,26 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     assert!(out.status.success(), "the simulator failed: {err}");
     assert!(err.contains("frame time") && err.contains("real-time factor"), "{err}");
     let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap();
-    assert_eq!(m["frames"], 30);
+    assert_eq!(m["frames"], 60);
     assert!(m["physics_steps"].as_u64().unwrap() > 0, "the physics never stepped: {m}");
     assert!(m["frame_ms_mean"].as_f64().unwrap() > 0.0);
     let probe = &m["metrics"]["instruments"][0];
     assert_eq!(probe["name"], "probe");
     assert!(probe["path_length_mm"].as_f64().unwrap() > 1.0, "the scripted probe did not move: {m}");
     assert!(m["metrics"]["elapsed_s"].as_f64().unwrap() > 0.0);
+    // The script's grasper closes on the capsule with the probe withdrawn
+    // and lifts a fold: it takes hold and feels the tissue's pull (9 points
+    // and about 5 N here). Like the live-input test, the grasp is checked
+    // only when the physics kept a fair pace: starved of CPU, it lags the
+    // script's targets and the jaws may close before they reach the tissue.
+    let rtf = m["real_time_factor"].as_f64().unwrap();
+    if rtf >= 0.15 {
+        assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the scripted grasper never took hold: {m}");
+        let grasper = &m["metrics"]["instruments"][1];
+        assert!(grasper["max_force_n"].as_f64().unwrap() > 0.5, "the scripted grasper lifted nothing: {m}");
+    } else {
+        eprintln!("note: the grasp is not checked: the physics ran at {rtf:.2}x real time (the machine is loaded)");
+    }
     // A second run refuses to overwrite the metrics without --force.
     let again = Command::new(env!("CARGO_BIN_EXE_keyhole"))
         .env("DISPLAY", &x.display)
@@ -405,7 +418,8 @@ fn live_input_window_run_steers_the_instruments() {
     // pushed the capsule by then (the jaws' reach is the contact ball's
     // radius): with the physics starved of CPU (a tenth of real time on a
     // loaded machine) the grasper arrives in a few large steps and may catch
-    // nothing. At a fair pace it caught 1-3 nodes in every run here.
+    // nothing. At a fair pace it caught 1-3 nodes in every run here (node
+    // contact; the lattice's triangle points now give it more to catch).
     let rtf = num(&m["real_time_factor"]);
     if rtf >= 0.15 {
         assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the grasper never took hold: {m}");

@@ -113,7 +113,7 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     let mut grasper = Grasper::laparoscopic(pose_at(0.0));
     grasper.reach = 5.0;
     assert!(grasper.is_closed());
-    let held = grasper.catch(&rest, &organ.surface_nodes);
+    let held = grasper.catch(&rest, &organ.contact_points());
     assert!(!held.is_empty(), "the closed jaws caught nothing");
     let state = Arc::new(RwLock::new(GraspState { held, pose: Some(grasper.pose) }));
     let k = contact_stiffness(&capsule);
@@ -129,7 +129,7 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     )
     .unwrap();
     let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 200 };
-    let probe = Grasp { state: state.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
+    let probe = Grasp { state: state.clone(), candidates: organ.contact_points(), stiffness: grasp_stiffness(k) };
     let mut x = rest.clone();
     let mut last = 0.0;
     let mut forces = vec![];
@@ -151,7 +151,7 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     // A weaker grasp (limit between the 6 and 8 mm forces) slips on the way up.
     let limit = 0.5 * (forces[2] + forces[3]);
     let mut x = rest.clone();
-    state.write().unwrap().held = grasper.catch(&rest, &organ.surface_nodes);
+    state.write().unwrap().held = grasper.catch(&rest, &organ.contact_points());
     let mut slipped_at = None;
     for lift in [2.0, 4.0, 6.0, 8.0, 10.0] {
         state.write().unwrap().pose = Some(pose_at(lift));

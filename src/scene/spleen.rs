@@ -233,6 +233,8 @@ pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
         stiffness: attachment.stiffness,
     };
     let contact = organ.contact(instruments, contact_stiffness);
+    // The jaws hold the same points contact pushes, at the same share.
+    let hold = grasp_stiffness(contact.stiffness);
     let fixed = vec![false; organ.tets.vertices.len()];
     let mut fields: Vec<Box<dyn crate::tissue::solver::ForceField + 'l>> =
         vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
@@ -240,11 +242,7 @@ pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
         fields.push(Box::new(f));
     }
     if let Some(state) = grasp {
-        fields.push(Box::new(Grasp {
-            state,
-            candidates: organ.surface_nodes.clone(),
-            stiffness: grasp_stiffness(contact_stiffness),
-        }));
+        fields.push(Box::new(Grasp { state, candidates: organ.contact_points(), stiffness: hold }));
     }
     fields.extend(extra);
     Ok(System::new(&fixed, fields)?)
@@ -426,8 +424,11 @@ impl<'l> Simulation<'l> {
             extra,
         )?;
         let contact = organ.contact(set.clone(), k);
-        let grasp_field =
-            Grasp { state: grasp.clone(), candidates: organ.surface_nodes.clone(), stiffness: grasp_stiffness(k) };
+        let grasp_field = Grasp {
+            state: grasp.clone(),
+            candidates: organ.contact_points(),
+            stiffness: grasp_stiffness(contact.stiffness),
+        };
         let x = organ.tets.vertices.clone();
         let v = vec![[0.0; 3]; x.len()];
         Ok(Self {
@@ -514,10 +515,10 @@ impl<'l> Simulation<'l> {
         self.instrument_bodies.get(index).and_then(|&h| self.world.instrument_tip(h))
     }
 
-    /// Closes a grasper on the capsule: the nodes between its jaws are held
-    /// from now on. Returns how many nodes it caught.
+    /// Closes a grasper on the capsule: the surface points between its jaws
+    /// are held from now on. Returns how many points it caught.
     pub fn grasp(&mut self, grasper: &crate::instrument::Grasper) -> usize {
-        let held = grasper.catch(&self.x, &self.organ.surface_nodes);
+        let held = grasper.catch(&self.x, &self.grasp_field.candidates);
         let n = held.len();
         let mut st = self.grasp.write().unwrap_or_else(|e| e.into_inner());
         st.held = held;

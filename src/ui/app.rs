@@ -100,7 +100,7 @@ pub struct RunSummary {
     pub behind_frames: u64,
     /// What steered the instruments: `"script"` or `"live"` (the trainee's input).
     pub input: &'static str,
-    /// The most capsule nodes held in the grasper's jaws at any frame.
+    /// The most capsule surface points held in the grasper's jaws at any frame.
     pub grasper_held_max: usize,
     /// The trainee's controls at the start and at the end (a scripted run
     /// leaves them untouched: the script sets the poses directly).

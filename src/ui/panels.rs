@@ -148,7 +148,7 @@ impl Panels {
         ui.heading("Tip forces");
         for (k, name) in ["Probe", "Grasper"].iter().enumerate() {
             let held = if k == 1 && s.instruments[1].held > 0 {
-                format!(" · holding {} nodes", s.instruments[1].held)
+                format!(" · holding {} points", s.instruments[1].held)
             } else {
                 String::new()
             };

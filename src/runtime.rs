@@ -274,6 +274,24 @@ impl Script {
     }
 }
 
+/// Fastest an instrument tip moves (mm/s). Laparoscopic tip speeds in
+/// skills assessment are tens of mm/s, with peaks of a few hundred; what the
+/// limit removes is the front end's frame-sized jumps: at 7 frames/s a
+/// held insertion key moves the target about 4 mm per frame, which in one
+/// 2 ms physics step would be a 2 m/s stab and a force spike of several
+/// newtons in the metrics.
+pub const MAX_TIP_SPEED: f64 = 250.0;
+
+/// `from` moved towards `to` so that its tip travels at most `step` mm
+/// (the whole way when closer): the pose is interpolated along
+/// [`TrocarPose::lerp`], so it stays on its port. The jaw follows at once
+/// (closing the jaws is the trainee's action, not a motion through tissue).
+pub fn follow(from: &TrocarPose, to: &TrocarPose, step: f64) -> TrocarPose {
+    let gap = (to.tip() - from.tip()).length();
+    let s = if gap <= step { 1.0 } else { step / gap };
+    TrocarPose { jaw: to.jaw, ..from.lerp(to, s) }
+}
+
 /// Everything the scene is built from.
 #[derive(Debug, Clone)]
 pub struct SceneConfig {
@@ -536,7 +554,11 @@ pub struct Physics<'l> {
     tension: TensionField,
     damage_tension: f64,
     initial: [TrocarPose; 2],
+    /// Where the trainee (or the script) wants the instruments.
     targets: [TrocarPose; 2],
+    /// Where the instruments are: the targets followed at no more than
+    /// [`MAX_TIP_SPEED`] (see [`follow`]).
+    driven: [TrocarPose; 2],
     script: Option<(f64, Script)>,
     exercise: Exercise,
     /// Simulated time before the last rebuild of the simulation.
@@ -636,6 +658,7 @@ impl<'l> Physics<'l> {
             damage_tension,
             initial,
             targets: initial,
+            driven: initial,
             script: None,
             exercise,
             time_offset: 0.0,
@@ -842,7 +865,7 @@ impl<'l> Physics<'l> {
     /// it starts from rest, else it continues from the current state
     /// (positions, velocities, time, the grasp re-taken where the jaws are).
     fn rebuild(&mut self, interior: Demiray3d, rest: bool) -> Result<(), RuntimeError> {
-        let poses = if rest { self.initial } else { self.targets };
+        let poses = if rest { self.initial } else { self.driven };
         let mut fresh = Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, poses)?;
         fresh.gravity = self.sim.gravity;
         if !rest {
@@ -854,7 +877,7 @@ impl<'l> Physics<'l> {
         if rest {
             self.held = 0;
         } else if self.held > 0 {
-            self.held = self.sim.grasp(&self.grasper(self.targets[1]));
+            self.held = self.sim.grasp(&self.grasper(self.driven[1]));
         }
         Ok(())
     }
@@ -870,6 +893,7 @@ impl<'l> Physics<'l> {
         self.time_offset = 0.0;
         self.steps = 0;
         self.targets = self.initial;
+        self.driven = self.initial;
         self.script = None;
         self.jaw_open = self.initial[1].jaw > self.config.grasper.closed_below;
         self.last_report = None;
@@ -881,7 +905,7 @@ impl<'l> Physics<'l> {
 
     /// Closing jaws take hold, opening jaws let go, held tissue follows.
     fn drive_grasp(&mut self) {
-        let pose = self.targets[1];
+        let pose = self.driven[1];
         let closed = pose.jaw <= self.config.grasper.closed_below;
         if self.jaw_open && closed {
             self.held = self.sim.grasp(&self.grasper(pose));
@@ -910,8 +934,9 @@ impl<'l> Physics<'l> {
                 self.script = None;
             }
         }
-        for (i, pose) in self.targets.into_iter().enumerate() {
-            self.sim.set_instrument_pose(i, pose);
+        for i in 0..2 {
+            self.driven[i] = follow(&self.driven[i], &self.targets[i], MAX_TIP_SPEED * self.sim.dt);
+            self.sim.set_instrument_pose(i, self.driven[i]);
         }
         self.drive_grasp();
         // Undo copies in buffers kept between steps (a step that fails
@@ -938,7 +963,7 @@ impl<'l> Physics<'l> {
         self.tension.tensions_into(self.law, &self.sim.x, &mut self.last_tensions);
         let max_ratio = self.last_tensions.iter().fold(0.0, |a: f64, &t| a.max(t)) / self.damage_tension;
         let time = self.time();
-        let tips = [self.targets[0].tip(), self.targets[1].tip()];
+        let tips = [self.driven[0].tip(), self.driven[1].tip()];
         let forces = [report.reactions[0].force, report.reactions[1].force + report.grasp_force];
         let recorded = self
             .exercise
@@ -946,7 +971,7 @@ impl<'l> Physics<'l> {
             .and_then(|_| {
                 self.exercise.record_probe(
                     time,
-                    &self.targets[0],
+                    &self.driven[0],
                     report.reactions[0].force,
                     report.reactions[0].contacts > 0,
                 )
@@ -975,7 +1000,7 @@ impl<'l> Physics<'l> {
                 Some((re, g)) => (re.force + if i == 1 { g } else { DVec3::ZERO }, re.torque, re.contacts),
                 None => (DVec3::ZERO, DVec3::ZERO, 0),
             };
-            InstrumentState { pose: self.targets[i], force, torque, contacts, held: if i == 1 { self.held } else { 0 } }
+            InstrumentState { pose: self.driven[i], force, torque, contacts, held: if i == 1 { self.held } else { 0 } }
         };
         Snapshot {
             step: self.steps,
@@ -1318,6 +1343,28 @@ mod tests {
         assert_eq!(field.tensions(&law, &flat)[0], 0.0);
         let squeezed: Vec<V3> = flat.iter().map(|p| [0.8 * p[0], 0.8 * p[1], 0.0]).collect();
         assert_eq!(field.tensions(&law, &squeezed)[0], 0.0);
+    }
+
+    /// The driven pose follows a far target at the speed limit, along the
+    /// port, and lands on a near one exactly; the jaws do not wait.
+    #[test]
+    fn instruments_follow_their_targets_at_a_bounded_tip_speed() {
+        let from = TrocarPose::above(DVec3::ZERO, -10.0);
+        let to = TrocarPose { jaw: 0.0, ..TrocarPose::above(DVec3::ZERO, 5.0) };
+        let step = MAX_TIP_SPEED * 0.002;
+        let mut pose = TrocarPose { jaw: 0.6, ..from };
+        let mut steps = 0;
+        while (pose.tip() - to.tip()).length() > 1e-9 {
+            let next = follow(&pose, &to, step);
+            assert!((next.tip() - pose.tip()).length() <= step + 1e-12);
+            assert!((next.pivot - from.pivot).length() < 1e-9 && (next.direction - from.direction).length() < 1e-12);
+            assert_eq!(next.jaw, 0.0);
+            pose = next;
+            steps += 1;
+            assert!(steps < 1000, "never arrived");
+        }
+        // 15 mm at 0.5 mm a step.
+        assert_eq!(steps, (15.0 / step).ceil() as usize);
     }
 
     #[test]

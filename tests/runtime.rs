@@ -291,7 +291,10 @@ fn engine_errors_arrive_in_the_snapshot_and_pause_the_thread() {
     eprintln!("{msg}");
     assert!(msg.contains("failed and was undone"), "{msg}");
     assert!(s.paused);
-    assert_eq!(s.step, 0);
+    // The probe moves in at the runtime's tip-speed limit: the first steps
+    // (from 1 mm above the top) touch nothing and pass; the first step in
+    // contact fails, and undoing it leaves the organ at rest.
+    assert!(s.step < 5, "the thread went on after the failure: step {}", s.step);
     assert_eq!(s.positions, rest, "the failed step was not undone");
     rt.send(Command::Reset).unwrap();
     rt.send(Command::Step(3)).unwrap();

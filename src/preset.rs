@@ -16,6 +16,7 @@
 //! mu_N_per_mm = 0.174839
 //! gamma = 2.68764
 //! offset_N = -0.137631
+//! damage_tension_N_per_mm = 0.5  # optional: derived from the law otherwise
 //!
 //! [capsule.stderr]        # optional: from the fit
 //! mu_N_per_mm = 0.0012
@@ -43,6 +44,9 @@ pub const MU_RANGE: (f64, f64) = (1e-6, 100.0);
 pub const GAMMA_RANGE: (f64, f64) = (0.0, 50.0);
 pub const BETA_RANGE: (f64, f64) = (0.0, 10.0);
 pub const OFFSET_RANGE_N: (f64, f64) = (-100.0, 100.0);
+/// Capsule damage tension (N/mm): the derived values of the bundled presets
+/// are 0.06–0.87 N/mm; the range leaves room either side.
+pub const DAMAGE_TENSION_RANGE: (f64, f64) = (1e-4, 10.0);
 /// Interior shear modulus (N/mm² = MPa): 10 Pa to 1 MPa covers soft tissue.
 pub const INTERIOR_MU_RANGE: (f64, f64) = (1e-5, 1.0);
 /// Interior bulk modulus over shear modulus: from compressible (ν ≈ 0.3) to
@@ -149,6 +153,12 @@ pub struct Capsule {
     pub beta: Option<f64>,
     #[serde(rename = "offset_N", default)]
     pub offset: f64,
+    /// Tension (N per mm of reference length) above which the capsule
+    /// counts as over-stressed: the simulator's tension colours and
+    /// over-stress metric are relative to it. Absent: derived from the
+    /// preset's law ([`crate::presets::damage_tension`]).
+    #[serde(rename = "damage_tension_N_per_mm", default, skip_serializing_if = "Option::is_none")]
+    pub damage_tension: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stderr: Option<Uncertainty>,
 }
@@ -195,6 +205,7 @@ impl Preset {
                 gamma: if law == LawKind::FungDemiray { shape } else { None },
                 beta: if law == LawKind::MooneyRivlin { shape } else { None },
                 offset,
+                damage_tension: None,
                 stderr: None,
             },
             interior: None,
@@ -269,6 +280,9 @@ impl Preset {
         };
         range("capsule.mu_N_per_mm", c.mu, MU_RANGE)?;
         range("capsule.offset_N", c.offset, OFFSET_RANGE_N)?;
+        if let Some(t) = c.damage_tension {
+            range("capsule.damage_tension_N_per_mm", t, DAMAGE_TENSION_RANGE)?;
+        }
         match c.law {
             LawKind::FungDemiray => {
                 let g =
@@ -403,6 +417,17 @@ mod tests {
         let soft = with.replace("bulk_N_per_mm2 = 0.3", "bulk_N_per_mm2 = 0.003");
         let e = Preset::parse(&soft, Path::new("x.toml")).unwrap_err();
         assert!(e.to_string().contains("interior.bulk_N_per_mm2"), "{e}");
+        // The damage tension: absent unless named, kept, validated.
+        assert_eq!(q.capsule.damage_tension, None);
+        assert!(!text.contains("damage_tension"), "{text}");
+        let mut named = q.clone();
+        named.capsule.damage_tension = Some(0.35);
+        let text = named.to_toml();
+        assert!(text.contains("damage_tension_N_per_mm = 0.35"), "{text}");
+        assert_eq!(Preset::parse(&text, Path::new("x.toml")).unwrap(), named);
+        let bad = text.replace("damage_tension_N_per_mm = 0.35", "damage_tension_N_per_mm = 0.0");
+        let e = Preset::parse(&bad, Path::new("x.toml")).unwrap_err();
+        assert!(e.to_string().contains("capsule.damage_tension_N_per_mm = 0 is out of range"), "{e}");
     }
 
     #[test]

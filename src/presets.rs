@@ -303,7 +303,18 @@ pub fn source_recording(preset: &Preset, preset_file: Option<&Path>) -> Result<O
 }
 
 /// The capsule's damage tension (N per mm of reference length) for
-/// `preset`: the largest principal tension `max(t1, t2)` (seed 000
+/// `preset`: its `capsule.damage_tension_N_per_mm` when it names one (a
+/// clinician's value, e.g. from a tensile test), else
+/// [`derived_damage_tension`].
+pub fn damage_tension(preset: &Preset) -> Result<f64, PresetsError> {
+    match preset.capsule.damage_tension {
+        Some(t) => Ok(t),
+        None => derived_damage_tension(preset),
+    }
+}
+
+/// The damage tension derived from the preset's law: the largest principal
+/// tension `max(t1, t2)` (seed 000
 /// eqs. (4.7)–(4.8)) in the seed's indentation test at its deepest depth,
 /// [`SEED_MAX_DEPTH_MM`] on the seed's rig, found with the shooting solver.
 /// The largest tension is at the probe edge, where `λ2 = r/R = 1` and `λ1`
@@ -317,7 +328,7 @@ pub fn source_recording(preset: &Preset, preset_file: Option<&Path>) -> Result<O
 /// material-specific threshold, not a measured strength. It scales with the
 /// preset's stiffness and nonlinearity, so the colour scale means the same
 /// for stiff and soft presets.
-pub fn damage_tension(preset: &Preset) -> Result<f64, PresetsError> {
+pub fn derived_damage_tension(preset: &Preset) -> Result<f64, PresetsError> {
     let name = preset.name.clone();
     let damage = |source| PresetsError::Damage { name: name.clone(), source };
     let law = preset.law().map_err(|e| damage(SolveError::Material { depth: 0.0, source: e }))?;

@@ -462,10 +462,13 @@ pub enum Command {
     /// Switch to another preset (tissue changes in place, the scene stays).
     SetPreset(Box<Preset>),
     /// Damage tension (N/mm) the tension ratio is relative to, kept through
-    /// preset edits until [`Command::UsePresetDamageTension`].
+    /// preset edits until [`Command::UsePresetDamageTension`], and written
+    /// into the preset (`capsule.damage_tension_N_per_mm`), so that saving
+    /// it keeps it.
     SetDamageTension(f64),
-    /// Back to the preset's damage tension ([`presets::damage_tension`]),
-    /// following its edits.
+    /// Back to the preset's damage tension ([`presets::damage_tension`]: the
+    /// value it was loaded with, else derived from its law, following its
+    /// edits).
     UsePresetDamageTension,
     SetThresholds(Thresholds),
     /// Back to the rest state with the initial poses; a new exercise.
@@ -577,6 +580,9 @@ pub struct Physics<'l> {
     damage_dirty: bool,
     /// Damage tension per unit μ for a law kind and shape parameter.
     damage_per_mu: Option<((LawKind, Option<u64>), f64)>,
+    /// The damage tension the current preset named when it was loaded
+    /// (None: derived), restored by [`Command::UsePresetDamageTension`].
+    preset_damage: Option<f64>,
     last_report: Option<StepReport>,
     last_tensions: Vec<f64>,
     /// Positions and velocities before the current step, to undo a failed one.
@@ -639,19 +645,25 @@ impl<'l> Physics<'l> {
         let sim = Self::simulation(law, organ, interior, &config, initial)?;
         let exercise = new_exercise(config.thresholds)?;
         let config_closed_below = config.grasper.closed_below;
-        // The damage tension is proportional to μ; see `damage_tension_of`.
-        let damage_per_mu = match config.damage_tension {
-            None => Some((
+        // The derived damage tension is proportional to μ; see `damage_tension_of`.
+        let damage_per_mu = match (config.damage_tension, config.preset.capsule.damage_tension) {
+            (None, None) => Some((
                 (config.preset.capsule.law, presets::value(&config.preset, Parameter::CapsuleShape).map(f64::to_bits)),
                 damage_tension / config.preset.capsule.mu,
             )),
-            Some(_) => None,
+            _ => None,
         };
+        let preset_damage = config.preset.capsule.damage_tension;
+        let mut preset = config.preset.clone();
+        if config.damage_tension.is_some() {
+            preset.capsule.damage_tension = config.damage_tension;
+        }
         Ok(Self {
             law,
             sim,
             template,
-            preset: config.preset.clone(),
+            preset,
+            preset_damage,
             config,
             surface,
             tension,
@@ -774,14 +786,18 @@ impl<'l> Physics<'l> {
             }
             Command::SetPreset(p) => {
                 p.validate(std::path::Path::new("<preset>"))?;
+                self.preset_damage = p.capsule.damage_tension;
                 self.set_preset(*p)?;
             }
             Command::SetDamageTension(t) => {
                 self.damage_tension = positive_tension(t)?;
                 self.config.damage_tension = Some(t);
+                // Saved with the preset ("save as" writes what is in force).
+                self.preset.capsule.damage_tension = Some(t);
             }
             Command::UsePresetDamageTension => {
                 self.config.damage_tension = None;
+                self.preset.capsule.damage_tension = self.preset_damage;
                 let p = self.preset.clone();
                 self.damage_tension = self.damage_tension_of(&p)?;
             }
@@ -826,6 +842,10 @@ impl<'l> Physics<'l> {
         self.law.set(law);
         self.damage_dirty = self.config.damage_tension.is_none();
         self.preset = p;
+        if let Some(t) = self.config.damage_tension {
+            // An explicit damage tension outlives preset changes (and is saved with them).
+            self.preset.capsule.damage_tension = Some(t);
+        }
         Ok(())
     }
 
@@ -850,13 +870,16 @@ impl<'l> Physics<'l> {
     /// is): solved once per law shape and scaled, so that dragging μ costs
     /// nothing.
     fn damage_tension_of(&mut self, p: &Preset) -> Result<f64, RuntimeError> {
+        if let Some(t) = p.capsule.damage_tension {
+            return Ok(t);
+        }
         let key = (p.capsule.law, presets::value(p, Parameter::CapsuleShape).map(f64::to_bits));
         if let Some((k, per_mu)) = self.damage_per_mu {
             if k == key {
                 return Ok(per_mu * p.capsule.mu);
             }
         }
-        let t = presets::damage_tension(p)?;
+        let t = presets::derived_damage_tension(p)?;
         self.damage_per_mu = Some((key, t / p.capsule.mu));
         Ok(t)
     }

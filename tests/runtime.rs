@@ -264,6 +264,27 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     p.apply(Command::UsePresetDamageTension).unwrap();
     let own = keyhole::presets::damage_tension(p.preset()).unwrap();
     assert!((p.damage_tension() - own).abs() < 1e-9 * own);
+    // The damage tension in force is part of the preset the panel saves...
+    p.apply(Command::SetDamageTension(0.3)).unwrap();
+    assert_eq!(p.preset().capsule.damage_tension, Some(0.3));
+    p.apply(Command::UsePresetDamageTension).unwrap();
+    assert_eq!(p.preset().capsule.damage_tension, None, "the default preset names none");
+    // ...and a preset that names one is taken at its word, even after edits.
+    let mut named = p.preset().clone();
+    named.capsule.damage_tension = Some(0.25);
+    p.apply(Command::SetPreset(Box::new(named))).unwrap();
+    p.step().unwrap();
+    assert_eq!(p.damage_tension(), 0.25);
+    p.apply(Command::SetParameter { parameter: Parameter::CapsuleMu, value: 0.06 }).unwrap();
+    p.step().unwrap();
+    assert_eq!(p.damage_tension(), 0.25);
+    p.apply(Command::SetDamageTension(0.4)).unwrap();
+    p.apply(Command::UsePresetDamageTension).unwrap();
+    assert_eq!((p.damage_tension(), p.preset().capsule.damage_tension), (0.25, Some(0.25)));
+    let mut bad = p.preset().clone();
+    bad.capsule.damage_tension = Some(-1.0);
+    let err = p.apply(Command::SetPreset(Box::new(bad))).unwrap_err().to_string();
+    assert!(err.contains("damage_tension_N_per_mm"), "{err}");
 }
 
 /// An engine failure (here: Newton allowed one iteration, so a press cannot

@@ -909,18 +909,17 @@ mod tests {
         }
     }
 
+    /// A vertical port 100 mm above `(x, 0, 0)`, the tip at `z = 0`.
+    fn vertical_port(x: f64) -> TrocarPose {
+        TrocarPose { pivot: DVec3::new(x, 0.0, 100.0), direction: DVec3::NEG_Z, insertion: 100.0, roll: 0.0, jaw: 0.0 }
+    }
+
     /// A node pressed by a flat probe that then moves sideways: it is carried
     /// along (stick) while the spring force is under μ f_n and slides at
     /// exactly μ f_n beyond.
     #[test]
     fn friction_sticks_then_slides_at_the_coulomb_limit() {
-        let pose = |x: f64| TrocarPose {
-            pivot: DVec3::new(x, 0.0, 100.0),
-            direction: DVec3::NEG_Z,
-            insertion: 100.0,
-            roll: 0.0,
-            jaw: 0.0,
-        };
+        let pose = vertical_port;
         let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 5.0 }, pose: pose(x) };
         let set = instrument_set(vec![probe(0.0)]);
         let contact = Contact { instruments: set.clone(), points: node_points(&[0]), stiffness: 100.0 };
@@ -988,21 +987,15 @@ mod tests {
     }
 
     /// A point inside a triangle pressed by a flat probe (and held by jaws):
-    /// contact, friction and grasp spread their force and stiffness over the triangle's nodes
-    /// by the barycentric weights. On a flat face both penalty Hessians are
+    /// contact, friction and grasp spread their force and stiffness over the
+    /// triangle's nodes by the barycentric weights. On a flat face both penalty Hessians are
     /// exact (the projection is affine), so the assembled stencil Hessians
     /// are checked against finite differences of the gradients, and the
     /// gradients against differences of the energies.
     #[test]
     fn triangle_points_spread_contact_and_friction_over_their_nodes() {
         use crate::tissue::solver::System;
-        let pose = |x: f64| TrocarPose {
-            pivot: DVec3::new(x, 0.0, 100.0),
-            direction: DVec3::NEG_Z,
-            insertion: 100.0,
-            roll: 0.0,
-            jaw: 0.0,
-        };
+        let pose = vertical_port;
         let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 20.0 }, pose: pose(x) };
         let set = instrument_set(vec![probe(0.0)]);
         let point = SurfacePoint::in_triangle([0, 1, 2], TRIANGLE_POINTS[0]);

@@ -280,19 +280,18 @@ impl Panels {
         }
         let mut damage = s.damage_tension;
         let (lo, hi) = crate::preset::DAMAGE_TENSION_RANGE;
-        ui.horizontal(|ui| {
-            if ui.add(egui::Slider::new(&mut damage, lo..=hi).logarithmic(true).text("damage tension N/mm")).changed() {
-                self.commands.push(Command::SetDamageTension(damage));
+        if ui.add(egui::Slider::new(&mut damage, lo..=hi).logarithmic(true).text("damage tension N/mm")).changed() {
+            self.commands.push(Command::SetDamageTension(damage));
+        }
+        // Where the value comes from, and the way back to the preset's (on
+        // its own line: the panel keeps its width).
+        if preset.capsule.damage_tension.is_some() {
+            if ui.small_button("damage tension: use the preset's").clicked() {
+                self.commands.push(Command::UsePresetDamageTension);
             }
-            // Where the value comes from, and the way back to the preset's.
-            if preset.capsule.damage_tension.is_some() {
-                if ui.small_button("use preset's").clicked() {
-                    self.commands.push(Command::UsePresetDamageTension);
-                }
-            } else {
-                ui.label("(derived from the law)");
-            }
-        });
+        } else {
+            ui.small("damage tension derived from the law");
+        }
         ui.separator();
         ui.label("Save as a new preset");
         ui.horizontal(|ui| {

@@ -281,6 +281,14 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// `[x, y, width, height]` (window pixels) from the first-frame line's
+/// "3D view at x X y Y size W H px".
+fn view_rect(line: &str) -> [i32; 4] {
+    let after = line.split("3D view at ").nth(1).unwrap_or_else(|| panic!("no 3D view in: {line}"));
+    let numbers: Vec<i32> = after.split_whitespace().take(7).filter_map(|w| w.parse().ok()).collect();
+    numbers.try_into().unwrap_or_else(|n| panic!("no x, y, width, height in `{line}`: {n:?}"))
+}
+
 fn sleep(seconds: f64) {
     std::thread::sleep(Duration::from_secs_f64(seconds));
 }
@@ -335,15 +343,10 @@ fn live_input_window_run_steers_the_instruments() {
         sleep(0.1);
     };
     eprintln!("window {win:#x} at ({wx}, {wy}), {ww}x{wh}");
-    // The 3D view between the clinician panel (left, 280 px) and the
-    // trainee panel (right, 340 px).
-    assert!(ww > 280 + 340 + 100, "the window is too narrow for a view between the panels: {ww}");
-    let (cx, cy) = (wx + 280 + (ww - 280 - 340) / 2, wy + wh / 2);
-    drive.move_to(cx, cy);
-    drive.focus(win);
-    loop {
+    // The first frame says where the panels leave the 3D view.
+    let view = loop {
         match rx.recv_timeout(Duration::from_secs(60)) {
-            Ok(line) if line.starts_with("live input: first frame") => break,
+            Ok(line) if line.starts_with("live input: first frame") => break view_rect(&line),
             Ok(_) => {}
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
                 panic!("the simulator showed no first frame within 60 s")
@@ -353,7 +356,12 @@ fn live_input_window_run_steers_the_instruments() {
                 panic!("the simulator exited before its first frame: {}", reader.join().unwrap());
             }
         }
-    }
+    };
+    // The pointer in the middle of the 3D view, the keyboard focus on the window.
+    assert!(view[2] > 100 && view[3] > 100, "the 3D view is too small to point into: {view:?}");
+    let (cx, cy) = (wx + view[0] + view[2] / 2, wy + view[1] + view[3] / 2);
+    drive.move_to(cx, cy);
+    drive.focus(win);
     let t0 = Instant::now();
 
     // A held key moves at its rate times the frame intervals that saw it

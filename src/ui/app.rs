@@ -583,7 +583,8 @@ impl Running {
             frame_ms: 1000.0 * dt,
             scripted: self.scripted.is_some(),
         };
-        let full = self.egui_ctx.run_ui(raw, |ui| self.panels.show(ui, &snap, &status));
+        let mut view = egui::Rect::NOTHING;
+        let full = self.egui_ctx.run_ui(raw, |ui| view = self.panels.show(ui, &snap, &status));
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
         if let Some(export) = self.panels.export.take() {
             self.panels.message = match self.runtime.exercise(std::time::Duration::from_secs(2)) {
@@ -627,8 +628,16 @@ impl Running {
         self.gpu.queue.present(surface_texture);
         self.frames += 1;
         if self.frames == 1 && self.bounded && self.scripted.is_none() {
-            // What a driver of a bounded live run (the XTest window test) waits for.
-            eprintln!("live input: first frame shown, steering by keyboard, mouse and gamepad");
+            // What a driver of a bounded live run (the XTest window test)
+            // waits for, with where to point in the window.
+            let px = |v: f32| (v * full.pixels_per_point).round() as i64;
+            eprintln!(
+                "live input: first frame shown, 3D view at x {} y {} size {} {} px, steering by keyboard, mouse and gamepad",
+                px(view.min.x),
+                px(view.min.y),
+                px(view.width()),
+                px(view.height())
+            );
         }
         Ok(())
     }

@@ -122,13 +122,16 @@ impl Panels {
         }
     }
 
-    pub fn show(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
+    /// Draws the panels; returns the rectangle (points) they leave for the
+    /// 3D view.
+    pub fn show(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) -> egui::Rect {
         egui::Panel::right("trainee").default_size(340.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.trainee(ui, s, status));
         });
         egui::Panel::left("clinician").default_size(280.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.clinician(ui, s));
         });
+        let view = ui.available_rect_before_wrap();
         if self.help {
             let ctx = ui.ctx().clone();
             egui::Window::new("Controls").collapsible(false).show(&ctx, |ui| {
@@ -141,6 +144,7 @@ impl Panels {
                 });
             });
         }
+        view
     }
 
     fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {

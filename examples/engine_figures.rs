@@ -12,13 +12,14 @@
 //!
 //! Run: `cargo run --release --example engine_figures` (add `quick` as an
 //! argument to skip the slow rows, `default` to step only the default
-//! spleen scene, e.g. under a profiler).
+//! spleen scene, e.g. under a profiler; `contact=triangles` for contact on
+//! points inside the capsule triangles too).
 
 use keyhole::material::{FungDemiray, NeoHookean};
 use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
 use keyhole::scene::rapier_patch::indent_rapier;
-use keyhole::scene::spleen::{Attachment, Organ, OscillatingProbe};
+use keyhole::scene::spleen::{Attachment, ContactSampling, Organ, OscillatingProbe};
 use keyhole::tissue::factor::FactorKind;
 use keyhole::tissue::interior::Demiray3d;
 use keyhole::tissue::solver::NewtonOptions;
@@ -107,6 +108,17 @@ fn factor_kind() -> Option<FactorKind> {
     })
 }
 
+/// `contact=triangles` on the command line samples instrument contact inside
+/// the capsule triangles too (`ContactSampling::Triangles`, the simulator's
+/// choice); nodes only by default.
+fn sampling() -> ContactSampling {
+    if std::env::args().any(|a| a == "contact=triangles") {
+        ContactSampling::Triangles
+    } else {
+        ContactSampling::Nodes
+    }
+}
+
 /// The per-step force tolerance (N): `tol=…` on the command line, 1e-6 by default.
 fn tolerance() -> f64 {
     std::env::args().find_map(|a| a.strip_prefix("tol=").and_then(|v| v.parse().ok())).unwrap_or(1e-6)
@@ -179,21 +191,21 @@ fn main() -> Res<()> {
     let steps = if quick { 200 } else { 1000 };
     if std::env::args().any(|a| a == "default") {
         // Only the default scene, for profiling.
-        let organ = Organ::default_spleen(attachment)?;
+        let organ = Organ::default_spleen(attachment)?.with_contact_sampling(sampling());
         return spleen_row("default", &organ, 5 * steps);
     }
     let chosen = keyhole::tissue::workers::threads();
     for threads in [1, 2] {
         keyhole::tissue::workers::set_threads(threads);
         for f in [8, 10, 12] {
-            let organ = Organ::graded_spleen(f, attachment)?;
+            let organ = Organ::graded_spleen(f, attachment)?.with_contact_sampling(sampling());
             spleen_row(&format!("f={f} {threads}thr"), &organ, steps)?;
         }
     }
     keyhole::tissue::workers::set_threads(chosen);
     if !quick {
         for spacing in [8.0, 6.0] {
-            let organ = Organ::bundled_spleen(5, spacing, attachment)?;
+            let organ = Organ::bundled_spleen(5, spacing, attachment)?.with_contact_sampling(sampling());
             spleen_row(&format!("lattice {spacing}mm"), &organ, steps / 2)?;
         }
     }

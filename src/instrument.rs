@@ -159,6 +159,16 @@ impl Instrument {
     }
 }
 
+/// The instrument `p` is deepest inside, and the surface point it must
+/// return to (contact and friction ask the same question).
+fn deepest_in(tools: &[Instrument], p: DVec3) -> Option<(usize, DVec3)> {
+    tools
+        .iter()
+        .enumerate()
+        .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
+        .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()))
+}
+
 /// Instruments shared between the scene (which moves them every step) and
 /// the contact force field inside the solver (which reads them).
 pub type InstrumentSet = std::sync::Arc<std::sync::RwLock<Vec<Instrument>>>;
@@ -292,15 +302,6 @@ impl Contact {
         self.instruments.read().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// The deepest penetration of node position `p` over the instruments.
-    fn closest_in(&self, tools: &[Instrument], p: DVec3) -> Option<(usize, DVec3)> {
-        tools
-            .iter()
-            .enumerate()
-            .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
-            .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()))
-    }
-
     /// The contact points (indices into `points`) touching each instrument.
     pub fn contact_sets(&self, x: &[V3]) -> Vec<Vec<usize>> {
         let mut out = vec![];
@@ -315,7 +316,7 @@ impl Contact {
         out.resize_with(tools.len(), Vec::new);
         out.iter_mut().for_each(Vec::clear);
         for (i, pt) in self.points.iter().enumerate() {
-            if let Some((k, _)) = self.closest_in(&tools, pt.position(x)) {
+            if let Some((k, _)) = deepest_in(&tools, pt.position(x)) {
                 out[k].push(i);
             }
         }
@@ -336,7 +337,7 @@ impl Contact {
         out.resize(tools.len(), Reaction { force: DVec3::ZERO, torque: DVec3::ZERO, contacts: 0 });
         for pt in &self.points {
             let p = pt.position(x);
-            if let Some((k, q)) = self.closest_in(&tools, p) {
+            if let Some((k, q)) = deepest_in(&tools, p) {
                 // The point is pushed towards q; the instrument is pushed back.
                 let f_tool = (p - q) * self.stiffness;
                 let r = &mut out[k];
@@ -356,7 +357,7 @@ impl Contact {
         let mut e = 0.0;
         for (stencil, pt) in self.points.iter().enumerate() {
             let p = pt.position(x);
-            let Some((_, q)) = self.closest_in(&tools, p) else { continue };
+            let Some((_, q)) = deepest_in(&tools, p) else { continue };
             let d = p - q;
             e += 0.5 * k * d.length_squared();
             if let Some(g) = grad.as_deref_mut() {
@@ -424,7 +425,7 @@ impl ForceField for Contact {
 /// 0.05–0.3; 0.2 is the default.
 pub const TISSUE_FRICTION: f64 = 0.2;
 
-/// Where one contact node sticks to an instrument: a point fixed in the
+/// Where one contact point sticks to an instrument: a point fixed in the
 /// instrument's frame, the contact normal (world) and the normal force that
 /// bounds the friction (both lagged: taken at the end of the last step).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -437,12 +438,12 @@ pub struct Stick {
     pub normal_force: f64,
 }
 
-/// Regularised Coulomb friction between tissue nodes and instruments, the
+/// Regularised Coulomb friction between tissue surface points and instruments, the
 /// tangential partner of [`Contact`].
 ///
-/// Each node in contact sticks to its anchor on the instrument with a
+/// Each point in contact sticks to its anchor on the instrument with a
 /// tangential spring of stiffness `k_t`; the spring force is capped at the
-/// Coulomb limit `μ f_n`, beyond which the node slides. Within one implicit
+/// Coulomb limit `μ f_n`, beyond which the point slides. Within one implicit
 /// step the anchor (in the instrument frame, so it moves with the tool), the
 /// normal `n` and the normal force `f_n` are held at their values from the
 /// end of the previous step (a lagged, "semi-implicit" friction as in
@@ -453,8 +454,8 @@ pub struct Stick {
 /// (slip: constant force `μ f_n`). It is C¹ and convex, so Newton and the
 /// line search treat it like any other energy, and the solve stays
 /// energy-consistent. After each step [`Friction::update`] moves anchors of
-/// sliding nodes back to the slip radius (the stick point slides along),
-/// anchors new contacts and drops nodes that left every instrument.
+/// sliding points back to the slip radius (the stick point slides along),
+/// anchors new contacts and drops points that left every instrument.
 pub struct Friction {
     pub instruments: InstrumentSet,
     pub points: Vec<SurfacePoint>,
@@ -538,8 +539,8 @@ impl Friction {
         tools.get(s.tool).map(|t| t.pose.tip() + t.pose.rotation() * s.local)
     }
 
-    /// After a step: re-anchors sliding nodes at the slip radius, anchors
-    /// nodes that came into contact at their contact point, releases nodes
+    /// After a step: re-anchors sliding points at the slip radius, anchors
+    /// points that came into contact where they touched, releases points
     /// that left contact, and takes the new normals and normal forces.
     /// Allocation-free.
     pub fn update(&self, x: &[V3]) {
@@ -547,12 +548,7 @@ impl Friction {
         let mut sticks = self.state.write().unwrap_or_else(|e| e.into_inner());
         for (slot, pt) in sticks.iter_mut().zip(&self.points) {
             let p = pt.position(x);
-            let deepest = tools
-                .iter()
-                .enumerate()
-                .filter_map(|(k, ins)| ins.penetration(p).map(|q| (k, q)))
-                .max_by(|a, b| (a.1 - p).length_squared().total_cmp(&(b.1 - p).length_squared()));
-            let Some((k, q)) = deepest else {
+            let Some((k, q)) = deepest_in(&tools, p) else {
                 *slot = None;
                 continue;
             };
@@ -590,7 +586,7 @@ impl Friction {
 
     /// Adds the friction force (N) and its torque about the tip (N·mm) on
     /// each instrument to `out` (one entry per instrument; no allocation):
-    /// minus the friction on the tissue nodes stuck to it, at positions `x`,
+    /// minus the friction on the tissue points stuck to it, at positions `x`,
     /// acting at their anchors.
     pub fn add_reactions(&self, x: &[V3], out: &mut [Reaction]) {
         let tools = self.tools();
@@ -668,9 +664,10 @@ impl Friction {
 /// A grasper: two jaws of length `jaw_length` hinged at the tip end of the
 /// shaft. Closing the jaws (jaw angle → 0) on tissue takes hold of the
 /// capsule surface points (nodes, and triangle points where the organ
-/// samples them, [`SurfacePoint`]) between them; the hold is a set of stiff zero-length springs
-/// that move rigidly with the jaws ([`Grasp`]), and it lets go — the tissue
-/// slips — once the force needed to hold it exceeds `holding_limit` (N).
+/// samples them, [`SurfacePoint`]) between them; the hold is a set of stiff
+/// zero-length springs that move rigidly with the jaws ([`Grasp`]), and it
+/// lets go — the tissue slips — once the force needed to hold it exceeds
+/// `holding_limit` (N).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Grasper {
     pub pose: TrocarPose,

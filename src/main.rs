@@ -353,12 +353,6 @@ fn main() {
 #[cfg(feature = "gui")]
 fn simulator(a: SimulatorArgs) -> Result<()> {
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
-    if a.live_input && a.frames.is_none() && a.seconds.is_none() {
-        bail!(
-            "--live-input needs --frames N or --seconds S (without them the simulator takes live input until closed)"
-        );
-    }
-    let bounded = a.frames.is_some() || a.seconds.is_some();
     let opts = keyhole::ui::AppOptions {
         frames: a.frames,
         seconds: a.seconds,
@@ -370,6 +364,12 @@ fn simulator(a: SimulatorArgs) -> Result<()> {
         width: a.width,
         height: a.height,
     };
+    let bounded = opts.bounded();
+    if opts.live_input && !bounded {
+        bail!(
+            "--live-input needs --frames N or --seconds S (without them the simulator takes live input until closed)"
+        );
+    }
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     keyhole::tissue::workers::set_threads(a.engine_threads.unwrap_or(if cores >= 4 { 2 } else { 1 }));
     let s = keyhole::ui::run(opts)?;

@@ -102,15 +102,21 @@ fn display() -> Option<Xvfb> {
     x
 }
 
+/// The simulator binary with its window on the Xvfb display `x` (and on no
+/// Wayland compositor the test's environment may name).
+fn simulator_on(x: &Xvfb) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_keyhole"));
+    c.env("DISPLAY", &x.display).env_remove("WAYLAND_DISPLAY");
+    c
+}
+
 #[test]
 fn scripted_window_run_exits_cleanly_with_metrics() {
     let _one = ONE_WINDOW.lock().unwrap_or_else(|e| e.into_inner());
     let Some(x) = display() else { return };
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("metrics.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_keyhole"))
-        .env("DISPLAY", &x.display)
-        .env_remove("WAYLAND_DISPLAY")
+    let out = simulator_on(&x)
         .args(["--frames", "60", "--width", "480", "--height", "300", "--metrics-out"])
         .arg(&metrics)
         .output()
@@ -141,12 +147,7 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
         eprintln!("note: the grasp is not checked: the physics ran at {rtf:.2}x real time (the machine is loaded)");
     }
     // A second run refuses to overwrite the metrics without --force.
-    let again = Command::new(env!("CARGO_BIN_EXE_keyhole"))
-        .env("DISPLAY", &x.display)
-        .args(["--frames", "2", "--metrics-out"])
-        .arg(&metrics)
-        .output()
-        .unwrap();
+    let again = simulator_on(&x).args(["--frames", "2", "--metrics-out"]).arg(&metrics).output().unwrap();
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
 }
@@ -307,9 +308,7 @@ fn live_input_window_run_steers_the_instruments() {
     // Long enough for the sequence below (about 8 s) after the first frame.
     let seconds = 12.0;
     let mut child = Running(
-        Command::new(env!("CARGO_BIN_EXE_keyhole"))
-            .env("DISPLAY", &x.display)
-            .env_remove("WAYLAND_DISPLAY")
+        simulator_on(&x)
             .args(["--live-input", "--seconds", &seconds.to_string(), "--width", "960", "--height", "540"])
             .arg("--metrics-out")
             .arg(&metrics)

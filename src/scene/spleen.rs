@@ -56,7 +56,8 @@ pub struct Organ {
 /// points enter and leave contact as a tip moves, so the reused
 /// factorisation goes stale sooner (on the default graded spleen, about 0.09
 /// refactorisations and 1.5 Newton iterations per step against 0.01 and
-/// 1.15, roughly half the step rate). So it is a choice per organ: the
+/// 1.15, less than half the step rate: `engine_figures contact=triangles`).
+/// So it is a choice per organ: the
 /// simulator's coarse lattice samples triangles; the engine's default
 /// graded mesh, whose capsule is finer, keeps node contact.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -271,12 +272,8 @@ pub fn probe_static<L: MembraneLaw + ?Sized>(
     instruments: Vec<Instrument>,
     x: &mut [V3],
 ) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
-    let k = contact_stiffness(capsule_law);
-    let set = instrument_set(instruments);
-    let contact = organ.contact(set.clone(), k);
-    let mut sys = system(organ, capsule_law, interior, attachment, set, k, None, vec![])?;
-    let report = sys.equilibrate(x, NewtonOptions { force_tol: 1e-6, max_iterations: 200 })?;
-    Ok((report, contact.reactions(x)))
+    // One step of a press that stays where it is.
+    press_static(organ, capsule_law, interior, attachment, |_| instruments.clone(), (0.0, 0.0), 1e-6, x)
 }
 
 /// Largest depth step (mm) of [`press_static`]'s continuation.
@@ -320,11 +317,14 @@ pub fn press_static<L: MembraneLaw + ?Sized>(
 }
 
 /// Whether `point` is inside the closed surface `triangles` at positions
-/// `x`: its generalised winding number (the solid angle the surface
-/// subtends at it over 4π, van Oosterom and Strackee's formula per
-/// triangle) is above ½ in magnitude (either orientation). Exact 1 inside and 0 outside a closed surface, and
-/// robust to the surface folding or touching itself, which is why it is used
-/// to tell that an instrument has pushed through the capsule.
+/// `x`: its generalised winding number, the solid angle the surface
+/// subtends at it over 4π, is above ½ in magnitude (either orientation).
+/// Each triangle's solid angle `Ω` with corners `a, b, c` relative to the
+/// point is `tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (a·c)|b| + (b·c)|a|)`
+/// (van Oosterom and Strackee, IEEE Trans. Biomed. Eng. 30 (1983) 125).
+/// The sum is exactly ±1 inside and 0 outside a closed surface, and stays
+/// meaningful where the surface folds or touches itself, which is why it is
+/// used to tell that an instrument has pushed through the capsule.
 pub fn encloses(x: &[V3], triangles: &[[usize; 3]], point: DVec3) -> bool {
     let solid: f64 = triangles
         .iter()
@@ -680,5 +680,31 @@ impl<'l> OscillatingProbe<'l> {
     /// Capsule nodes touching the probe now.
     pub fn contacts(&self) -> usize {
         self.contact.reactions(&self.x)[0].contacts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The winding number of a closed tetrahedron's surface: inside 1, outside
+    /// 0, whichever way its faces are oriented; and the same for the bundled
+    /// spleen's capsule at its centre and beside it.
+    #[test]
+    fn encloses_tells_inside_from_outside() {
+        let x = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let outward = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let inward = outward.map(|[a, b, c]| [a, c, b]);
+        for faces in [outward, inward] {
+            assert!(encloses(&x, &faces, DVec3::splat(0.2)));
+            assert!(!encloses(&x, &faces, DVec3::splat(0.4)), "beyond the slanted face");
+            assert!(!encloses(&x, &faces, DVec3::new(-0.1, 0.2, 0.2)));
+        }
+        let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let (x, tris) = (&organ.tets.vertices, &organ.tets.boundary);
+        let n = x.len() as f64;
+        let centre = x.iter().fold(DVec3::ZERO, |a, p| a + DVec3::from_array(*p)) / n;
+        assert!(encloses(x, tris, centre));
+        assert!(!encloses(x, tris, centre + DVec3::X * 200.0));
     }
 }

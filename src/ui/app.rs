@@ -46,6 +46,13 @@ pub struct AppOptions {
     pub height: u32,
 }
 
+impl AppOptions {
+    /// The run ends by itself, after `frames` or `seconds`.
+    pub fn bounded(&self) -> bool {
+        self.frames.is_some() || self.seconds.is_some()
+    }
+}
+
 impl Default for AppOptions {
     fn default() -> Self {
         Self {
@@ -385,7 +392,7 @@ impl Running {
             .or_else(|| caps.formats.first().copied())
             .ok_or_else(|| AppError::Surface("the surface offers no colour format".into()))?;
         // A bounded run measures frame time: do not wait for vertical sync.
-        let bounded = opts.frames.is_some() || opts.seconds.is_some();
+        let bounded = opts.bounded();
         let present_mode = if bounded { wgpu::PresentMode::AutoNoVsync } else { wgpu::PresentMode::AutoVsync };
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,

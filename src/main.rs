@@ -328,6 +328,11 @@ enum FitGeometry {
 
 fn main() {
     let cli = Cli::parse();
+    // Before any thread: the graphics drivers want a private runtime directory.
+    #[cfg(feature = "gui")]
+    if matches!(cli.command, None | Some(Command::Render(_))) {
+        keyhole::render::environment::prepare_runtime_dir();
+    }
     let result = match cli.command {
         Some(Command::Indent(a)) => indent(a),
         Some(Command::Fit(a)) => fit_cmd(a),

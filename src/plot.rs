@@ -65,6 +65,23 @@ fn bounds(points: impl Iterator<Item = (f64, f64)>) -> ((f64, f64), (f64, f64)) 
     (pad(x0, x1), pad(y0, y1))
 }
 
+/// The figures' one typeface, DejaVu Sans 2.37 (Bitstream Vera licence,
+/// `assets/fonts/LICENSE-DejaVu.txt`), compiled in: text is rasterised by
+/// ab_glyph from these bytes, so a figure looks the same on every machine and
+/// the build needs no fontconfig or freetype.
+const FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+/// Registers [`FONT`] as plotters' `sans-serif` family (once per process).
+fn register_font() -> Result<(), String> {
+    static REGISTERED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+                .map_err(|_| "the bundled font DejaVuSans.ttf is not a valid TrueType font".to_string())
+        })
+        .clone()
+}
+
 /// Draws through a temporary file and renames it into place.
 fn draw_png(
     path: &Path,
@@ -81,6 +98,7 @@ fn draw_png(
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let tmp = dir.join(format!(".keyhole-plot-{}.png", std::process::id()));
     let fail = |message: String| PlotError::Draw { path: path.into(), message };
+    register_font().map_err(fail)?;
     {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;

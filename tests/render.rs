@@ -154,3 +154,41 @@ fn no_adapter_is_a_clear_error() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!out.exists());
 }
+
+/// Without a display the simulator refuses in one line that says what to
+/// do, before any window or GPU is touched.
+#[test]
+fn no_display_is_a_clear_error() {
+    let o = keyhole()
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .args(["--frames", "3"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("no display: set DISPLAY or WAYLAND_DISPLAY, or use `keyhole render`"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+/// With `XDG_RUNTIME_DIR` unset (as under CI and in containers) the drivers'
+/// "XDG_RUNTIME_DIR is invalid or not set" warning is not printed: keyhole
+/// points it at a private directory of its own first.
+#[test]
+fn no_runtime_dir_warning() {
+    if !gpu_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("small.png");
+    let o = keyhole()
+        .env_remove("XDG_RUNTIME_DIR")
+        .args(["render", "--width", "64", "--height", "36", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
+}

@@ -4,10 +4,12 @@
 //! ([`Gpu`]), the lit scene pipeline of `shaders/scene.wgsl` with MSAA
 //! ([`Renderer`]), offscreen rendering to an image for `keyhole render`
 //! ([`render_image`]), the camera ([`camera`]), scene geometry
-//! ([`mesh`]) and the default scene layout ([`scene`]). The physics
+//! ([`mesh`]), the default scene layout ([`scene`]) and the run-time checks
+//! of the machine (a display, a runtime directory: [`environment`]). The physics
 //! library never depends on this module.
 
 pub mod camera;
+pub mod environment;
 pub mod mesh;
 pub mod offscreen;
 pub mod scene;
@@ -20,8 +22,8 @@ use wgpu::util::DeviceExt;
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
     #[error(
-        "no GPU adapter is available ({0}); install a Vulkan or OpenGL driver \
-         (for software rendering: apt-get install mesa-vulkan-drivers libvulkan1)"
+        "no GPU adapter is available ({0}); install a Vulkan or OpenGL driver: the GPU's own, \
+         or Mesa's software one (Debian/Ubuntu package `mesa-vulkan-drivers`, with `libvulkan1`)"
     )]
     NoAdapter(String),
     #[error("the GPU device could not be opened: {0}")]

@@ -73,6 +73,8 @@ impl Default for AppOptions {
 pub enum AppError {
     #[error("cannot open a window: {0} (is DISPLAY or WAYLAND_DISPLAY set?)")]
     Window(String),
+    #[error("{}", crate::render::environment::NO_DISPLAY)]
+    NoDisplay,
     #[error("cannot draw into the window: {0}")]
     Surface(String),
     #[error(transparent)]
@@ -180,6 +182,7 @@ pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
             return Err(AppError::Metrics(format!("{} exists; pass --force to overwrite it", p.display())));
         }
     }
+    crate::render::environment::require_display().map_err(|_| AppError::NoDisplay)?;
     let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;
     let mut app = App { opts, running: None, error: None, summary: None };
     event_loop.run_app(&mut app).map_err(|e| AppError::Window(e.to_string()))?;

@@ -1,8 +1,7 @@
-//! The window's gamepad input: gilrs' standard layout mapped onto
+//! The gilrs backend (feature `gamepad`): gilrs' standard layout mapped onto
 //! [`crate::controls::Gamepad`], read once per frame.
 //!
-//! This module owns the gilrs context and nothing of the controls: what each
-//! button does is [`crate::controls`]' binding table. It has two parts:
+//! It has two parts:
 //!
 //! * a pure mapping, [`pad_button`] and [`to_gamepad`], from gilrs' plain-data
 //!   [`Button`] / [`Axis`] values (a [`RawPad`]) to the controls' state:
@@ -20,9 +19,9 @@
 //! the controls apply their own (sticks below 0.15, triggers below 0.05 read
 //! as rest), so this module passes values through, only clamped.
 
+use super::{PadFrame, PadNotice};
 use crate::controls::{Gamepad, PadButton};
 use gilrs::{Axis, Button, EventType, GamepadId, Gilrs};
-use std::fmt;
 
 /// The gilrs buttons the simulator reads, each with its controls button.
 const BUTTONS: [(Button, PadButton); 10] = [
@@ -88,34 +87,6 @@ pub fn to_gamepad(raw: &RawPad) -> Gamepad {
         pressed: buttons(&raw.went_down),
         held: buttons(&raw.held),
     }
-}
-
-/// Something the window should tell the user about the pads (one line each).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum PadNotice {
-    Connected(String),
-    Disconnected(String),
-    /// gilrs did not start: the simulator runs without a gamepad.
-    Unavailable(String),
-}
-
-impl fmt::Display for PadNotice {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            PadNotice::Connected(name) => write!(f, "gamepad connected: {name}"),
-            PadNotice::Disconnected(name) => write!(f, "gamepad disconnected: {name}"),
-            PadNotice::Unavailable(why) => write!(f, "no gamepad input ({why}); keyboard and mouse only"),
-        }
-    }
-}
-
-/// One frame's gamepad reading.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct PadFrame {
-    /// The pad last used (or the first connected), `None` without one.
-    pub pad: Option<Gamepad>,
-    /// Connections, disconnections and start-up failures since the last frame.
-    pub notices: Vec<PadNotice>,
 }
 
 /// Owns the gilrs context; [`poll`](Self::poll) once per frame.
@@ -307,14 +278,6 @@ mod tests {
     }
 
     #[test]
-    fn notices_are_one_line_each() {
-        assert_eq!(PadNotice::Connected("Pad 1".into()).to_string(), "gamepad connected: Pad 1");
-        assert_eq!(PadNotice::Disconnected("Pad 1".into()).to_string(), "gamepad disconnected: Pad 1");
-        let u = PadNotice::Unavailable("no udev".into()).to_string();
-        assert!(u.contains("no udev") && !u.contains('\n'), "{u}");
-    }
-
-    #[test]
     fn a_failed_start_is_one_notice_and_no_pad() {
         let failures: [std::thread::Result<Result<Gilrs, gilrs::Error>>; 2] =
             [Ok(Err(gilrs::Error::Other("Failed to create udev context".into()))), Err(Box::new("a panic in gilrs"))];
@@ -326,24 +289,6 @@ mod tests {
             let [PadNotice::Unavailable(why)] = first.notices.as_slice() else { panic!("{:?}", first.notices) };
             assert!(!why.is_empty());
             assert_eq!(r.poll(), PadFrame::default(), "said once");
-        }
-    }
-
-    #[test]
-    fn the_reader_starts_with_or_without_a_pad() {
-        // Whatever this machine has (usually no pad, maybe no udev), the
-        // reader starts and polls without panicking; without gilrs it reports
-        // no pad and says why once.
-        let mut r = GamepadReader::new();
-        let first = r.poll();
-        eprintln!("gilrs started: {}; {:?}", r.is_available(), first.notices);
-        if !r.is_available() {
-            assert_eq!(first.pad, None);
-            assert!(matches!(first.notices.as_slice(), [PadNotice::Unavailable(_)]), "{:?}", first.notices);
-            assert_eq!(r.poll(), PadFrame::default());
-        }
-        for _ in 0..3 {
-            r.poll();
         }
     }
 }

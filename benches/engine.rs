@@ -12,13 +12,13 @@
 //! the same figures with iteration counts, time breakdown and accuracy.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use keyhole::material::{FungDemiray, NeoHookean};
-use keyhole::membrane::Geometry;
-use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp};
-use keyhole::scene::rapier_patch::indent_rapier;
-use keyhole::scene::spleen::{Attachment, Organ, OscillatingProbe};
-use keyhole::tissue::interior::Demiray3d;
-use keyhole::tissue::solver::NewtonOptions;
+use keyhole::engine::interior::Demiray3d;
+use keyhole::engine::solver::NewtonOptions;
+use keyhole::mechanics::material::{FungDemiray, NeoHookean};
+use keyhole::mechanics::membrane::Geometry;
+use keyhole::rigs::patch::{indent_stepped, indent_stuck, Ramp};
+use keyhole::rigs::rapier_patch::indent_rapier;
+use keyhole::sim::spleen::{Attachment, Organ, OscillatingProbe};
 use std::time::Duration;
 
 fn spleen_step(c: &mut Criterion) {
@@ -28,7 +28,7 @@ fn spleen_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("spleen_step_dt2ms");
     group.measurement_time(Duration::from_secs(6));
     for (frequency, threads) in [(8, 1), (10, 1), (12, 1), (8, 2), (10, 2), (12, 2)] {
-        keyhole::tissue::workers::set_threads(threads);
+        keyhole::engine::workers::set_threads(threads);
         let organ = Organ::graded_spleen(frequency, attachment).unwrap();
         let mut scene = OscillatingProbe::new(&organ, &capsule, interior, attachment).unwrap();
         let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
@@ -40,7 +40,7 @@ fn spleen_step(c: &mut Criterion) {
         );
         group.bench_function(name, |b| b.iter(|| scene.step(opts).unwrap()));
     }
-    keyhole::tissue::workers::set_threads(1);
+    keyhole::engine::workers::set_threads(1);
     group.finish();
 }
 

@@ -5,9 +5,9 @@
 //! so that speed and accuracy are read together.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use keyhole::fit::{self, Subset};
-use keyhole::material::{FungDemiray, LawKind};
-use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
+use keyhole::identify::fit::{self, Subset};
+use keyhole::mechanics::material::{FungDemiray, LawKind};
+use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::hint::black_box;

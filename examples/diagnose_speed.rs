@@ -4,9 +4,9 @@
 //!
 //! `cargo run --release --example diagnose_speed`
 
-use keyhole::diagnose::{self, hypotheses::Kind};
-use keyhole::recording::Recording;
-use keyhole::synth;
+use keyhole::identify::diagnose::{self, hypotheses::Kind};
+use keyhole::identify::synth;
+use keyhole::io::recording::Recording;
 
 fn main() {
     println!("{:<44} {:>8} {:>10} {:>11} {:>24}", "hidden effect", "samples", "seconds", "hypotheses", "verdict");

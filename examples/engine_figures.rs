@@ -15,14 +15,14 @@
 //! spleen scene, e.g. under a profiler; `contact=triangles` for contact on
 //! points inside the capsule triangles too).
 
-use keyhole::material::{FungDemiray, NeoHookean};
-use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
-use keyhole::scene::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
-use keyhole::scene::rapier_patch::indent_rapier;
-use keyhole::scene::spleen::{Attachment, ContactSampling, Organ, OscillatingProbe};
-use keyhole::tissue::factor::FactorKind;
-use keyhole::tissue::interior::Demiray3d;
-use keyhole::tissue::solver::NewtonOptions;
+use keyhole::engine::factor::FactorKind;
+use keyhole::engine::interior::Demiray3d;
+use keyhole::engine::solver::NewtonOptions;
+use keyhole::mechanics::material::{FungDemiray, NeoHookean};
+use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
+use keyhole::rigs::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
+use keyhole::rigs::rapier_patch::indent_rapier;
+use keyhole::sim::spleen::{Attachment, ContactSampling, Organ, OscillatingProbe};
 use std::time::Instant;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
@@ -157,7 +157,7 @@ fn stepped_row(engine: &str, run: &SteppedRun, reference: &[(f64, f64)]) {
 fn main() -> Res<()> {
     let quick = std::env::args().any(|a| a == "quick");
     if let Some(n) = std::env::args().find_map(|a| a.strip_prefix("threads=").and_then(|v| v.parse().ok())) {
-        keyhole::tissue::workers::set_threads(n);
+        keyhole::engine::workers::set_threads(n);
     }
     let attachment = Attachment::default();
     println!(
@@ -194,15 +194,15 @@ fn main() -> Res<()> {
         let organ = Organ::default_spleen(attachment)?.with_contact_sampling(sampling());
         return spleen_row("default", &organ, 5 * steps);
     }
-    let chosen = keyhole::tissue::workers::threads();
+    let chosen = keyhole::engine::workers::threads();
     for threads in [1, 2] {
-        keyhole::tissue::workers::set_threads(threads);
+        keyhole::engine::workers::set_threads(threads);
         for f in [8, 10, 12] {
             let organ = Organ::graded_spleen(f, attachment)?.with_contact_sampling(sampling());
             spleen_row(&format!("f={f} {threads}thr"), &organ, steps)?;
         }
     }
-    keyhole::tissue::workers::set_threads(chosen);
+    keyhole::engine::workers::set_threads(chosen);
     if !quick {
         for spacing in [8.0, 6.0] {
             let organ = Organ::bundled_spleen(5, spacing, attachment)?.with_contact_sampling(sampling());

@@ -1,4 +1,4 @@
-//! Figures of the simulator's physics thread (`keyhole::runtime`), printed:
+//! Figures of the simulator's physics thread (`keyhole::sim::runtime`), printed:
 //! the cost of a step with everything the runtime adds (tension field,
 //! metrics, snapshot), of a live capsule edit and of an interior edit (a
 //! rebuild of the force fields), the tension ratio a probe reaches, and the
@@ -6,13 +6,13 @@
 //!
 //! `cargo run --release --example runtime_figures`
 
-use keyhole::instrument::TrocarPose;
-use keyhole::presets::Parameter;
-use keyhole::runtime::{top_of, Command, Pacing, Physics, Runtime, SceneConfig, Script};
+use keyhole::io::presets::Parameter;
+use keyhole::sim::instrument::TrocarPose;
+use keyhole::sim::runtime::{top_of, Command, Pacing, Physics, Runtime, SceneConfig, Script};
 use std::time::{Duration, Instant};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let organ = keyhole::scene::spleen::Organ::bundled_spleen(4, 8.0, Default::default())?;
+    let organ = keyhole::sim::spleen::Organ::bundled_spleen(4, 8.0, Default::default())?;
     let top = top_of(&organ);
     let park = TrocarPose::above(top + glam::DVec3::new(60.0, 0.0, 40.0), 0.0);
     let start = [TrocarPose::above(top, -1.0), park];

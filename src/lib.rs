@@ -1,58 +1,47 @@
 //! keyhole: mechanics, fitting and real-time simulation of soft tissue for
 //! laparoscopic surgical training.
 //!
-//! Rooms of the library (each module's doc says what it owns):
-//! * [`material`] — membrane constitutive laws (Fung–Demiray, Mooney–Rivlin,
-//!   neo-Hookean) in stretch and Cauchy–Green form.
-//! * [`membrane`] — axisymmetric membrane boundary value problems: probe
-//!   indentation (shooting solver) and the capsule between plates.
-//! * [`shear`] — small-deformation theory of a capsule in simple shear flow.
-//! * [`recording`] — the force–displacement recording format (read/write).
-//! * [`fit`] — least-squares identification of law parameters from recordings.
-//! * [`preset`] — tissue preset files written by the fitter.
-//! * [`plot`] — PNG figures of curves, profiles and fits.
-//! * [`tissue`] — finite elements of soft tissue (capsule membrane elements,
-//!   interior tetrahedra, meshes and organs, the implicit solver).
-//! * [`instrument`] — laparoscopic instruments through trocar ports and their
-//!   contact with tissue (parry3d queries, penalties inside the implicit solve).
-//! * [`diagnose`] — where a recording and the elastic model differ, which
-//!   left-out physics explains it (a catalogue scored by BIC), and the fit after.
-//! * [`synth`] — synthetic recordings with a hidden effect, and the blind
-//!   evaluation of [`diagnose`] on them.
-//! * [`scene`] — assembled headless scenarios on the tissue engine, the
-//!   stepped spleen simulation and the rapier3d rigid world.
-//! * [`presets`] — the simulator's bundled presets (cap1–cap3, default),
-//!   validated live edits, saving, the preset's curve and damage tension.
-//! * [`metrics`] — exercise metrics (path length, economy of motion, forces,
-//!   over-stress events) and their CSV/JSON/recording export.
-//! * [`controls`] — input state to instrument-handle and laparoscope commands
-//!   (fulcrum inversion, limits, the binding table).
-//! * [`runtime`] — the physics thread: the spleen scene stepped in real time
-//!   against commands, publishing snapshots without waiting on the UI.
-//! * [`render`] (feature `gui`) — the wgpu renderer of the laparoscopic view.
-//! * [`ui`] (feature `gui`) — the interactive simulator: window, panels,
-//!   physics thread.
+//! The crate is a stack of rooms, each depending only on the ones above it
+//! (each room's module doc says what it owns and what it must not touch):
 //!
-//! Nothing but [`render`] and [`ui`] depends on a window or a GPU; without the `gui`
-//! feature the library builds with no GPU stack at all.
+//! | room | owns |
+//! |---|---|
+//! | [`math`] | the small-vector vocabulary (`[f64; 3]`), tetrahedron volume, the straight-line fit |
+//! | [`mechanics`] | membrane laws, the axisymmetric membrane problems (indentation, plates), shear-flow theory |
+//! | [`identify`] | fitting laws to recordings, mismatch diagnosis, the blind generator |
+//! | [`io`] | recordings, preset files and the bundled presets, PNG figures |
+//! | [`engine`] | the soft-tissue finite elements, meshes, organs and the implicit solver |
+//! | [`sim`] | instruments, the spleen scene, its rigid world, controls, metrics, the physics thread |
+//! | [`rigs`] | validation scenes: the seed experiments rebuilt on the engine |
+//! | [`render`] (feature `gui`) | the wgpu renderer of the laparoscopic view |
+//! | [`ui`] (feature `gui`) | the interactive simulator: window, panels, gamepad |
+//!
+//! Nothing but [`render`] and [`ui`] depends on a window or a GPU; without
+//! the `gui` feature the library builds with no GPU stack at all. The
+//! command-line binary (`src/main.rs`) is a thin layer over these rooms.
+//!
+//! The types most programs start from are re-exported here.
 
-pub mod controls;
-pub mod diagnose;
-pub mod fit;
-pub mod instrument;
-pub mod material;
-pub mod membrane;
-pub mod metrics;
-pub mod plot;
-pub mod preset;
-pub mod presets;
-pub mod recording;
+pub mod engine;
+pub mod identify;
+pub mod io;
+pub mod math;
+pub mod mechanics;
 #[cfg(feature = "gui")]
 pub mod render;
-pub mod runtime;
-pub mod scene;
-pub mod shear;
-pub mod synth;
-pub mod tissue;
+pub mod rigs;
+pub mod sim;
 #[cfg(feature = "gui")]
 pub mod ui;
+
+pub use engine::organ::TetMesh;
+pub use identify::diagnose::{diagnose, Diagnosis};
+pub use identify::fit::{fit_indentation, FitResult};
+pub use io::preset::Preset;
+pub use io::recording::Recording;
+pub use mechanics::material::{FungDemiray, Law, LawKind, MembraneLaw, MooneyRivlin, NeoHookean};
+pub use mechanics::membrane::IndentationSolver;
+pub use sim::controls::Controls;
+pub use sim::instrument::{Instrument, TrocarPose};
+pub use sim::runtime::Runtime;
+pub use sim::spleen::Simulation;

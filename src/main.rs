@@ -2,12 +2,12 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use keyhole::fit::{self, FitResult, Subset};
-use keyhole::material::{LawKind, MembraneLaw};
-use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
-use keyhole::plot::{self, FitFigure, ProfileCurve};
-use keyhole::preset::Preset;
-use keyhole::recording::{Recording, Rig};
+use keyhole::identify::fit::{self, FitResult, Subset};
+use keyhole::io::plot::{self, FitFigure, ProfileCurve};
+use keyhole::io::preset::Preset;
+use keyhole::io::recording::{Recording, Rig};
+use keyhole::mechanics::material::{LawKind, MembraneLaw};
+use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -219,7 +219,7 @@ struct IndentArgs {
     #[arg(long, value_enum, default_value_t = Engine::Axisymmetric)]
     engine: Engine,
     /// Mesh engine: nodes around each ring of the patch mesh.
-    #[arg(long, default_value_t = keyhole::scene::patch::DEFAULT_RESOLUTION)]
+    #[arg(long, default_value_t = keyhole::rigs::patch::DEFAULT_RESOLUTION)]
     resolution: usize,
     /// Mesh engine: probe–membrane contact.
     #[arg(long, value_enum, default_value_t = Contact::Stuck)]
@@ -376,7 +376,7 @@ fn simulator(a: SimulatorArgs) -> Result<()> {
         );
     }
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    keyhole::tissue::workers::set_threads(a.engine_threads.unwrap_or(if cores >= 4 { 2 } else { 1 }));
+    keyhole::engine::workers::set_threads(a.engine_threads.unwrap_or(if cores >= 4 { 2 } else { 1 }));
     let s = keyhole::ui::run(opts)?;
     if bounded {
         eprintln!(
@@ -419,7 +419,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let r = render_default_scene(&req)?;
     let bytes = png_bytes(&r.image)?;
-    keyhole::preset::write_new_file(&a.out, &bytes, a.force)
+    keyhole::io::preset::write_new_file(&a.out, &bytes, a.force)
         .map_err(|e| anyhow::anyhow!(keyhole::ui::write_error(&a.out, e)))?;
     eprintln!(
         "rendered {}x{} on {} in {:.2} s: probe force {:.3} N, max capsule tension {:.2} of the damage threshold -> {}",
@@ -588,8 +588,8 @@ fn indent_hold(
     geometry: Geometry,
     hold_s: f64,
 ) -> Result<()> {
-    use keyhole::scene::hold::HoldProtocol;
-    use keyhole::tissue::viscous::Prony;
+    use keyhole::engine::viscous::Prony;
+    use keyhole::rigs::hold::HoldProtocol;
     if a.plot.is_some() {
         bail!("--plot is not available with --hold-s (write the trace with --out)");
     }
@@ -599,7 +599,7 @@ fn indent_hold(
         None => Prony::new(vec![], vec![])?,
     };
     let protocol = HoldProtocol { depth: a.max_depth, ramp_s: a.ramp_s, hold_s, dt: a.dt };
-    let run = keyhole::scene::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
+    let run = keyhole::rigs::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
     println!(
         "# mesh engine hold ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N, Prony g {:?} tau_s {:?}, cycle {}",
         run.nodes, run.elements, kind, params, a.offset, prony.g, prony.tau, a.cycle
@@ -644,8 +644,8 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         })
         .collect();
     let run = match a.contact {
-        Contact::Stuck => keyhole::scene::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?,
-        Contact::Sliding => keyhole::scene::patch::indent_sliding(&law, geometry, a.resolution, depths)?,
+        Contact::Stuck => keyhole::rigs::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?,
+        Contact::Sliding => keyhole::rigs::patch::indent_sliding(&law, geometry, a.resolution, depths)?,
     };
     let contact = match a.contact {
         Contact::Stuck => "stuck",
@@ -778,13 +778,13 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
     if let Some(p) = &a.preset_out {
         let name = preset_name(&a, &rec);
         let mut preset = Preset::new(&name, a.law, &res.values[..n_law], res.values[n_law]);
-        preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
+        preset.capsule.stderr = Some(keyhole::io::preset::Uncertainty {
             mu: res.stderr[0],
             gamma: (a.law == LawKind::FungDemiray).then(|| res.stderr[1]),
             beta: (a.law == LawKind::MooneyRivlin).then(|| res.stderr[1]),
             offset: res.stderr[n_law],
         });
-        preset.source = Some(keyhole::preset::Source {
+        preset.source = Some(keyhole::io::preset::Source {
             recording: a.recording.display().to_string(),
             sample: rec.sample.clone(),
             n_points: Some(res.n_points),
@@ -803,9 +803,11 @@ fn fit_cmd(a: FitArgs) -> Result<()> {
 
 /// `keyhole fit` on a compression recording: the modulus (and unless held,
 /// the law's shape parameter) and a force offset, by the compression forward
-/// model of seed 001 ([`keyhole::membrane::compression::CompressionModel`]).
+/// model of seed 001 ([`keyhole::mechanics::membrane::compression::CompressionModel`]).
 fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
-    use keyhole::membrane::compression::{young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions};
+    use keyhole::mechanics::membrane::compression::{
+        young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions,
+    };
     let Rig::Compression { capsule_radius_mm, prestretch } = rec.rig else { unreachable!("compression recording") };
     if a.paper_subset.is_some() {
         bail!("--paper-subset is the indentation paper's rule; it does not apply to a compression recording");
@@ -899,13 +901,13 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         params.extend_from_slice(&shape);
         let mut preset = Preset::new(&name, a.law, &params, offset);
         let shape_err = |k: LawKind| (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] });
-        preset.capsule.stderr = Some(keyhole::preset::Uncertainty {
+        preset.capsule.stderr = Some(keyhole::io::preset::Uncertainty {
             mu: res.stderr[0] * 1e-3,
             gamma: shape_err(LawKind::FungDemiray),
             beta: shape_err(LawKind::MooneyRivlin),
             offset: res.error("offset_N").unwrap_or(0.0),
         });
-        preset.source = Some(keyhole::preset::Source {
+        preset.source = Some(keyhole::io::preset::Source {
             recording: a.recording.display().to_string(),
             sample: rec.sample.clone(),
             n_points: Some(res.n_points),
@@ -1020,7 +1022,9 @@ fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
 }
 
 fn compress(a: CompressArgs) -> Result<()> {
-    use keyhole::membrane::compression::{modulus_for_young, Capsule, CompressionOptions, CompressionSolver};
+    use keyhole::mechanics::membrane::compression::{
+        modulus_for_young, Capsule, CompressionOptions, CompressionSolver,
+    };
     check_writable(&a.plot, a.force)?;
     check_writable(&a.out, a.force)?;
     let shape: Vec<f64> = match a.law {
@@ -1115,7 +1119,7 @@ fn compress(a: CompressArgs) -> Result<()> {
 }
 
 fn shear(a: ShearArgs) -> Result<()> {
-    use keyhole::shear::ShearCapsule;
+    use keyhole::mechanics::shear::ShearCapsule;
     check_writable(&a.plot, a.force)?;
     if !(a.epsilon >= 0.0 && a.epsilon < 0.1) {
         bail!("--epsilon {} is outside the small-deformation theory's range [0, 0.1)", a.epsilon);
@@ -1200,7 +1204,7 @@ struct SynthArgs {
 }
 
 fn diagnose_cmd(a: DiagnoseArgs) -> Result<()> {
-    use keyhole::diagnose::{self, hypotheses::Kind};
+    use keyhole::identify::diagnose::{self, hypotheses::Kind};
     check_writable(&a.plot, a.force)?;
     check_writable(&a.preset_out, a.force)?;
     let mut recs = vec![];
@@ -1257,7 +1261,7 @@ fn diagnose_cmd(a: DiagnoseArgs) -> Result<()> {
 }
 
 /// Time axis running on across recordings (a 5 % gap between them).
-fn cumulative_time(d: &keyhole::diagnose::Diagnosis) -> Vec<f64> {
+fn cumulative_time(d: &keyhole::identify::diagnose::Diagnosis) -> Vec<f64> {
     let s = &d.samples;
     let mut t = vec![0.0; s.len()];
     let mut shift = 0.0;
@@ -1271,7 +1275,7 @@ fn cumulative_time(d: &keyhole::diagnose::Diagnosis) -> Vec<f64> {
     t
 }
 
-fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) -> Result<()> {
+fn diagnosis_plot(d: &keyhole::identify::diagnose::Diagnosis, path: &Path, force: bool) -> Result<()> {
     let t = cumulative_time(d);
     let s = &d.samples;
     let ext = d.extended();
@@ -1315,8 +1319,8 @@ fn diagnosis_plot(d: &keyhole::diagnose::Diagnosis, path: &Path, force: bool) ->
 }
 
 fn synth_cmd(a: SynthArgs) -> Result<()> {
-    use keyhole::diagnose::hypotheses::Kind;
-    use keyhole::synth;
+    use keyhole::identify::diagnose::hypotheses::Kind;
+    use keyhole::identify::synth;
     if let Some(n) = a.evaluate {
         if n == 0 {
             bail!("--evaluate needs at least one case");
@@ -1377,7 +1381,7 @@ fn synth_cmd(a: SynthArgs) -> Result<()> {
         "main": t.main,
         "recordings": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
     });
-    keyhole::preset::write_new_file(&truth_path, serde_json::to_string_pretty(&truth)?.as_bytes(), a.force)
+    keyhole::io::preset::write_new_file(&truth_path, serde_json::to_string_pretty(&truth)?.as_bytes(), a.force)
         .map_err(|e| anyhow::anyhow!("{}: cannot write: {e:?}", truth_path.display()))?;
     eprintln!("wrote {}", truth_path.display());
     Ok(())

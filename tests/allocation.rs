@@ -14,10 +14,10 @@
 //! running on another thread would be counted too.)
 
 use glam::DVec3;
-use keyhole::instrument::{Grasper, Instrument, TipShape, TrocarPose};
-use keyhole::material::FungDemiray;
-use keyhole::scene::spleen::{Attachment, Organ, Simulation, StepReport};
-use keyhole::tissue::interior::Demiray3d;
+use keyhole::engine::interior::Demiray3d;
+use keyhole::mechanics::material::FungDemiray;
+use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
+use keyhole::sim::spleen::{Attachment, Organ, Simulation, StepReport};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -105,7 +105,7 @@ fn press(
 fn a_warm_step_does_not_allocate() {
     let law = FungDemiray::new(0.174839, 2.68764).unwrap();
 
-    keyhole::tissue::workers::set_threads(1);
+    keyhole::engine::workers::set_threads(1);
     {
         let (mut sim, pose) = scene(&law);
         let mut report = StepReport::default();
@@ -138,7 +138,7 @@ fn a_warm_step_does_not_allocate() {
     }
 
     // The element loops spread over the engine's helper threads.
-    keyhole::tissue::workers::set_threads(2);
+    keyhole::engine::workers::set_threads(2);
     {
         let (mut sim, pose) = scene(&law);
         let mut report = StepReport::default();
@@ -146,5 +146,5 @@ fn a_warm_step_does_not_allocate() {
         let n = press(&mut sim, &pose, &mut report, 30, 60);
         assert_eq!(n, 0, "60 warm probe steps on two threads allocated {n} times");
     }
-    keyhole::tissue::workers::set_threads(1);
+    keyhole::engine::workers::set_threads(1);
 }

@@ -54,7 +54,7 @@ fn indent_prints_table_and_writes_recording_and_plot() {
     assert!((force - (2.216104756 - 0.137631)).abs() < 1e-8, "{row10}");
     assert!(is_png(&png));
     // The written recording is the reference curve again, and `fit` reads it.
-    let rec = keyhole::recording::Recording::read(&csv).unwrap();
+    let rec = keyhole::io::recording::Recording::read(&csv).unwrap();
     let (_, _, reference) = read_table(&reference("cap1.csv"));
     assert_eq!(rec.len(), reference.len());
     for (i, row) in reference.iter().enumerate() {
@@ -125,7 +125,7 @@ fn fit_json_plot_and_preset_on_reference_recordings() {
         }
         assert!(v["rms_N"].as_f64().unwrap() < 1e-6);
         assert!(is_png(&png));
-        let preset = keyhole::preset::Preset::load(&toml).unwrap();
+        let preset = keyhole::io::preset::Preset::load(&toml).unwrap();
         assert!(((preset.capsule.mu - mu) / mu).abs() < 1e-4);
         assert_eq!(preset.source.unwrap().sample.as_deref(), Some(name));
     }
@@ -252,8 +252,9 @@ fn mesh_engine_hold_honours_the_presets_relaxation() {
     let dir = tempfile::tempdir().unwrap();
     let toml = dir.path().join("visco.toml");
     let csv = dir.path().join("hold.csv");
-    let mut p = keyhole::preset::Preset::new("visco", keyhole::material::LawKind::FungDemiray, &[0.2, 2.0], 0.0);
-    p.viscoelastic = Some(keyhole::preset::Viscoelastic { g: vec![0.3], tau_s: vec![1.0] });
+    let mut p =
+        keyhole::io::preset::Preset::new("visco", keyhole::mechanics::material::LawKind::FungDemiray, &[0.2, 2.0], 0.0);
+    p.viscoelastic = Some(keyhole::io::preset::Viscoelastic { g: vec![0.3], tau_s: vec![1.0] });
     p.save(&toml, false).unwrap();
     let args = |extra: &[&str]| -> Vec<String> {
         let mut v: Vec<String> = [
@@ -282,7 +283,7 @@ fn mesh_engine_hold_honours_the_presets_relaxation() {
     let o = run(args(&["--out", csv.to_str().unwrap()]));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("mesh engine hold"));
-    let rec = keyhole::recording::Recording::read(&csv).unwrap();
+    let rec = keyhole::io::recording::Recording::read(&csv).unwrap();
     let t = rec.time_s.as_ref().expect("time_s column");
     assert_eq!(t.len(), 1 + 2 + 60);
     let f = &rec.force_n;

@@ -49,9 +49,9 @@ fn compression_recording_fits_back_to_its_modulus() {
     let rec_path = dir.path().join("liu.csv");
     let o = write_curve(&rec_path);
     assert!(o.status.success(), "{}", stderr(&o));
-    let rec = keyhole::recording::Recording::read(&rec_path).unwrap();
+    let rec = keyhole::io::recording::Recording::read(&rec_path).unwrap();
     assert_eq!(rec.len(), 7);
-    assert!(matches!(rec.rig, keyhole::recording::Rig::Compression { prestretch, .. } if prestretch == 1.0));
+    assert!(matches!(rec.rig, keyhole::io::recording::Rig::Compression { prestretch, .. } if prestretch == 1.0));
     // Not again without --force.
     let again = write_curve(&rec_path);
     assert!(!again.status.success());
@@ -83,7 +83,7 @@ fn compression_recording_fits_back_to_its_modulus() {
     assert_eq!(report["n_points"], 7);
     assert!(report["stderr"]["mu_N_per_m"].as_f64().is_some());
     assert!(is_png(&png));
-    let p = keyhole::preset::Preset::load(&preset).unwrap();
+    let p = keyhole::io::preset::Preset::load(&preset).unwrap();
     // μ = E h/(3(1 + β)) in N/mm.
     assert!((p.capsule.mu / (5.38e-3 / 3.3) - 1.0).abs() < 1e-5, "{}", p.capsule.mu);
     assert_eq!(p.capsule.beta, Some(0.1));

@@ -9,8 +9,8 @@
 //! `T/(C1 h)`; our solver's unit is the law modulus `μ = 2C1h`, so each
 //! reference value is half ours times two: `y = 2F/(μ r0)`.
 
-use keyhole::material::{MembraneLaw, MooneyRivlin, NeoHookean};
-use keyhole::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
+use keyhole::mechanics::material::{MembraneLaw, MooneyRivlin, NeoHookean};
+use keyhole::mechanics::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
 use std::path::PathBuf;
 
 fn reference(name: &str) -> PathBuf {
@@ -112,7 +112,8 @@ fn tension_profile_at_58_percent_matches_the_reference_solver() {
             let k = pts.partition_point(|p| p.psi < psi).clamp(1, pts.len() - 1);
             let (a, b) = (&pts[k - 1], &pts[k]);
             let t = if b.psi > a.psi { (psi - a.psi) / (b.psi - a.psi) } else { 0.0 };
-            let lerp = |f: fn(&keyhole::membrane::compression::ProfilePoint) -> f64| f(a) + t * (f(b) - f(a));
+            let lerp =
+                |f: fn(&keyhole::mechanics::membrane::compression::ProfilePoint) -> f64| f(a) + t * (f(b) - f(a));
             let ours =
                 [lerp(|p| p.lambda1), lerp(|p| p.lambda2), 2.0 * lerp(|p| p.tension1), 2.0 * lerp(|p| p.tension2)];
             for (j, o) in ours.iter().enumerate() {

@@ -4,9 +4,9 @@
 //! fit, and the extended preset.
 
 mod common;
-use keyhole::diagnose::{self, hypotheses::Kind};
-use keyhole::recording::Recording;
-use keyhole::synth;
+use keyhole::identify::diagnose::{self, hypotheses::Kind};
+use keyhole::identify::synth;
+use keyhole::io::recording::Recording;
 use std::process::Command;
 
 /// Samples per blind case in the suite (the README's evaluation uses 2,000).
@@ -88,7 +88,7 @@ fn synth_then_diagnose_json_has_the_documented_shape() {
     }
     // Plot and extended preset written; the preset carries [viscoelastic] and loads.
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
-    let p = keyhole::preset::Preset::load(&toml).expect("extended preset loads");
+    let p = keyhole::io::preset::Preset::load(&toml).expect("extended preset loads");
     assert!(p.viscoelastic.is_some());
     // Never overwrite without --force.
     let o = keyhole(&argv);
@@ -128,8 +128,8 @@ fn bad_input_is_a_clear_error() {
 /// view), the hypotheses are still fitted; a non-Fung–Demiray preset is refused.
 #[test]
 fn preset_baseline_is_the_simulators_prediction() {
-    use keyhole::material::LawKind;
-    use keyhole::preset::Preset;
+    use keyhole::io::preset::Preset;
+    use keyhole::mechanics::material::LawKind;
     let case = synth::generate(Kind::None, 21, 300).unwrap();
     let t = &case.truth;
     let good = Preset::new("truth", LawKind::FungDemiray, &[t.mu, t.gamma], t.offset_n);

@@ -4,10 +4,10 @@
 //! against the reference data in tests/compression.rs) and in simple shear
 //! flow (seed 002, against the first-order ellipsoid of `shear`).
 
-use keyhole::material::{MooneyRivlin, NeoHookean};
-use keyhole::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
-use keyhole::scene::plates::{PlateOptions, PlateScene};
-use keyhole::scene::shear_flow::{deform_in_shear, ShearFlowOptions};
+use keyhole::mechanics::material::{MooneyRivlin, NeoHookean};
+use keyhole::mechanics::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
+use keyhole::rigs::plates::{PlateOptions, PlateScene};
+use keyhole::rigs::shear_flow::{deform_in_shear, ShearFlowOptions};
 
 /// Force and lateral extension within 3 % at α = 0.25 and 0.40 (λs = 1,
 /// Mooney–Rivlin β = 0.1, the paper's law). α = 0.25 stands for the issue's
@@ -159,12 +159,12 @@ fn capsule_in_shear_flow_takes_the_first_order_ellipsoid() {
 #[test]
 fn spleen_capsule_holds_its_volume_under_a_probe() {
     use glam::DVec3;
-    use keyhole::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
-    use keyhole::material::FungDemiray;
-    use keyhole::scene::spleen::{contact_stiffness, system, Attachment, Organ};
-    use keyhole::tissue::interior::Demiray3d;
-    use keyhole::tissue::solver::{ForceField, NewtonOptions};
-    use keyhole::tissue::volume::{equilibrate_at_volume, EnclosedVolume};
+    use keyhole::engine::interior::Demiray3d;
+    use keyhole::engine::solver::{ForceField, NewtonOptions};
+    use keyhole::engine::volume::{equilibrate_at_volume, EnclosedVolume};
+    use keyhole::mechanics::material::FungDemiray;
+    use keyhole::sim::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
+    use keyhole::sim::spleen::{contact_stiffness, system, Attachment, Organ};
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let volume = EnclosedVolume::new(&organ.capsule_mesh()).unwrap();
     let tets: f64 = organ

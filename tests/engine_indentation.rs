@@ -2,9 +2,9 @@
 //! probe indentation (stuck contact) reproduces the axisymmetric solver's
 //! force, and the error shrinks under mesh refinement.
 
-use keyhole::material::FungDemiray;
-use keyhole::membrane::{Geometry, IndentationSolver, SolverOptions};
-use keyhole::scene::patch::{indent_stuck, DEFAULT_RESOLUTION};
+use keyhole::mechanics::material::FungDemiray;
+use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
+use keyhole::rigs::patch::{indent_stuck, DEFAULT_RESOLUTION};
 
 fn depths() -> Vec<f64> {
     (1..=32).map(|i| 0.5 * i as f64).collect()
@@ -49,7 +49,7 @@ fn stuck_patch_matches_axisymmetric_solver_and_converges_under_refinement() {
 /// needs (printed, and bounded here).
 #[test]
 fn sliding_contact_differs_from_stuck_by_a_documented_amount() {
-    use keyhole::scene::patch::indent_sliding;
+    use keyhole::rigs::patch::indent_sliding;
     let law = FungDemiray::new(0.041384, 0.91093).unwrap();
     let d: Vec<f64> = (1..=16).map(|i| i as f64).collect();
     let stuck = indent_stuck(&law, Geometry::SEED_RIG, 48, &d, &[]).unwrap();

@@ -3,10 +3,10 @@
 
 mod common;
 use common::*;
-use keyhole::fit::{self, Subset};
-use keyhole::material::LawKind;
-use keyhole::membrane::{Geometry, SolverOptions};
-use keyhole::recording::Recording;
+use keyhole::identify::fit::{self, Subset};
+use keyhole::io::recording::Recording;
+use keyhole::mechanics::material::LawKind;
+use keyhole::mechanics::membrane::{Geometry, SolverOptions};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 

@@ -4,8 +4,8 @@
 
 mod common;
 use common::*;
-use keyhole::material::{FungDemiray, LawKind, MooneyRivlin, NeoHookean};
-use keyhole::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
+use keyhole::mechanics::material::{FungDemiray, LawKind, MooneyRivlin, NeoHookean};
+use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
 
 fn fd(mu: f64, gamma: f64) -> FungDemiray {
     FungDemiray::new(mu, gamma).unwrap()

@@ -1,12 +1,12 @@
-//! The physics thread of the interactive simulator (`keyhole::runtime`): it
+//! The physics thread of the interactive simulator (`keyhole::sim::runtime`): it
 //! starts, steps in real time and reports its real-time factor; live tissue
 //! edits change what an indenting probe feels; the grasper holds tissue;
 //! shutdown joins the thread and hands back the exercise.
 
 use glam::DVec3;
-use keyhole::instrument::TrocarPose;
-use keyhole::presets::Parameter;
-use keyhole::runtime::{Command, Pacing, Physics, Runtime, SceneConfig, Script, Snapshot};
+use keyhole::io::presets::Parameter;
+use keyhole::sim::instrument::TrocarPose;
+use keyhole::sim::runtime::{Command, Pacing, Physics, Runtime, SceneConfig, Script, Snapshot};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -18,8 +18,8 @@ fn poses(top: DVec3, depth: f64) -> [TrocarPose; 2] {
 }
 
 fn organ_top() -> DVec3 {
-    let organ = keyhole::scene::spleen::Organ::bundled_spleen(4, 8.0, Default::default()).unwrap();
-    keyhole::runtime::top_of(&organ)
+    let organ = keyhole::sim::spleen::Organ::bundled_spleen(4, 8.0, Default::default()).unwrap();
+    keyhole::sim::runtime::top_of(&organ)
 }
 
 fn manual(top: DVec3) -> SceneConfig {
@@ -106,8 +106,8 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let f1 = stiff.instruments[0].force.z;
     assert_eq!(stiff.preset.capsule.mu, 4.0 * mu);
     // Interior four times stiffer: the fields are rebuilt, state kept.
-    let i_mu = keyhole::presets::value(&stiff.preset, Parameter::InteriorMu).unwrap();
-    let bulk = keyhole::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
+    let i_mu = keyhole::io::presets::value(&stiff.preset, Parameter::InteriorMu).unwrap();
+    let bulk = keyhole::io::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorBulk, value: 4.0 * bulk }).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorMu, value: 4.0 * i_mu }).unwrap();
     rt.send(Command::Step(100)).unwrap();
@@ -137,7 +137,7 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let (csv, json, rec) = (dir.path().join("m.csv"), dir.path().join("m.json"), dir.path().join("probe.csv"));
     ex.report().write(Some(&csv), Some(&json), false).unwrap();
     info.write_probe_recording(&ex, &rec, false).unwrap();
-    let back = keyhole::recording::Recording::read(&rec).unwrap();
+    let back = keyhole::io::recording::Recording::read(&rec).unwrap();
     assert_eq!(back.len(), trace.len());
     assert_eq!(back.probe_radius_mm, info.probe.size());
     assert!(info.write_probe_recording(&ex, &rec, false).is_err(), "overwrote the recording");
@@ -262,7 +262,7 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     p.step().unwrap();
     assert_eq!(p.damage_tension(), 0.7 * peak_tension);
     p.apply(Command::UsePresetDamageTension).unwrap();
-    let own = keyhole::presets::damage_tension(p.preset()).unwrap();
+    let own = keyhole::io::presets::damage_tension(p.preset()).unwrap();
     assert!((p.damage_tension() - own).abs() < 1e-9 * own);
     // The damage tension in force is part of the preset the panel saves...
     p.apply(Command::SetDamageTension(0.3)).unwrap();
@@ -292,7 +292,7 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
 /// snapshot says what happened; a reset recovers.
 #[test]
 fn engine_errors_arrive_in_the_snapshot_and_pause_the_thread() {
-    use keyhole::tissue::solver::NewtonOptions;
+    use keyhole::engine::solver::NewtonOptions;
     let top = organ_top();
     let config = SceneConfig { newton: NewtonOptions { force_tol: 1e-9, max_iterations: 1 }, ..manual(top) };
     let rt = Runtime::start(config).unwrap();

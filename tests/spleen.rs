@@ -1,10 +1,10 @@
 //! The spleen scene: the bundled organ probed at several sites.
 
 use glam::DVec3;
-use keyhole::instrument::{Instrument, TipShape, TrocarPose};
-use keyhole::material::FungDemiray;
-use keyhole::scene::spleen::{probe_static, Attachment, Organ};
-use keyhole::tissue::interior::Demiray3d;
+use keyhole::engine::interior::Demiray3d;
+use keyhole::mechanics::material::FungDemiray;
+use keyhole::sim::instrument::{Instrument, TipShape, TrocarPose};
+use keyhole::sim::spleen::{probe_static, Attachment, Organ};
 
 #[test]
 fn probing_the_bundled_spleen_is_monotone_and_elastic() {
@@ -58,7 +58,7 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
 /// from about 7 mm; the points inside the triangles hold it.
 #[test]
 fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
-    use keyhole::scene::spleen::{encloses, press_static, ContactSampling};
+    use keyhole::sim::spleen::{encloses, press_static, ContactSampling};
     let organ =
         Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap().with_contact_sampling(ContactSampling::Triangles);
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
@@ -98,9 +98,9 @@ fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
 
 #[test]
 fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
-    use keyhole::instrument::{instrument_set, Grasp, GraspState, Grasper};
-    use keyhole::scene::spleen::{contact_stiffness, grasp_stiffness, system};
-    use keyhole::tissue::solver::NewtonOptions;
+    use keyhole::engine::solver::NewtonOptions;
+    use keyhole::sim::instrument::{instrument_set, Grasp, GraspState, Grasper};
+    use keyhole::sim::spleen::{contact_stiffness, grasp_stiffness, system};
     use std::sync::{Arc, RwLock};
 
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
@@ -173,8 +173,8 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
 /// the tip force, torque and contact set, and the organ comes back to rest.
 #[test]
 fn stepped_simulation_reports_forces_and_recovers() {
-    use keyhole::instrument::Grasper;
-    use keyhole::scene::spleen::Simulation;
+    use keyhole::sim::instrument::Grasper;
+    use keyhole::sim::spleen::Simulation;
 
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
@@ -241,7 +241,7 @@ fn stepped_simulation_reports_forces_and_recovers() {
 /// body follows its port pose.
 #[test]
 fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
-    use keyhole::scene::spleen::Simulation;
+    use keyhole::sim::spleen::Simulation;
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
@@ -258,7 +258,7 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
             .unwrap();
     sim.damping = 50.0;
     let surroundings = sim.world.surroundings(sim.organ.surface_nodes.clone(), 1.0);
-    use keyhole::tissue::solver::ForceField;
+    use keyhole::engine::solver::ForceField;
     let initial = surroundings.energy(&rest).unwrap();
     assert!(initial > 0.0, "the kidney should start slightly overlapping the organ");
     for s in 0..400 {
@@ -279,7 +279,7 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
 /// sub-stepped and the capsule ends up pushed ahead of the ball.
 #[test]
 fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
-    use keyhole::scene::spleen::Simulation;
+    use keyhole::sim::spleen::Simulation;
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
@@ -311,7 +311,7 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
 /// Parallel element loops sum in fixed chunks: two runs are bit-for-bit equal.
 #[test]
 fn stepping_is_reproducible_bit_for_bit() {
-    use keyhole::scene::spleen::Simulation;
+    use keyhole::sim::spleen::Simulation;
     let run = || {
         let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
         let rest = organ.tets.vertices.clone();
@@ -340,8 +340,8 @@ fn stepping_is_reproducible_bit_for_bit() {
 /// own inclined normals add a little to it).
 #[test]
 fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
-    use keyhole::instrument::TISSUE_FRICTION;
-    use keyhole::scene::spleen::Simulation;
+    use keyhole::sim::instrument::TISSUE_FRICTION;
+    use keyhole::sim::spleen::Simulation;
 
     let organ = Organ::default_spleen(Attachment::default()).unwrap();
     assert!(organ.surface_nodes.len() >= 1000, "{} capsule nodes", organ.surface_nodes.len());

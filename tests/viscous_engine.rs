@@ -4,16 +4,16 @@
 //! by the diagnosis of a synthetic relaxation recording drives the engine's
 //! hold to the diagnosed relaxation. Coarse mesh, few steps: fast.
 
-use keyhole::diagnose::{
+use keyhole::engine::viscous::Prony;
+use keyhole::identify::diagnose::{
     self,
     hypotheses::{qlv_recursive, Kind},
 };
-use keyhole::material::NeoHookean;
-use keyhole::membrane::Geometry;
-use keyhole::scene::hold::{indent_hold, HoldProtocol, HoldRun};
-use keyhole::scene::patch::indent_stuck;
-use keyhole::synth;
-use keyhole::tissue::viscous::Prony;
+use keyhole::identify::synth;
+use keyhole::mechanics::material::NeoHookean;
+use keyhole::mechanics::membrane::Geometry;
+use keyhole::rigs::hold::{indent_hold, HoldProtocol, HoldRun};
+use keyhole::rigs::patch::indent_stuck;
 
 const RESOLUTION: usize = 16;
 
@@ -69,8 +69,9 @@ fn hold_relaxes_as_qlv_on_the_engines_elastic_force() {
 
 #[test]
 fn preconditioned_cycles_soften_the_engine() {
-    let mut preset = keyhole::preset::Preset::new("p", keyhole::material::LawKind::FungDemiray, &[0.2, 2.0], 0.0);
-    preset.preconditioning = Some(keyhole::preset::Preconditioning { softening: 0.25, cycles_scale: 1.2 });
+    let mut preset =
+        keyhole::io::preset::Preset::new("p", keyhole::mechanics::material::LawKind::FungDemiray, &[0.2, 2.0], 0.0);
+    preset.preconditioning = Some(keyhole::io::preset::Preconditioning { softening: 0.25, cycles_scale: 1.2 });
     let protocol = HoldProtocol { depth: 4.0, ramp_s: 0.04, hold_s: 0.0, dt: 0.02 };
     let none = Prony::new(vec![], vec![]).unwrap();
     let force = |cycle: usize| {
@@ -94,7 +95,7 @@ fn diagnosed_preset_drives_the_engine_hold_to_the_diagnosed_relaxation() {
     let preset = diagnose::extended_preset(&d, "case");
     let v = preset.viscoelastic.clone().expect("[viscoelastic] written");
     // Through the TOML text, as the simulator would load it.
-    let preset = keyhole::preset::Preset::parse(&preset.to_toml(), std::path::Path::new("case.toml")).unwrap();
+    let preset = keyhole::io::preset::Preset::parse(&preset.to_toml(), std::path::Path::new("case.toml")).unwrap();
     assert_eq!(preset.viscoelastic.as_ref(), Some(&v));
     let truth_g = case.truth.main.unwrap();
     assert!((v.g[0] - truth_g).abs() < 0.2 * truth_g, "diagnosed g {} vs true {truth_g}", v.g[0]);

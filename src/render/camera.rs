@@ -1,6 +1,6 @@
 //! What the renderer needs of a camera: lens, view direction, image up and
 //! field of view. The laparoscope that steers it (port, optics, pan, roll,
-//! zoom) is [`crate::controls::Laparoscope`].
+//! zoom) is [`crate::sim::controls::Laparoscope`].
 
 use glam::{DVec3, Mat4, Vec3};
 
@@ -16,9 +16,9 @@ pub struct View {
     pub fov_y: f64,
 }
 
-impl From<&crate::controls::Laparoscope> for View {
+impl From<&crate::sim::controls::Laparoscope> for View {
     /// The laparoscope's view: through its optics (0° or 30° off the shaft).
-    fn from(s: &crate::controls::Laparoscope) -> Self {
+    fn from(s: &crate::sim::controls::Laparoscope) -> Self {
         View { eye: s.eye(), look: s.view_direction(), up: s.up(), fov_y: s.fov_y }
     }
 }
@@ -51,7 +51,7 @@ impl View {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controls::{Laparoscope, Optics};
+    use crate::sim::controls::{Laparoscope, Optics};
 
     fn scope() -> Laparoscope {
         Laparoscope::aimed(DVec3::new(0.0, -110.0, 140.0), DVec3::ZERO, 100.0).unwrap()

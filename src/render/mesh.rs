@@ -2,7 +2,7 @@
 //! per-frame normals, instruments, and the abdominal cavity, as vertex and
 //! index lists ready for the GPU.
 
-use crate::instrument::TrocarPose;
+use crate::sim::instrument::TrocarPose;
 use glam::{DQuat, DVec3};
 
 /// Material kinds as the shader knows them (`material.x`).

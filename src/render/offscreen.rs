@@ -3,11 +3,11 @@
 
 use super::scene::{self, Layout};
 use super::{render_image, Gpu, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
-use crate::instrument::Instrument;
-use crate::preset::Preset;
-use crate::presets::{self, PresetsError};
-use crate::runtime::{SceneConfig, TensionField};
-use crate::scene::spleen::{encloses, press_static, Organ, SceneError};
+use crate::io::preset::Preset;
+use crate::io::presets::{self, PresetsError};
+use crate::sim::instrument::Instrument;
+use crate::sim::runtime::{SceneConfig, TensionField};
+use crate::sim::spleen::{encloses, press_static, Organ, SceneError};
 
 /// Probe depths `keyhole render` accepts (mm past the organ's top): up to
 /// beyond the seed's deepest indentation (16 mm).
@@ -42,7 +42,7 @@ pub enum OffscreenError {
     #[error(transparent)]
     Preset(#[from] PresetsError),
     #[error("preset: {0}")]
-    Material(#[from] crate::material::MaterialError),
+    Material(#[from] crate::mechanics::material::MaterialError),
     #[error("--probe-depth {0} mm is out of range [{lo}, {hi}] mm", lo = PROBE_DEPTH_RANGE.0, hi = PROBE_DEPTH_RANGE.1)]
     ProbeDepth(f64),
     #[error(

@@ -1,6 +1,6 @@
 //! The default laparoscopic scene: the ports, the scope and the two
 //! instruments around an organ (the same layout the physics thread starts
-//! from, [`crate::runtime::default_poses`]), the cavity geometry read from
+//! from, [`crate::sim::runtime::default_poses`]), the cavity geometry read from
 //! the rigid world, and one frame's geometry.
 //!
 //! Shared by `keyhole render` (offscreen) and the interactive simulator, so
@@ -8,10 +8,10 @@
 
 use super::mesh::{self, Geometry, InstrumentLook, Solid};
 use super::FrameGeometry;
-use crate::controls::Controls;
-use crate::instrument::TrocarPose;
-use crate::scene::spleen::Organ;
-use crate::scene::world::RigidWorld;
+use crate::sim::controls::Controls;
+use crate::sim::instrument::TrocarPose;
+use crate::sim::spleen::Organ;
+use crate::sim::world::RigidWorld;
 use glam::DVec3;
 
 /// How far short of the organ's top the instruments start (mm), as in the
@@ -39,7 +39,7 @@ impl Layout {
         let rest = &organ.tets.vertices;
         let lo = rest.iter().fold(DVec3::splat(f64::MAX), |a, p| a.min(DVec3::from(*p)));
         let hi = rest.iter().fold(DVec3::splat(f64::MIN), |a, p| a.max(DVec3::from(*p)));
-        let target = crate::runtime::top_of(organ);
+        let target = crate::sim::runtime::top_of(organ);
         Layout { lo, hi, target, controls: Controls::around(target, STANDOFF) }
     }
 
@@ -63,10 +63,10 @@ impl Layout {
 
 /// How each instrument of the default scene is drawn, in instrument order,
 /// matching the physics thread's default tips.
-pub fn looks(config: &crate::runtime::SceneConfig) -> [InstrumentLook; 2] {
+pub fn looks(config: &crate::sim::runtime::SceneConfig) -> [InstrumentLook; 2] {
     let probe = match config.probe {
-        crate::instrument::TipShape::BallProbe { radius } => InstrumentLook::BallProbe { radius },
-        crate::instrument::TipShape::FlatProbe { radius } => InstrumentLook::FlatProbe { radius },
+        crate::sim::instrument::TipShape::BallProbe { radius } => InstrumentLook::BallProbe { radius },
+        crate::sim::instrument::TipShape::FlatProbe { radius } => InstrumentLook::FlatProbe { radius },
     };
     [probe, InstrumentLook::Grasper { jaw_length: JAW_LENGTH }]
 }

@@ -6,14 +6,14 @@
 use super::gamepad::GamepadReader;
 use super::panels::Panels;
 use super::script;
-use crate::controls::{Controls, InputState, Key, KeySet};
-use crate::preset::Preset;
+use crate::io::preset::Preset;
 use crate::render::camera::View;
 use crate::render::mesh::InstrumentLook;
 use crate::render::scene::{self, Layout};
 use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
-use crate::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
-use crate::scene::spleen::{Organ, SceneError};
+use crate::sim::controls::{Controls, InputState, Key, KeySet};
+use crate::sim::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
+use crate::sim::spleen::{Organ, SceneError};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -116,7 +116,7 @@ pub struct RunSummary {
     pub controls_start: ControlsState,
     pub controls_end: ControlsState,
     /// The exercise metrics at the end.
-    pub metrics: crate::metrics::Report,
+    pub metrics: crate::sim::metrics::Report,
 }
 
 /// The trainee's controls at one moment, as written in [`RunSummary`].
@@ -192,17 +192,17 @@ pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
     let summary = app.summary.ok_or_else(|| AppError::Window("the window closed before the first frame".into()))?;
     if let Some(p) = &app.opts.metrics_out {
         let json = serde_json::to_string_pretty(&summary).map_err(|e| AppError::Metrics(e.to_string()))?;
-        crate::preset::write_new_file(p, json.as_bytes(), app.opts.force)
+        crate::io::preset::write_new_file(p, json.as_bytes(), app.opts.force)
             .map_err(|e| AppError::Metrics(write_error(p, e)))?;
     }
     Ok(summary)
 }
 
-/// What a failed [`crate::preset::write_new_file`] means, naming the file.
-pub fn write_error(path: &std::path::Path, e: crate::preset::WriteError) -> String {
+/// What a failed [`crate::io::preset::write_new_file`] means, naming the file.
+pub fn write_error(path: &std::path::Path, e: crate::io::preset::WriteError) -> String {
     match e {
-        crate::preset::WriteError::Exists => format!("{} exists; pass --force to overwrite it", path.display()),
-        crate::preset::WriteError::Io(e) => format!("writing {}: {e}", path.display()),
+        crate::io::preset::WriteError::Exists => format!("{} exists; pass --force to overwrite it", path.display()),
+        crate::io::preset::WriteError::Io(e) => format!("writing {}: {e}", path.display()),
     }
 }
 
@@ -411,7 +411,7 @@ impl Running {
         surface.configure(&gpu.device, &config);
 
         let config_scene = SceneConfig {
-            preset: opts.preset.clone().unwrap_or_else(crate::presets::default_preset),
+            preset: opts.preset.clone().unwrap_or_else(crate::io::presets::default_preset),
             ..SceneConfig::default()
         };
         let organ =

@@ -2,7 +2,7 @@
 //! laparoscopic view through [`crate::render`], egui panels for the trainee
 //! (force gauges, force plots, metrics, help) and the clinician (tissue
 //! presets, live law edits, save-as-new), the physics on its own thread
-//! ([`crate::runtime`]) and an optional gamepad ([`gamepad`], gilrs).
+//! ([`crate::sim::runtime`]) and an optional gamepad ([`gamepad`], gilrs).
 //!
 //! [`run`] opens the window; with [`AppOptions::frames`] it runs a scripted
 //! instrument motion for that many frames, writes the metrics and exits —

@@ -1,12 +1,12 @@
 //! The egui panels: trainee force gauges and plots, exercise metrics and
 //! their export, the help overlay, and the clinician's preset panel.
 
-use crate::controls::Optics;
-use crate::metrics::{ForceBand, Thresholds};
-use crate::preset::Preset;
-use crate::presets::{self, Parameter};
+use crate::io::preset::Preset;
+use crate::io::presets::{self, Parameter};
 use crate::render::scene::Layout;
-use crate::runtime::{Command, Snapshot};
+use crate::sim::controls::Optics;
+use crate::sim::metrics::{ForceBand, Thresholds};
+use crate::sim::runtime::{Command, Snapshot};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -34,7 +34,7 @@ pub struct Export {
 impl Export {
     /// Writes the metrics and the probe's force–depth trace (in the shared
     /// recording format; the "clamp" radius is the hilum attachment's).
-    pub fn write(&self, exercise: &crate::metrics::Exercise, probe_radius: f64, support_radius: f64) -> String {
+    pub fn write(&self, exercise: &crate::sim::metrics::Exercise, probe_radius: f64, support_radius: f64) -> String {
         let (csv, json, rec) = (
             PathBuf::from(format!("{}.csv", self.stem)),
             PathBuf::from(format!("{}.json", self.stem)),
@@ -136,7 +136,7 @@ impl Panels {
             let ctx = ui.ctx().clone();
             egui::Window::new("Controls").collapsible(false).show(&ctx, |ui| {
                 egui::Grid::new("help").striped(true).show(ui, |ui| {
-                    for (keys, what) in crate::controls::help_lines() {
+                    for (keys, what) in crate::sim::controls::help_lines() {
                         ui.monospace(keys);
                         ui.label(what);
                         ui.end_row();
@@ -283,7 +283,7 @@ impl Panels {
             }
         }
         let mut damage = s.damage_tension;
-        let (lo, hi) = crate::preset::DAMAGE_TENSION_RANGE;
+        let (lo, hi) = crate::io::preset::DAMAGE_TENSION_RANGE;
         if ui.add(egui::Slider::new(&mut damage, lo..=hi).logarithmic(true).text("damage tension N/mm")).changed() {
             self.commands.push(Command::SetDamageTension(damage));
         }

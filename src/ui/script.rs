@@ -7,8 +7,8 @@
 //! instruments aim at the organ's top, so the grasper must not close while
 //! the probe pushes the tissue away from its jaws.)
 
-use crate::instrument::TrocarPose;
 use crate::render::scene::{Layout, JAW_OPEN};
+use crate::sim::instrument::TrocarPose;
 
 /// Deepest scripted probe press (mm past the organ's top).
 pub const PROBE_PRESS: f64 = 6.0;
@@ -46,7 +46,7 @@ pub fn at(layout: &Layout, s: f64) -> [TrocarPose; 2] {
 mod tests {
     use super::*;
     use crate::render::scene::STANDOFF;
-    use crate::scene::spleen::{Attachment, Organ};
+    use crate::sim::spleen::{Attachment, Organ};
 
     #[test]
     fn the_script_presses_grasps_and_lets_go() {

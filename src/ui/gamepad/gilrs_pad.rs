@@ -1,5 +1,5 @@
 //! The gilrs backend (feature `gamepad`): gilrs' standard layout mapped onto
-//! [`crate::controls::Gamepad`], read once per frame.
+//! [`crate::sim::controls::Gamepad`], read once per frame.
 //!
 //! It has two parts:
 //!
@@ -20,7 +20,7 @@
 //! as rest), so this module passes values through, only clamped.
 
 use super::{PadFrame, PadNotice};
-use crate::controls::{Gamepad, PadButton};
+use crate::sim::controls::{Gamepad, PadButton};
 use gilrs::{Axis, Button, EventType, GamepadId, Gilrs};
 
 /// The gilrs buttons the simulator reads, each with its controls button.
@@ -189,7 +189,7 @@ impl Default for GamepadReader {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controls::{bindings, Trigger};
+    use crate::sim::controls::{bindings, Trigger};
 
     #[test]
     fn buttons_map_to_the_standard_layout() {
@@ -253,7 +253,7 @@ mod tests {
 
     #[test]
     fn the_mapped_pad_drives_the_controls() {
-        use crate::controls::{Controls, InputState};
+        use crate::sim::controls::{Controls, InputState};
         let mut c = Controls::around(glam::DVec3::new(0.0, 0.0, 30.0), 20.0);
         c.handles[0].insertion = 100.0;
         let before = c.clone();

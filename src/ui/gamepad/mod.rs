@@ -1,15 +1,15 @@
 //! The window's gamepad input, read once per frame.
 //!
 //! This room owns the gamepad backend and nothing of the controls: what each
-//! button does is [`crate::controls`]' binding table. With the cargo feature
-//! `gamepad` the backend is gilrs ([`gilrs_pad`]: evdev through libudev on
+//! button does is [`crate::sim::controls`]' binding table. With the cargo feature
+//! `gamepad` the backend is gilrs (`gilrs_pad.rs`: evdev through libudev on
 //! Linux, so building it needs `libudev-dev` and `pkg-config`); without it
 //! (the default, so that a fresh machine builds with nothing but a Rust
 //! toolchain) the reader reports no pad once and the simulator runs on
 //! keyboard and mouse. Either way the window sees the same
 //! [`GamepadReader`], [`PadFrame`] and [`PadNotice`].
 
-use crate::controls::Gamepad;
+use crate::sim::controls::Gamepad;
 use std::fmt;
 
 #[cfg(feature = "gamepad")]

@@ -1,0 +1,12 @@
+//! Identification: from a recorded force–displacement curve to the tissue's
+//! parameters, and from a misfit to the physics that was left out.
+//!
+//! This room owns the least-squares fit of a law to a recording with its
+//! uncertainty ([`fit`]), the mismatch diagnosis that scores a catalogue of
+//! left-out effects ([`diagnose`]) and the blind generator that tests it
+//! ([`synth`]). It reads recordings and calls the mechanics; it draws no
+//! figures, writes no files and knows nothing of the engine or the window.
+
+pub mod diagnose;
+pub mod fit;
+pub mod synth;

@@ -1,0 +1,710 @@
+//! The spleen scene: the bundled organ (or a loaded one) as a soft body —
+//! capsule membrane on its surface, Demiray interior tetrahedra, hilum
+//! attachment springs — probed by instruments.
+
+use crate::engine::capsule::Capsule;
+use crate::engine::interior::{Demiray3d, Interior};
+use crate::engine::mesh::TriMesh;
+use crate::engine::organ::{
+    generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
+};
+use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, System, V3};
+use crate::mechanics::material::MembraneLaw;
+use crate::sim::instrument::{
+    instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
+    Reaction, SurfacePoint, TipShape, TrocarPose, TISSUE_FRICTION,
+};
+use glam::DVec3;
+
+/// Density of spleen tissue (kg/mm³), ≈ 1.05 g/cm³.
+pub const DENSITY: f64 = 1.05e-6;
+
+/// How the organ is held: springs on the boundary nodes near the hilum.
+#[derive(Debug, Clone, Copy)]
+pub struct Attachment {
+    /// Nodes within this distance (mm) of the hilum centre are attached.
+    pub radius: f64,
+    /// Spring stiffness per attached node (N/mm).
+    pub stiffness: f64,
+}
+
+impl Default for Attachment {
+    fn default() -> Self {
+        Self { radius: 25.0, stiffness: 0.5 }
+    }
+}
+
+/// A soft organ ready to simulate.
+pub struct Organ {
+    pub tets: TetMesh,
+    /// Lumped node masses (kg).
+    pub mass: Vec<f64>,
+    /// Attached (hilum) nodes.
+    pub attached: Vec<usize>,
+    /// Nodes on the capsule (candidates for instrument contact).
+    pub surface_nodes: Vec<usize>,
+    /// Where instruments touch the capsule (see [`ContactSampling`]).
+    pub contact_sampling: ContactSampling,
+}
+
+/// Where instrument contact acts on an organ's capsule.
+///
+/// With contact on the nodes only, a tip pressed deep into a capsule whose
+/// triangles are not much smaller than the tip goes through the net of
+/// nodes: the 10 mm ball did from 5–7 mm on the 8 mm lattice. Points inside
+/// the triangles hold it past the seed's 16 mm (tested), at a price: more
+/// points enter and leave contact as a tip moves, so the reused
+/// factorisation goes stale sooner (on the default graded spleen, about 0.09
+/// refactorisations and 1.5 Newton iterations per step against 0.01 and
+/// 1.15, less than half the step rate: `engine_figures contact=triangles`).
+/// So it is a choice per organ: the
+/// simulator's coarse lattice samples triangles; the engine's default
+/// graded mesh, whose capsule is finer, keeps node contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ContactSampling {
+    /// The capsule's nodes.
+    #[default]
+    Nodes,
+    /// The nodes and [`crate::sim::instrument::TRIANGLE_POINTS`] in each capsule triangle.
+    Triangles,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error(transparent)]
+    Organ(#[from] OrganError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+}
+
+impl Organ {
+    /// The bundled spleen (about 110 mm long), tetrahedralised at `spacing` mm.
+    pub fn bundled_spleen(surface_resolution: usize, spacing: f64, attachment: Attachment) -> Result<Self, SceneError> {
+        let mut surface = generate_spleen(surface_resolution);
+        normalise(&mut surface, Some(110.0));
+        Self::from_surface(&surface, spacing, attachment)
+    }
+
+    /// The default organ of the spleen scene: the bundled spleen (110 mm)
+    /// meshed by [`spleen_tets`], graded towards the capsule, with a capsule
+    /// grid of `frequency` (`10 f² + 2` capsule nodes; the default
+    /// [`SPLEEN_CAPSULE_FREQUENCY`] = 10 gives 1,002 capsule nodes and 4,000
+    /// tetrahedra on 1,255 nodes).
+    pub fn graded_spleen(frequency: usize, attachment: Attachment) -> Result<Self, SceneError> {
+        Ok(Self::from_tets(spleen_tets(frequency, 110.0)?, attachment))
+    }
+
+    /// [`Organ::graded_spleen`] at the default capsule resolution.
+    pub fn default_spleen(attachment: Attachment) -> Result<Self, SceneError> {
+        Self::graded_spleen(SPLEEN_CAPSULE_FREQUENCY, attachment)
+    }
+
+    /// Any closed organ surface (mm), tetrahedralised at `spacing` mm; the
+    /// hilum is taken at the middle of the lowest (−z) face.
+    pub fn from_surface(surface: &TriMesh, spacing: f64, attachment: Attachment) -> Result<Self, SceneError> {
+        Ok(Self::from_tets(tetrahedralize(surface, spacing)?, attachment))
+    }
+
+    /// An organ from its tetrahedral mesh (mm): lumped masses, capsule nodes,
+    /// hilum attachment (the middle of the lowest (−z) face).
+    pub fn from_tets(tets: TetMesh, attachment: Attachment) -> Self {
+        let mut mass = vec![0.0; tets.vertices.len()];
+        for t in &tets.tets {
+            let v = tet_volume(&tets.vertices, t);
+            for &n in t {
+                mass[n] += DENSITY * v / 4.0;
+            }
+        }
+        let mut surface_nodes: Vec<usize> = tets.boundary.iter().flatten().copied().collect();
+        surface_nodes.sort_unstable();
+        surface_nodes.dedup();
+        let z_min = surface_nodes.iter().map(|&n| tets.vertices[n][2]).fold(f64::MAX, f64::min);
+        let hilum = [0.0, 0.0, z_min];
+        let attached = surface_nodes
+            .iter()
+            .copied()
+            .filter(|&n| {
+                let p = tets.vertices[n];
+                ((p[0] - hilum[0]).powi(2) + (p[1] - hilum[1]).powi(2) + (p[2] - hilum[2]).powi(2)).sqrt()
+                    < attachment.radius
+            })
+            .collect();
+        Self { tets, mass, attached, surface_nodes, contact_sampling: ContactSampling::Nodes }
+    }
+
+    /// The organ with instrument contact sampled as `sampling`.
+    pub fn with_contact_sampling(mut self, sampling: ContactSampling) -> Self {
+        self.contact_sampling = sampling;
+        self
+    }
+
+    /// The highest capsule node (rest position) within `within` mm of
+    /// `(x, y)` in both coordinates: where a probe coming from above lands.
+    pub fn top_node_near(&self, x: f64, y: f64, within: f64) -> Option<usize> {
+        let rest = &self.tets.vertices;
+        self.surface_nodes
+            .iter()
+            .copied()
+            .filter(|&k| (rest[k][0] - x).abs() < within && (rest[k][1] - y).abs() < within)
+            .max_by(|&a, &b| rest[a][2].total_cmp(&rest[b][2]))
+    }
+
+    /// Where instruments touch the organ: the capsule's nodes, and with
+    /// [`ContactSampling::Triangles`] points inside its triangles
+    /// ([`surface_points`]).
+    pub fn contact_points(&self) -> Vec<SurfacePoint> {
+        match self.contact_sampling {
+            ContactSampling::Nodes => node_points(&self.surface_nodes),
+            ContactSampling::Triangles => surface_points(&self.surface_nodes, &self.tets.boundary),
+        }
+    }
+
+    /// Instrument contact on [`Organ::contact_points`] with penalty
+    /// `stiffness` per capsule node (N/mm), shared among the points: each
+    /// point gets `stiffness × nodes / Σ_points Σ_i wᵢ²`, so a patch of
+    /// capsule pressed flat has the same contact stiffness on its nodes as
+    /// with node contact (about a quarter each on a closed triangulation;
+    /// exactly `stiffness` with node contact). Why: four times the penalty
+    /// would only stiffen the solve (twice the refactorisations as contact
+    /// changes) for a penetration already a small fraction of a millimetre.
+    pub fn contact(&self, instruments: InstrumentSet, stiffness: f64) -> Contact {
+        let points = self.contact_points();
+        let weight: f64 = points.iter().map(SurfacePoint::weight_squared).sum();
+        let share = self.surface_nodes.len() as f64 / weight.max(1.0);
+        Contact { instruments, points, stiffness: stiffness * share }
+    }
+
+    pub fn capsule_mesh(&self) -> TriMesh {
+        TriMesh { vertices: self.tets.vertices.clone(), triangles: self.tets.boundary.clone() }
+    }
+}
+
+fn tet_volume(x: &[V3], t: &[usize; 4]) -> f64 {
+    let (a, b, c, d) = (x[t[0]], x[t[1]], x[t[2]], x[t[3]]);
+    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+    let w = [d[0] - a[0], d[1] - a[1], d[2] - a[2]];
+    (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0
+}
+
+/// The organ's force fields with the given instruments, as a [`System`]
+/// (frictionless contact; [`system_with_friction`] adds friction).
+/// (One argument per force field of the scene: grouping them would only hide
+/// which fields a caller is switching on.)
+#[allow(clippy::too_many_arguments)]
+pub fn system<'l, L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &'l L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    instruments: InstrumentSet,
+    contact_stiffness: f64,
+    grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
+    extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
+) -> Result<System<'l>, SceneError> {
+    system_with_friction(organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, None, extra)
+}
+
+/// Instrument friction for the organ's capsule nodes, matching the contact
+/// of [`system`] (coefficient `coefficient`, e.g. [`TISSUE_FRICTION`]). Keep
+/// a clone to call [`Friction::update`] after each step.
+pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f64, coefficient: f64) -> Friction {
+    let contact = organ.contact(instruments, contact_stiffness);
+    Friction::new(&contact, coefficient)
+}
+
+/// [`system`] with instrument friction (see [`friction`]).
+#[allow(clippy::too_many_arguments)]
+pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &'l L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    instruments: InstrumentSet,
+    contact_stiffness: f64,
+    grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
+    friction: Option<Friction>,
+    extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
+) -> Result<System<'l>, SceneError> {
+    let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
+    let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
+    let anchors = Anchors {
+        nodes: organ.attached.clone(),
+        points: organ.attached.iter().map(|&n| organ.tets.vertices[n]).collect(),
+        stiffness: attachment.stiffness,
+    };
+    let contact = organ.contact(instruments, contact_stiffness);
+    // The jaws hold the same points contact pushes, at the same share.
+    let hold = grasp_stiffness(contact.stiffness);
+    let fixed = vec![false; organ.tets.vertices.len()];
+    let mut fields: Vec<Box<dyn crate::engine::solver::ForceField + 'l>> =
+        vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
+    if let Some(f) = friction {
+        fields.push(Box::new(f));
+    }
+    if let Some(state) = grasp {
+        fields.push(Box::new(Grasp { state, candidates: organ.contact_points(), stiffness: hold }));
+    }
+    fields.extend(extra);
+    Ok(System::new(&fixed, fields)?)
+}
+
+/// Penalty stiffness of instrument contact (N/mm per node): stiff against
+/// the capsule's modulus so that penetration stays a small fraction of a mm.
+pub fn contact_stiffness<L: MembraneLaw + ?Sized>(capsule_law: &L) -> f64 {
+    500.0 * capsule_law.modulus().max(1e-3)
+}
+
+/// Stiffness of the jaws' hold on each grasped node (N/mm): firmer than
+/// contact, so the held tissue lags the jaws by well under a millimetre.
+pub fn grasp_stiffness(contact_stiffness: f64) -> f64 {
+    5.0 * contact_stiffness
+}
+
+/// Quasi-static probe of the organ: equilibrium with `instruments` in place
+/// (gravity off), returning the positions, the solve report and what each
+/// instrument feels.
+pub fn probe_static<L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    instruments: Vec<Instrument>,
+    x: &mut [V3],
+) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
+    // One step of a press that stays where it is.
+    press_static(organ, capsule_law, interior, attachment, |_| instruments.clone(), (0.0, 0.0), 1e-6, x)
+}
+
+/// Largest depth step (mm) of [`press_static`]'s continuation.
+pub const PRESS_STEP_MM: f64 = 1.0;
+
+/// A quasi-static press: equilibria (gravity off) with the instruments at
+/// `tools_at(d)` for depths `d` from `from` to `to` in steps of at most
+/// [`PRESS_STEP_MM`], starting from positions `x` (in equilibrium at
+/// `from`). Returns the last solve and what each instrument feels at `to`.
+///
+/// Why a continuation rather than one solve at `to`: a tip placed deep in
+/// the undeformed organ has capsule points inside it whose nearest way out
+/// is *through* the tip, so one solve can wrap the capsule round the far
+/// side of the tip. Pressed in steps, every point enters the tip from the
+/// side it touched first. Intermediate equilibria are solved to 1e-4 N
+/// (they only carry the state forward), the last to `force_tol`.
+#[allow(clippy::too_many_arguments)]
+pub fn press_static<L: MembraneLaw + ?Sized>(
+    organ: &Organ,
+    capsule_law: &L,
+    interior: Demiray3d,
+    attachment: Attachment,
+    tools_at: impl Fn(f64) -> Vec<Instrument>,
+    (from, to): (f64, f64),
+    force_tol: f64,
+    x: &mut [V3],
+) -> Result<(SolveReport, Vec<Reaction>), SceneError> {
+    let k = contact_stiffness(capsule_law);
+    let set = instrument_set(tools_at(from));
+    let contact = organ.contact(set.clone(), k);
+    let mut sys = system(organ, capsule_law, interior, attachment, set.clone(), k, None, vec![])?;
+    let steps = ((to - from).abs() / PRESS_STEP_MM).ceil().max(1.0) as usize;
+    let mut report = None;
+    for i in 1..=steps {
+        let d = from + (to - from) * i as f64 / steps as f64;
+        *set.write().unwrap_or_else(|e| e.into_inner()) = tools_at(d);
+        let tol = if i == steps { force_tol } else { force_tol.max(1e-4) };
+        report = Some(sys.equilibrate(x, NewtonOptions { force_tol: tol, max_iterations: 200 })?);
+    }
+    Ok((report.expect("at least one step"), contact.reactions(x)))
+}
+
+/// Whether `point` is inside the closed surface `triangles` at positions
+/// `x`: its generalised winding number, the solid angle the surface
+/// subtends at it over 4π, is above ½ in magnitude (either orientation).
+/// Each triangle's solid angle `Ω` with corners `a, b, c` relative to the
+/// point is `tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (a·c)|b| + (b·c)|a|)`
+/// (van Oosterom and Strackee, IEEE Trans. Biomed. Eng. 30 (1983) 125).
+/// The sum is exactly ±1 inside and 0 outside a closed surface, and stays
+/// meaningful where the surface folds or touches itself, which is why it is
+/// used to tell that an instrument has pushed through the capsule.
+pub fn encloses(x: &[V3], triangles: &[[usize; 3]], point: DVec3) -> bool {
+    let solid: f64 = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|n| DVec3::from_array(x[n]) - point);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            2.0 * a.dot(b.cross(c)).atan2(la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la)
+        })
+        .sum();
+    (solid / (4.0 * std::f64::consts::PI)).abs() > 0.5
+}
+
+/// What one real-time step did and what the instruments feel.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepReport {
+    /// Simulated time at the end of the step (s).
+    pub time: f64,
+    pub solve: SolveReport,
+    /// Force and torque on each instrument tip (N, N·mm), in instrument order.
+    pub reactions: Vec<Reaction>,
+    /// Capsule nodes touching each instrument.
+    pub contact_sets: Vec<Vec<usize>>,
+    /// Force the grasped tissue pulls the jaws with (N), zero when nothing is held.
+    pub grasp_force: glam::DVec3,
+    /// The grasp let go during this step (holding force above the limit).
+    pub slipped: bool,
+}
+
+/// The spleen scene stepped in time: the organ, its solver, the instruments
+/// and a grasp, advanced by [`Simulation::step`] at a fixed time step. This
+/// is what the interactive simulator runs on its own thread; nothing here
+/// renders.
+pub struct Simulation<'l> {
+    pub organ: Organ,
+    /// The rapier3d world: instruments as kinematic bodies, surroundings.
+    pub world: super::world::RigidWorld,
+    instrument_bodies: Vec<rapier3d_f64::prelude::RigidBodyHandle>,
+    system: System<'l>,
+    instruments: InstrumentSet,
+    grasp: std::sync::Arc<std::sync::RwLock<GraspState>>,
+    /// The limit of the current grasp (N).
+    holding_limit: f64,
+    contact: Contact,
+    /// The scene's handle on the solver's friction field (anchors updated
+    /// after every sub-step).
+    friction: Friction,
+    grasp_field: Grasp,
+    /// Node positions (mm) and velocities (mm/s).
+    pub x: Vec<V3>,
+    pub v: Vec<V3>,
+    pub dt: f64,
+    /// Mass-proportional damping (1/s).
+    pub damping: f64,
+    /// Gravity (mm/s²); off by default because the attachment springs alone
+    /// do not model the organ's support.
+    pub gravity: V3,
+    pub newton: NewtonOptions,
+    time: f64,
+    /// Instrument poses at the end of the last step (for sub-stepping;
+    /// empty before the first step) and the targets of the current one:
+    /// buffers kept so that a step does not allocate.
+    last_poses: Vec<Instrument>,
+    target_poses: Vec<Instrument>,
+}
+
+impl<'l> Simulation<'l> {
+    /// The organ with its instruments; with `cavity` the organ also rests
+    /// against the static surroundings of [`super::world::RigidWorld::abdominal_cavity`].
+    pub fn new<L: MembraneLaw + ?Sized>(
+        organ: Organ,
+        capsule_law: &'l L,
+        interior: Demiray3d,
+        attachment: Attachment,
+        instruments: Vec<Instrument>,
+        cavity: bool,
+    ) -> Result<Self, SceneError> {
+        let k = contact_stiffness(capsule_law);
+        let mut world = super::world::RigidWorld::new();
+        let instrument_bodies = instruments.iter().map(|i| world.add_instrument(i)).collect();
+        let mut extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>> = vec![];
+        if cavity {
+            world.abdominal_cavity(&organ.tets.vertices);
+            extra.push(Box::new(world.surroundings(organ.surface_nodes.clone(), k)));
+        }
+        let set = instrument_set(instruments);
+        let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
+        let friction = friction(&organ, set.clone(), k, TISSUE_FRICTION);
+        let system = system_with_friction(
+            &organ,
+            capsule_law,
+            interior,
+            attachment,
+            set.clone(),
+            k,
+            Some(grasp.clone()),
+            Some(friction.clone()),
+            extra,
+        )?;
+        let contact = organ.contact(set.clone(), k);
+        let grasp_field = Grasp {
+            state: grasp.clone(),
+            candidates: organ.contact_points(),
+            stiffness: grasp_stiffness(contact.stiffness),
+        };
+        let x = organ.tets.vertices.clone();
+        let v = vec![[0.0; 3]; x.len()];
+        Ok(Self {
+            organ,
+            world,
+            instrument_bodies,
+            system,
+            instruments: set,
+            grasp,
+            holding_limit: f64::INFINITY,
+            contact,
+            friction,
+            grasp_field,
+            x,
+            v,
+            dt: 0.002,
+            damping: 5.0,
+            gravity: [0.0; 3],
+            newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
+            time: 0.0,
+            last_poses: vec![],
+            target_poses: vec![],
+        })
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Moves instrument `index` (takes effect at the next step): the rapier
+    /// body is driven there and tissue contact uses the new pose.
+    pub fn set_instrument_pose(&mut self, index: usize, pose: crate::sim::instrument::TrocarPose) {
+        if let Some(&h) = self.instrument_bodies.get(index) {
+            self.world.move_instrument(h, &pose);
+        }
+        let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
+        if let Some(t) = tools.get_mut(index) {
+            t.pose = pose;
+        }
+    }
+
+    /// Advances by `h` with the instruments moving from fraction `t0` to `t1`
+    /// of the way from `start` to `target`. A sub-step whose Newton solve
+    /// does not converge (an extreme motion) is retried as two halves, up
+    /// to 6 times; a failure after that is reported, never hidden.
+    fn advance(
+        &mut self,
+        start: &[Instrument],
+        target: &[Instrument],
+        t0: f64,
+        t1: f64,
+        h: f64,
+        level: usize,
+    ) -> Result<SolveReport, SceneError> {
+        {
+            let mut tools = self.instruments.write().unwrap_or_else(|e| e.into_inner());
+            for ((tool, to), from) in tools.iter_mut().zip(target).zip(start) {
+                tool.pose = from.pose.lerp(&to.pose, t1);
+            }
+        }
+        // A failed step leaves x and v as they were (System::step restores
+        // them), so nothing is copied on the normal path.
+        match self.system.step(&mut self.x, &mut self.v, &self.organ.mass, h, self.gravity, self.damping, self.newton) {
+            Ok(r) => {
+                self.friction.update(&self.x);
+                Ok(r)
+            }
+            Err(crate::engine::solver::EngineError::NoConvergence { .. }) if level < 6 => {
+                let tm = 0.5 * (t0 + t1);
+                self.advance(start, target, t0, tm, 0.5 * h, level + 1)?;
+                self.advance(start, target, tm, t1, 0.5 * h, level + 1)
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    /// Nodes stuck or sliding on an instrument (friction engaged).
+    pub fn friction_engaged(&self) -> usize {
+        self.friction.engaged()
+    }
+
+    /// Where the rigid world has instrument `index`'s tip (mm).
+    pub fn instrument_tip(&self, index: usize) -> Option<glam::DVec3> {
+        self.instrument_bodies.get(index).and_then(|&h| self.world.instrument_tip(h))
+    }
+
+    /// Closes a grasper on the capsule: the surface points between its jaws
+    /// are held from now on. Returns how many points it caught.
+    pub fn grasp(&mut self, grasper: &crate::sim::instrument::Grasper) -> usize {
+        let held = grasper.catch(&self.x, &self.grasp_field.candidates);
+        let n = held.len();
+        let mut st = self.grasp.write().unwrap_or_else(|e| e.into_inner());
+        st.held = held;
+        st.pose = Some(grasper.pose);
+        self.holding_limit = grasper.holding_limit;
+        n
+    }
+
+    /// Moves the jaws of the current grasp.
+    pub fn move_grasp(&self, pose: crate::sim::instrument::TrocarPose) {
+        self.grasp.write().unwrap_or_else(|e| e.into_inner()).pose = Some(pose);
+    }
+
+    /// Opens the jaws.
+    pub fn release(&self) {
+        self.grasp.write().unwrap_or_else(|e| e.into_inner()).held.clear();
+    }
+
+    /// Advances the scene by one time step.
+    ///
+    /// No tunnelling: if an instrument tip moved more than half its own size
+    /// since the last step, the step is split into sub-steps along the
+    /// motion, so every tissue node it reaches is caught on the near side and
+    /// pushed ahead of it, whatever the step size.
+    pub fn step(&mut self) -> Result<StepReport, SceneError> {
+        let mut report = StepReport::default();
+        self.step_into(&mut report)?;
+        Ok(report)
+    }
+
+    /// [`Simulation::step`] writing into `report`, whose vectors are reused.
+    /// On error `report` is left as it was.
+    pub fn step_into(&mut self, report: &mut StepReport) -> Result<(), SceneError> {
+        self.world.step(self.dt);
+        self.step_tissue_into(report)
+    }
+
+    /// The tissue part of [`Simulation::step_into`]: everything but the
+    /// rapier3d pipeline step (which moves the kinematic instrument bodies).
+    /// Once its buffers are warm this allocates nothing — the simulator's
+    /// physics thread runs it 500 times a second, and `tests/allocation.rs`
+    /// counts. (rapier's own step allocates two small blocks per call inside
+    /// its island solver and body set; that is rapier's.)
+    pub fn step_tissue_into(&mut self, report: &mut StepReport) -> Result<(), SceneError> {
+        let mut target = std::mem::take(&mut self.target_poses);
+        target.clone_from(&self.instruments.read().unwrap_or_else(|e| e.into_inner()));
+        let mut start = std::mem::take(&mut self.last_poses);
+        if start.len() != target.len() {
+            start.clone_from(&target);
+        }
+        let substeps = target
+            .iter()
+            .zip(&start)
+            .map(|(to, from)| ((to.pose.tip() - from.pose.tip()).length() / (0.5 * to.shape.size())).ceil() as usize)
+            .max()
+            .unwrap_or(1)
+            .clamp(1, 1000);
+        let mut solve = Ok(SolveReport::default());
+        for k in 1..=substeps {
+            let (t0, t1) = ((k - 1) as f64 / substeps as f64, k as f64 / substeps as f64);
+            solve = self.advance(&start, &target, t0, t1, self.dt / substeps as f64, 0);
+            if solve.is_err() {
+                break;
+            }
+        }
+        // After a failed step the tissue is where it was, so the next step
+        // must sweep the instruments from the same start again.
+        if solve.is_ok() {
+            (self.last_poses, self.target_poses) = (target, start);
+        } else {
+            (self.last_poses, self.target_poses) = (start, target);
+        }
+        let solve = solve?;
+        self.time += self.dt;
+        let (grasp_force, _) = self.grasp_field.holding_force(&self.x);
+        let slipped = grasp_force.length() > self.holding_limit;
+        if slipped {
+            self.release();
+        }
+        report.time = self.time;
+        report.solve = solve;
+        self.contact.reactions_into(&self.x, &mut report.reactions);
+        self.friction.add_reactions(&self.x, &mut report.reactions);
+        self.contact.contact_sets_into(&self.x, &mut report.contact_sets);
+        report.grasp_force = grasp_force;
+        report.slipped = slipped;
+        Ok(())
+    }
+}
+
+/// The engine's speed scenario, shared by `benches/engine.rs` and
+/// `examples/engine_figures.rs`: the organ with a 10 mm ball probe above
+/// its top node (near the vertical axis), oscillating 2 ± 1.5 mm deep at
+/// 1 Hz, instrument friction on, started from static equilibrium with the
+/// probe 2 mm in, stepped at dt = 2 ms with damping 5/s and no gravity.
+pub struct OscillatingProbe<'l> {
+    pub system: System<'l>,
+    pub x: Vec<V3>,
+    pub v: Vec<V3>,
+    mass: Vec<f64>,
+    contact: Contact,
+    friction: Friction,
+    top: glam::DVec3,
+    /// Simulated time (s).
+    pub time: f64,
+    pub dt: f64,
+}
+
+impl<'l> OscillatingProbe<'l> {
+    const RADIUS: f64 = 10.0;
+
+    fn probe(top: glam::DVec3, time: f64) -> Instrument {
+        let depth = 2.0 + 1.5 * (2.0 * std::f64::consts::PI * time).sin();
+        Instrument { shape: TipShape::BallProbe { radius: Self::RADIUS }, pose: TrocarPose::above(top, depth) }
+    }
+
+    pub fn new<L: MembraneLaw + ?Sized>(
+        organ: &Organ,
+        capsule_law: &'l L,
+        interior: Demiray3d,
+        attachment: Attachment,
+    ) -> Result<Self, SceneError> {
+        let top = organ
+            .top_node_near(0.0, 0.0, 8.0)
+            .ok_or_else(|| EngineError::Invalid("no capsule node within 8 mm of the vertical axis".into()))?;
+        let top = glam::DVec3::from_array(organ.tets.vertices[top]);
+        let instruments = instrument_set(vec![Self::probe(top, 0.0)]);
+        let k = contact_stiffness(capsule_law);
+        let friction = friction(organ, instruments.clone(), k, TISSUE_FRICTION);
+        let mut system = system_with_friction(
+            organ,
+            capsule_law,
+            interior,
+            attachment,
+            instruments.clone(),
+            k,
+            None,
+            Some(friction.clone()),
+            vec![],
+        )?;
+        let mut x = organ.tets.vertices.clone();
+        system.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
+        friction.update(&x);
+        let v = vec![[0.0; 3]; x.len()];
+        let contact = organ.contact(instruments, k);
+        Ok(Self { system, x, v, mass: organ.mass.clone(), contact, friction, top, time: 0.0, dt: 0.002 })
+    }
+
+    /// One time step with the probe moved to its pose at the step's end.
+    pub fn step(&mut self, newton: NewtonOptions) -> Result<SolveReport, SceneError> {
+        self.time += self.dt;
+        let probe = Self::probe(self.top, self.time);
+        self.contact.instruments.write().unwrap_or_else(|e| e.into_inner())[0] = probe;
+        let r = self.system.step(&mut self.x, &mut self.v, &self.mass, self.dt, [0.0; 3], 5.0, newton)?;
+        self.friction.update(&self.x);
+        Ok(r)
+    }
+
+    /// Capsule nodes touching the probe now.
+    pub fn contacts(&self) -> usize {
+        self.contact.reactions(&self.x)[0].contacts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The winding number of a closed tetrahedron's surface: inside 1, outside
+    /// 0, whichever way its faces are oriented; and the same for the bundled
+    /// spleen's capsule at its centre and beside it.
+    #[test]
+    fn encloses_tells_inside_from_outside() {
+        let x = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let outward = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let inward = outward.map(|[a, b, c]| [a, c, b]);
+        for faces in [outward, inward] {
+            assert!(encloses(&x, &faces, DVec3::splat(0.2)));
+            assert!(!encloses(&x, &faces, DVec3::splat(0.4)), "beyond the slanted face");
+            assert!(!encloses(&x, &faces, DVec3::new(-0.1, 0.2, 0.2)));
+        }
+        let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let (x, tris) = (&organ.tets.vertices, &organ.tets.boundary);
+        let n = x.len() as f64;
+        let centre = x.iter().fold(DVec3::ZERO, |a, p| a + DVec3::from_array(*p)) / n;
+        assert!(encloses(x, tris, centre));
+        assert!(!encloses(x, tris, centre + DVec3::X * 200.0));
+    }
+}

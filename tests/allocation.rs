@@ -13,6 +13,8 @@
 //! (One test function only: the counter is global, and a second test
 //! running on another thread would be counted too.)
 
+mod common;
+
 use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
 use keyhole::mechanics::material::FungDemiray;
@@ -103,7 +105,7 @@ fn press(
 
 #[test]
 fn a_warm_step_does_not_allocate() {
-    let law = FungDemiray::new(0.174839, 2.68764).unwrap();
+    let law = common::cap1_law();
 
     keyhole::engine::workers::set_threads(1);
     {

@@ -4,6 +4,8 @@
 //! against the reference data in tests/compression.rs) and in simple shear
 //! flow (seed 002, against the first-order ellipsoid of `shear`).
 
+mod common;
+
 use keyhole::mechanics::material::{MooneyRivlin, NeoHookean};
 use keyhole::mechanics::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
 use keyhole::rigs::plates::{PlateOptions, PlateScene};
@@ -162,7 +164,6 @@ fn spleen_capsule_holds_its_volume_under_a_probe() {
     use keyhole::engine::interior::Demiray3d;
     use keyhole::engine::solver::{ForceField, NewtonOptions};
     use keyhole::engine::volume::{equilibrate_at_volume, EnclosedVolume};
-    use keyhole::mechanics::material::FungDemiray;
     use keyhole::sim::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
     use keyhole::sim::spleen::{contact_stiffness, system, Attachment, Organ};
     let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
@@ -178,7 +179,7 @@ fn spleen_capsule_holds_its_volume_under_a_probe() {
         .sum();
     eprintln!("spleen: capsule encloses {:.1} mm³, tetrahedra {:.1} mm³", volume.target(), tets);
     assert!((volume.target() / tets - 1.0).abs() < 1e-9);
-    let capsule = FungDemiray::new(0.174839, 2.68764).unwrap();
+    let capsule = common::cap1_law();
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
     let probe = Instrument {

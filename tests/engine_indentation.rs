@@ -2,6 +2,8 @@
 //! probe indentation (stuck contact) reproduces the axisymmetric solver's
 //! force, and the error shrinks under mesh refinement.
 
+mod common;
+
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::rigs::patch::{indent_stuck, DEFAULT_RESOLUTION};
@@ -28,7 +30,7 @@ fn worst_error(law: &FungDemiray, resolution: usize) -> f64 {
 
 #[test]
 fn stuck_patch_matches_axisymmetric_solver_and_converges_under_refinement() {
-    for (mu, gamma) in [(0.041384, 0.91093), (0.174839, 2.68764)] {
+    for (_, mu, gamma, _) in [common::SAMPLES[1], common::SAMPLES[0]] {
         let law = FungDemiray::new(mu, gamma).unwrap();
         let errors: Vec<(usize, f64)> =
             [24, 40, DEFAULT_RESOLUTION].iter().map(|&n| (n, worst_error(&law, n))).collect();

@@ -15,6 +15,12 @@ pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
     ("cap3", 0.019192, 1.05071, -0.051323),
 ];
 
+/// cap1's capsule law (seed 000's stiffest sample), the tests' usual tissue.
+pub fn cap1_law() -> keyhole::mechanics::material::FungDemiray {
+    let (_, mu, gamma, _) = SAMPLES[0];
+    keyhole::mechanics::material::FungDemiray::new(mu, gamma).expect("cap1 is a valid law")
+}
+
 /// Reads a `# key: value` + CSV file into (metadata, header, rows).
 /// Metadata pairs, header cells and numeric rows of a table file.
 pub type Table = (Vec<(String, String)>, Vec<String>, Vec<Vec<f64>>);

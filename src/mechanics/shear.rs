@@ -402,20 +402,24 @@ mod tests {
         let c = ShearCapsule::new(e, 1.0, 0.0);
         let sph = |p: f64, t: f64| [p.sin() * t.cos(), p.sin() * t.sin(), p.cos()];
         let h = 1e-5;
-        let mut worst_n: f64 = 0.0;
-        let mut worst_d: f64 = 0.0;
-        for &(p, t) in &[(0.7, 0.3), (1.2, 2.0), (1.45, 0.9), (0.4, 4.0), (2.3, 5.5)] {
-            let xs = sph(p, t);
-            let x = c.deformed_position(xs);
-            let v = c.membrane_velocity(x);
-            // Normal of the deformed surface from the two tangents of X(φ, θ).
+        // Normal of the deformed surface (not normalised) from the two
+        // tangents of X(φ, θ), by central differences.
+        let normal = |p: f64, t: f64| {
             let xp = c.deformed_position(sph(p + h, t));
             let xm = c.deformed_position(sph(p - h, t));
             let yp = c.deformed_position(sph(p, t + h));
             let ym = c.deformed_position(sph(p, t - h));
             let a = [0, 1, 2].map(|i| (xp[i] - xm[i]) / (2.0 * h));
             let b = [0, 1, 2].map(|i| (yp[i] - ym[i]) / (2.0 * h));
-            let n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+            [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        };
+        let mut worst_n: f64 = 0.0;
+        let mut worst_d: f64 = 0.0;
+        for &(p, t) in &[(0.7, 0.3), (1.2, 2.0), (1.45, 0.9), (0.4, 4.0), (2.3, 5.5)] {
+            let xs = sph(p, t);
+            let x = c.deformed_position(xs);
+            let v = c.membrane_velocity(x);
+            let n = normal(p, t);
             let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
             let n = n.map(|v| v / nn);
             let vn = v[0] * n[0] + v[1] * n[1] + v[2] * n[2];
@@ -437,13 +441,7 @@ mod tests {
             // Area ratio J_s of the map x → X and its rate along the rigid
             // rotation of the reference point (dx/dt = Ωx, i.e. dθ/dt = −1/2).
             let js = |p: f64, t: f64| {
-                let xp = c.deformed_position(sph(p + h, t));
-                let xm = c.deformed_position(sph(p - h, t));
-                let yp = c.deformed_position(sph(p, t + h));
-                let ym = c.deformed_position(sph(p, t - h));
-                let a = [0, 1, 2].map(|i| (xp[i] - xm[i]) / (2.0 * h));
-                let b = [0, 1, 2].map(|i| (yp[i] - ym[i]) / (2.0 * h));
-                let n = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+                let n = normal(p, t);
                 (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt() / p.sin()
             };
             let dt = 1e-3;

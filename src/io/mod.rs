@@ -6,6 +6,7 @@
 //! ([`plot`]). It turns bytes into checked values and back, with errors
 //! that name the file, line and field; it solves nothing.
 
+pub mod atomic;
 pub mod plot;
 pub mod preset;
 pub mod presets;

@@ -2,9 +2,11 @@
 //! seed 000) and fits with their residuals (like Figures 4.2–4.4).
 //!
 //! This module owns only drawing; it takes plain numbers and never solves
-//! anything. Files are drawn to a temporary name and renamed into place, and
-//! an existing file is replaced only when the caller says so.
+//! anything. Files are drawn to a unique temporary name and committed by
+//! [`crate::io::atomic`]; an existing file is replaced only when the caller
+//! says so.
 
+use super::atomic::{self, PendingFile, WriteError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -17,6 +19,8 @@ pub enum PlotError {
     NotPng { path: PathBuf },
     #[error("{path}: cannot draw the plot: {message}")]
     Draw { path: PathBuf, message: String },
+    #[error("{path}: cannot write: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
 }
 
 /// One deformed profile: `(r, z)` points (mm) at probe depth `depth`.
@@ -82,7 +86,8 @@ fn register_font() -> Result<(), String> {
         .clone()
 }
 
-/// Draws through a temporary file and renames it into place.
+/// Draws to a fresh temporary file beside `path` and commits it through
+/// [`crate::io::atomic`], so two figures drawn at once never share a file.
 fn draw_png(
     path: &Path,
     overwrite: bool,
@@ -92,23 +97,23 @@ fn draw_png(
     if path.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
         return Err(PlotError::NotPng { path: path.into() });
     }
-    if path.exists() && !overwrite {
-        return Err(PlotError::WouldOverwrite { path: path.into() });
-    }
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(".keyhole-plot-{}.png", std::process::id()));
+    let written = |e: WriteError| match e {
+        WriteError::Exists => PlotError::WouldOverwrite { path: path.into() },
+        WriteError::Io(source) => PlotError::Write { path: path.into(), source },
+    };
+    atomic::refuse_existing(path, overwrite).map_err(written)?;
     let fail = |message: String| PlotError::Draw { path: path.into(), message };
     register_font().map_err(fail)?;
+    // The temporary name ends in .png: plotters picks the encoder by extension.
+    let (pending, file) = PendingFile::create(path, ".png").map_err(|e| written(WriteError::Io(e)))?;
+    drop(file);
     {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        let root = BitMapBackend::new(pending.path(), size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
         draw(&root).map_err(fail)?;
         root.present().map_err(|e| fail(e.to_string()))?;
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        fail(e.to_string())
-    })
+    pending.commit(overwrite).map_err(written)
 }
 
 /// Axis texts of a curve-plus-profiles figure.

@@ -36,6 +36,9 @@ use crate::mechanics::material::{Law, LawKind, MaterialError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// The atomic writer, under the path the binary and the window know it by.
+pub use super::atomic::{write_new_file, WriteError};
+
 pub const FORMAT: &str = "keyhole-preset";
 pub const VERSION: u32 = 1;
 
@@ -57,6 +60,8 @@ pub const INTERIOR_BULK_RATIO_RANGE: (f64, f64) = (2.0, 1e4);
 pub enum PresetError {
     #[error("{path}: cannot read: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: cannot write: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a valid preset: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{path}: `format` is `{found}`, expected `{FORMAT}`")]
@@ -349,37 +354,9 @@ impl Preset {
     pub fn save(&self, path: &Path, overwrite: bool) -> Result<(), PresetError> {
         write_new_file(path, self.to_toml().as_bytes(), overwrite).map_err(|e| match e {
             WriteError::Exists => PresetError::WouldOverwrite { path: path.into() },
-            WriteError::Io(source) => PresetError::Io { path: path.into(), source },
+            WriteError::Io(source) => PresetError::Write { path: path.into(), source },
         })
     }
-}
-
-/// Failure of [`write_new_file`].
-#[derive(Debug)]
-pub enum WriteError {
-    Exists,
-    Io(std::io::Error),
-}
-
-/// Writes `bytes` to `path` through a temporary file and a rename, so that a
-/// failure never leaves a half-written file, and refuses to replace an
-/// existing file unless `overwrite`.
-pub fn write_new_file(path: &Path, bytes: &[u8], overwrite: bool) -> Result<(), WriteError> {
-    if path.exists() && !overwrite {
-        return Err(WriteError::Exists);
-    }
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.keyhole-tmp-{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(WriteError::Io)?;
-    if !overwrite && path.exists() {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(WriteError::Exists);
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        WriteError::Io(e)
-    })
 }
 
 #[cfg(test)]

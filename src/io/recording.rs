@@ -28,9 +28,8 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::io::Write as _;
+use super::atomic::WriteError;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The only format version this module reads and writes.
 const FORMAT_VERSION: &str = "1";
@@ -138,6 +137,12 @@ pub enum RecordingError {
     Malformed { file: String, line: usize, message: String },
     #[error("{file}: column `{column}` has {len} values but displacement_mm has {expected}")]
     ColumnLengthMismatch { file: String, column: String, len: usize, expected: usize },
+    #[error("{}: cannot write: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{}: file exists; refusing to overwrite it", path.display())]
     WouldOverwrite { path: PathBuf },
     #[error("{file}:{line}: key `geometry`: unknown geometry `{value}` (known: indentation, compression)")]
@@ -313,19 +318,19 @@ impl Recording {
     /// Writes to `path`; refuses with [`RecordingError::WouldOverwrite`] if
     /// the file exists and `overwrite` is false. Also refuses a recording
     /// that the reader would reject, so every written file reads back.
-    /// The text goes to a temporary file in the same directory which is then
-    /// renamed over `path`, so a failure never leaves a half-written file.
+    /// The text goes through [`crate::io::atomic`], so a failure never leaves
+    /// a half-written file and an existing one (even a dangling symlink) is
+    /// replaced only with `overwrite`.
     pub fn write(&self, path: &Path, overwrite: bool) -> Result<(), RecordingError> {
         let name = path.display().to_string();
         self.check_column_lengths(&name)?;
         let text = self.to_csv_string();
         // Validate with the reader's own rules; messages say nothing was written.
         Recording::parse(&text, &format!("{name} (not written)"))?;
-        // symlink_metadata also sees a dangling symlink, which rename would replace.
-        if !overwrite && fs::symlink_metadata(path).is_ok() {
-            return Err(RecordingError::WouldOverwrite { path: path.to_path_buf() });
-        }
-        write_atomically(path, text.as_bytes())
+        super::atomic::write_new_file(path, text.as_bytes(), overwrite).map_err(|e| match e {
+            WriteError::Exists => RecordingError::WouldOverwrite { path: path.to_path_buf() },
+            WriteError::Io(source) => RecordingError::Write { path: path.to_path_buf(), source },
+        })
     }
 
     fn sync_typed_field(&mut self, key: &str, value: &str) {
@@ -893,36 +898,6 @@ fn one_line(text: &str) -> String {
 /// A key must stay on its line and must not contain the key/value colon.
 fn clean_key(key: &str) -> String {
     one_line(key).replace(':', "_")
-}
-
-/// Writes `bytes` to a fresh temporary file next to `path`, then renames it
-/// over `path` (atomic on one file system), so readers never see half a file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), RecordingError> {
-    let temp = temp_path_beside(path);
-    let result = write_new_file(&temp, bytes).and_then(|()| fs::rename(&temp, path));
-    if let Err(source) = result {
-        // Best effort: the write already failed, and a stray temp file is
-        // only untidy.
-        let _ = fs::remove_file(&temp);
-        return Err(RecordingError::Io { path: path.to_path_buf(), source });
-    }
-    Ok(())
-}
-
-fn write_new_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    // create_new: never clobber another writer's temp file.
-    let mut file = fs::OpenOptions::new().write(true).create_new(true).open(path)?;
-    file.write_all(bytes)?;
-    file.sync_all()
-}
-
-/// A hidden temp name in the same directory (rename cannot cross file
-/// systems), unique per process and call.
-fn temp_path_beside(path: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().map_or_else(|| "recording".into(), |n| n.to_string_lossy());
-    let unique = COUNTER.fetch_add(1, Ordering::Relaxed);
-    path.with_file_name(format!(".{name}.{}.{unique}.tmp", std::process::id()))
 }
 
 #[cfg(test)]

@@ -1,13 +1,20 @@
 //! Files: everything keyhole reads from or writes for its users.
 //!
-//! This room owns the force–displacement recording format ([`recording`]),
-//! tissue preset files ([`preset`]) and the simulator's bundled presets
-//! with their validated edits ([`presets`]), and the PNG figures
-//! ([`plot`]). It turns bytes into checked values and back, with errors
+//! This room owns the force–displacement recording format ([`recording`]:
+//! reading, validating, writing), tissue presets ([`preset`]: the file schema
+//! and, in [`preset::bundled`], the simulator's bundled presets with their
+//! validated edits; [`presets`] is the older path of the latter), the PNG
+//! figures ([`plot`]) and the one atomic file writer they all write through
+//! ([`atomic`]). It turns bytes into checked values and back, with errors
 //! that name the file, line and field; it solves nothing.
 
 pub mod atomic;
 pub mod plot;
 pub mod preset;
-pub mod presets;
 pub mod recording;
+
+/// The simulator's bundled presets under their former path; the items live
+/// in [`preset::bundled`].
+pub mod presets {
+    pub use super::preset::bundled::*;
+}

@@ -27,10 +27,10 @@ use std::path::{Path, PathBuf};
 
 /// The bundled presets, by name, as TOML text (embedded at build time).
 pub const BUNDLED: [(&str, &str); 4] = [
-    ("default", include_str!("../../assets/presets/default.toml")),
-    ("cap1", include_str!("../../assets/presets/cap1.toml")),
-    ("cap2", include_str!("../../assets/presets/cap2.toml")),
-    ("cap3", include_str!("../../assets/presets/cap3.toml")),
+    ("default", include_str!("../../../assets/presets/default.toml")),
+    ("cap1", include_str!("../../../assets/presets/cap1.toml")),
+    ("cap2", include_str!("../../../assets/presets/cap2.toml")),
+    ("cap3", include_str!("../../../assets/presets/cap3.toml")),
 ];
 
 /// Depth (mm) of the deepest indentation of the seed's experiments: the

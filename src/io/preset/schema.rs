@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The atomic writer, under the path the binary and the window know it by.
-pub use super::atomic::{write_new_file, WriteError};
+pub use crate::io::atomic::{write_new_file, WriteError};
 
 pub const FORMAT: &str = "keyhole-preset";
 pub const VERSION: u32 = 1;
@@ -161,7 +161,7 @@ pub struct Capsule {
     /// Tension (N per mm of reference length) above which the capsule
     /// counts as over-stressed: the simulator's tension colours and
     /// over-stress metric are relative to it. Absent: derived from the
-    /// preset's law ([`crate::io::presets::damage_tension`]).
+    /// preset's law ([`crate::io::preset::bundled::damage_tension`]).
     #[serde(rename = "damage_tension_N_per_mm", default, skip_serializing_if = "Option::is_none")]
     pub damage_tension: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -7,6 +7,7 @@
 //! says so.
 
 use super::atomic::{self, PendingFile, WriteError};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -116,6 +117,55 @@ fn draw_png(
     pending.commit(overwrite).map_err(written)
 }
 
+/// A chart of two `f64` axes on a figure's bitmap.
+type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn area_error(e: DrawingAreaErrorKind<<BitMapBackend as DrawingBackend>::ErrorType>) -> String {
+    e.to_string()
+}
+
+/// A chart with the figures' margin and label areas (x labels 40 px, y labels 65 px).
+fn chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, 'b>, String> {
+    ChartBuilder::on(area)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(65)
+        .build_cartesian_2d(x, y)
+        .map_err(area_error)
+}
+
+/// A residual chart: `y` in `[−rmax, rmax]` with exponent labels.
+fn residual_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    x: std::ops::Range<f64>,
+    rmax: f64,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, 'b>, String> {
+    let mut c = chart(area, x, -rmax..rmax)?;
+    c.configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .draw()
+        .map_err(area_error)?;
+    Ok(c)
+}
+
+/// The series legend at `position`, framed, on a translucent white ground.
+fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> Result<(), String> {
+    c.configure_series_labels()
+        .position(position)
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(area_error)
+}
+
 /// Axis texts of a curve-plus-profiles figure.
 struct Labels {
     curve_caption: &'static str,
@@ -207,12 +257,7 @@ pub fn fit_figure(path: &Path, overwrite: bool, fig: &FitFigure) -> Result<(), P
         let root = root.titled(&fig.title, ("sans-serif", 22)).map_err(e)?;
         let (top, bottom) = root.split_vertically(520);
         let ((x0, x1), (y0, y1)) = bounds(fig.data.iter().chain(fig.model).copied());
-        let mut c = ChartBuilder::on(&top)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
+        let mut c = chart(&top, x0..x1, y0..y1)?;
         c.configure_mesh().x_desc("probe displacement d (mm)").y_desc("force (N)").draw().map_err(e)?;
         c.draw_series(fig.data.iter().map(|&p| Circle::new(p, 2, RGBColor(120, 120, 120).filled())))
             .map_err(e)?
@@ -226,26 +271,10 @@ pub fn fit_figure(path: &Path, overwrite: bool, fig: &FitFigure) -> Result<(), P
             .map_err(e)?
             .label("fitted model")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperLeft)?;
 
         let rmax = fig.residuals.iter().map(|p| p.1.abs()).fold(0.0, f64::max).max(1e-9) * 1.15;
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, -rmax..rmax)
-            .map_err(e)?;
-        c.configure_mesh()
-            .x_desc("probe displacement d (mm)")
-            .y_desc("residual (N)")
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .draw()
-            .map_err(e)?;
+        let mut c = residual_chart(&bottom, x0..x1, rmax, "probe displacement d (mm)", "residual (N)")?;
         c.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK)).map_err(e)?;
         c.draw_series(fig.residuals.iter().map(|&p| Circle::new(p, 3, PALETTE[0].filled()))).map_err(e)?;
         Ok(())
@@ -320,12 +349,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
         let ((x0, x1), (y0, y1)) =
             bounds(fig.data.iter().chain(fig.baseline.iter().flatten()).chain(fig.extended.iter().flatten()).copied());
         let shade = RGBColor(255, 200, 120).mix(0.35);
-        let mut c = ChartBuilder::on(&top)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
+        let mut c = chart(&top, x0..x1, y0..y1)?;
         c.configure_mesh().x_desc("time (s)").y_desc("force (N)").draw().map_err(e)?;
         c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], shade.filled())))
             .map_err(e)?;
@@ -346,12 +370,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
                 }
             }
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
 
         let rmax = fig
             .residual_before
@@ -362,18 +381,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
             .fold(0.0, f64::max)
             .max(1e-9)
             * 1.1;
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, -rmax..rmax)
-            .map_err(e)?;
-        c.configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("data − model (N)")
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .draw()
-            .map_err(e)?;
+        let mut c = residual_chart(&bottom, x0..x1, rmax, "time (s)", "data − model (N)")?;
         c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, -rmax), (b, rmax)], shade.filled())))
             .map_err(e)?
             .label("located mismatch")
@@ -386,12 +394,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
             .map_err(e)?
             .label("after (extended)")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[1].filled()));
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }

@@ -398,3 +398,32 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
         Ok(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_drawn_at_once_in_one_directory_do_not_collide() {
+        let dir = tempfile::tempdir().unwrap();
+        let points: Vec<(f64, f64)> =
+            (0..=64).map(|i| i as f64 / 64.0 * std::f64::consts::TAU).map(|t| (1.2 * t.cos(), 0.8 * t.sin())).collect();
+        std::thread::scope(|s| {
+            for k in 0..4 {
+                let (path, points) = (dir.path().join(format!("shape{k}.png")), &points);
+                s.spawn(move || shape_figure(&path, false, &format!("shape {k}"), points).unwrap());
+            }
+        });
+        let mut names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        names.sort();
+        assert_eq!(names, ["shape0.png", "shape1.png", "shape2.png", "shape3.png"]);
+        for name in &names {
+            assert!(std::fs::read(dir.path().join(name)).unwrap().starts_with(b"\x89PNG"), "{name}");
+        }
+        let again = shape_figure(&dir.path().join("shape0.png"), false, "again", &points);
+        assert!(matches!(again, Err(PlotError::WouldOverwrite { .. })));
+        shape_figure(&dir.path().join("shape0.png"), true, "again", &points).unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 4);
+    }
+}

@@ -51,8 +51,8 @@ const RANDOM_CHARS: usize = 10;
 pub(crate) struct PendingFile {
     temp: PathBuf,
     target: PathBuf,
-    /// The temporary name was renamed away (so drop must not remove a
-    /// namesake another writer may have created since).
+    /// The temporary name is gone (renamed or unlinked after the link), so
+    /// drop must not remove a namesake another writer may have created since.
     renamed: bool,
 }
 
@@ -88,7 +88,13 @@ impl PendingFile {
             self.rename()?;
         } else {
             match fs::hard_link(&self.temp, &self.target) {
-                Ok(()) => {}
+                Ok(()) => {
+                    // The target holds the data now; drop the temporary name
+                    // before the directory is flushed (best effort: a stray
+                    // second name of the written file is only untidy).
+                    let _ = fs::remove_file(&self.temp);
+                    self.renamed = true;
+                }
                 Err(e) if e.kind() == io::ErrorKind::AlreadyExists => return Err(WriteError::Exists),
                 // A file system without hard links: the best it allows.
                 Err(e) if matches!(e.kind(), io::ErrorKind::Unsupported | io::ErrorKind::PermissionDenied) => {
@@ -97,7 +103,6 @@ impl PendingFile {
                 }
                 Err(e) => return Err(WriteError::Io(e)),
             }
-            // The target holds the data now; the temporary name goes on drop.
         }
         sync_dir(&self.target).map_err(WriteError::Io)
     }

@@ -2,9 +2,12 @@
 //! seed 000) and fits with their residuals (like Figures 4.2–4.4).
 //!
 //! This module owns only drawing; it takes plain numbers and never solves
-//! anything. Files are drawn to a temporary name and renamed into place, and
-//! an existing file is replaced only when the caller says so.
+//! anything. Files are drawn to a unique temporary name and committed by
+//! [`crate::io::atomic`]; an existing file is replaced only when the caller
+//! says so.
 
+use super::atomic::{self, PendingFile, WriteError};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -17,6 +20,8 @@ pub enum PlotError {
     NotPng { path: PathBuf },
     #[error("{path}: cannot draw the plot: {message}")]
     Draw { path: PathBuf, message: String },
+    #[error("{path}: cannot write: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
 }
 
 /// One deformed profile: `(r, z)` points (mm) at probe depth `depth`.
@@ -82,7 +87,8 @@ fn register_font() -> Result<(), String> {
         .clone()
 }
 
-/// Draws through a temporary file and renames it into place.
+/// Draws to a fresh temporary file beside `path` and commits it through
+/// [`crate::io::atomic`], so two figures drawn at once never share a file.
 fn draw_png(
     path: &Path,
     overwrite: bool,
@@ -92,23 +98,72 @@ fn draw_png(
     if path.extension().and_then(|e| e.to_str()).map(|e| e.eq_ignore_ascii_case("png")) != Some(true) {
         return Err(PlotError::NotPng { path: path.into() });
     }
-    if path.exists() && !overwrite {
-        return Err(PlotError::WouldOverwrite { path: path.into() });
-    }
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(".keyhole-plot-{}.png", std::process::id()));
+    let written = |e: WriteError| match e {
+        WriteError::Exists => PlotError::WouldOverwrite { path: path.into() },
+        WriteError::Io(source) => PlotError::Write { path: path.into(), source },
+    };
+    atomic::refuse_existing(path, overwrite).map_err(written)?;
     let fail = |message: String| PlotError::Draw { path: path.into(), message };
     register_font().map_err(fail)?;
+    // The temporary name ends in .png: plotters picks the encoder by extension.
+    let (pending, file) = PendingFile::create(path, ".png").map_err(|e| written(WriteError::Io(e)))?;
+    drop(file);
     {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+        let root = BitMapBackend::new(pending.path(), size).into_drawing_area();
         root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
         draw(&root).map_err(fail)?;
         root.present().map_err(|e| fail(e.to_string()))?;
     }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        fail(e.to_string())
-    })
+    pending.commit(overwrite).map_err(written)
+}
+
+/// A chart of two `f64` axes on a figure's bitmap.
+type Chart<'a, 'b> = ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+fn area_error(e: DrawingAreaErrorKind<<BitMapBackend as DrawingBackend>::ErrorType>) -> String {
+    e.to_string()
+}
+
+/// A chart with the figures' margin and label areas (x labels 40 px, y labels 65 px).
+fn chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, 'b>, String> {
+    ChartBuilder::on(area)
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(65)
+        .build_cartesian_2d(x, y)
+        .map_err(area_error)
+}
+
+/// A residual chart: `y` in `[−rmax, rmax]` with exponent labels.
+fn residual_chart<'a, 'b>(
+    area: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    x: std::ops::Range<f64>,
+    rmax: f64,
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, 'b>, String> {
+    let mut c = chart(area, x, -rmax..rmax)?;
+    c.configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .draw()
+        .map_err(area_error)?;
+    Ok(c)
+}
+
+/// The series legend at `position`, framed, on a translucent white ground.
+fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> Result<(), String> {
+    c.configure_series_labels()
+        .position(position)
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()
+        .map_err(area_error)
 }
 
 /// Axis texts of a curve-plus-profiles figure.
@@ -202,12 +257,7 @@ pub fn fit_figure(path: &Path, overwrite: bool, fig: &FitFigure) -> Result<(), P
         let root = root.titled(&fig.title, ("sans-serif", 22)).map_err(e)?;
         let (top, bottom) = root.split_vertically(520);
         let ((x0, x1), (y0, y1)) = bounds(fig.data.iter().chain(fig.model).copied());
-        let mut c = ChartBuilder::on(&top)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
+        let mut c = chart(&top, x0..x1, y0..y1)?;
         c.configure_mesh().x_desc("probe displacement d (mm)").y_desc("force (N)").draw().map_err(e)?;
         c.draw_series(fig.data.iter().map(|&p| Circle::new(p, 2, RGBColor(120, 120, 120).filled())))
             .map_err(e)?
@@ -221,26 +271,10 @@ pub fn fit_figure(path: &Path, overwrite: bool, fig: &FitFigure) -> Result<(), P
             .map_err(e)?
             .label("fitted model")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[1].stroke_width(2)));
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperLeft)?;
 
         let rmax = fig.residuals.iter().map(|p| p.1.abs()).fold(0.0, f64::max).max(1e-9) * 1.15;
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, -rmax..rmax)
-            .map_err(e)?;
-        c.configure_mesh()
-            .x_desc("probe displacement d (mm)")
-            .y_desc("residual (N)")
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .draw()
-            .map_err(e)?;
+        let mut c = residual_chart(&bottom, x0..x1, rmax, "probe displacement d (mm)", "residual (N)")?;
         c.draw_series(LineSeries::new([(x0, 0.0), (x1, 0.0)], BLACK)).map_err(e)?;
         c.draw_series(fig.residuals.iter().map(|&p| Circle::new(p, 3, PALETTE[0].filled()))).map_err(e)?;
         Ok(())
@@ -315,12 +349,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
         let ((x0, x1), (y0, y1)) =
             bounds(fig.data.iter().chain(fig.baseline.iter().flatten()).chain(fig.extended.iter().flatten()).copied());
         let shade = RGBColor(255, 200, 120).mix(0.35);
-        let mut c = ChartBuilder::on(&top)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
+        let mut c = chart(&top, x0..x1, y0..y1)?;
         c.configure_mesh().x_desc("time (s)").y_desc("force (N)").draw().map_err(e)?;
         c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, y0), (b, y1)], shade.filled())))
             .map_err(e)?;
@@ -341,12 +370,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
                 }
             }
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
 
         let rmax = fig
             .residual_before
@@ -357,18 +381,7 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
             .fold(0.0, f64::max)
             .max(1e-9)
             * 1.1;
-        let mut c = ChartBuilder::on(&bottom)
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(65)
-            .build_cartesian_2d(x0..x1, -rmax..rmax)
-            .map_err(e)?;
-        c.configure_mesh()
-            .x_desc("time (s)")
-            .y_desc("data − model (N)")
-            .y_label_formatter(&|v| format!("{v:.1e}"))
-            .draw()
-            .map_err(e)?;
+        let mut c = residual_chart(&bottom, x0..x1, rmax, "time (s)", "data − model (N)")?;
         c.draw_series(fig.regions.iter().map(|&(a, b)| Rectangle::new([(a, -rmax), (b, rmax)], shade.filled())))
             .map_err(e)?
             .label("located mismatch")
@@ -381,12 +394,36 @@ pub fn diagnosis_figure(path: &Path, overwrite: bool, fig: &DiagnosisFigure) -> 
             .map_err(e)?
             .label("after (extended)")
             .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[1].filled()));
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(e)?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_drawn_at_once_in_one_directory_do_not_collide() {
+        let dir = tempfile::tempdir().unwrap();
+        let points: Vec<(f64, f64)> =
+            (0..=64).map(|i| i as f64 / 64.0 * std::f64::consts::TAU).map(|t| (1.2 * t.cos(), 0.8 * t.sin())).collect();
+        std::thread::scope(|s| {
+            for k in 0..4 {
+                let (path, points) = (dir.path().join(format!("shape{k}.png")), &points);
+                s.spawn(move || shape_figure(&path, false, &format!("shape {k}"), points).unwrap());
+            }
+        });
+        let mut names: Vec<String> =
+            std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        names.sort();
+        assert_eq!(names, ["shape0.png", "shape1.png", "shape2.png", "shape3.png"]);
+        for name in &names {
+            assert!(std::fs::read(dir.path().join(name)).unwrap().starts_with(b"\x89PNG"), "{name}");
+        }
+        let again = shape_figure(&dir.path().join("shape0.png"), false, "again", &points);
+        assert!(matches!(again, Err(PlotError::WouldOverwrite { .. })));
+        shape_figure(&dir.path().join("shape0.png"), true, "again", &points).unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 4);
+    }
 }

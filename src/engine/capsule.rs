@@ -14,7 +14,8 @@
 //! Piola–Kirchhoff tension. Both are checked against finite differences.
 
 use super::mesh::TriMesh;
-use super::solver::{EngineError, ForceField, HessianSink, V3 as Node};
+use super::solver::{EngineError, ForceField, HessianSink};
+use crate::math::{cross, dot, norm, scale, sub, V3};
 use crate::mechanics::material::{MaterialError, MembraneLaw};
 
 /// Precomputed reference data of one membrane triangle.
@@ -25,24 +26,6 @@ pub struct MembraneElement {
     d: [[f64; 2]; 3],
     /// Reference area.
     pub area: f64,
-}
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-fn norm(a: V3) -> f64 {
-    dot(a, a).sqrt()
 }
 
 /// Why an element could not be built.
@@ -177,7 +160,7 @@ pub struct Capsule<'l, L: MembraneLaw + ?Sized> {
     pub law: &'l L,
     pub elements: Vec<MembraneElement>,
     /// Per-element gradients of the parallel pass.
-    scratch: std::sync::Mutex<Vec<[Node; 3]>>,
+    scratch: std::sync::Mutex<Vec<[V3; 3]>>,
 }
 
 impl<'l, L: MembraneLaw + ?Sized> Capsule<'l, L> {
@@ -198,16 +181,11 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
         self.elements.iter().map(|e| e.nodes.to_vec()).collect()
     }
 
-    fn energy(&self, x: &[Node]) -> Result<f64, EngineError> {
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
         super::solver::parallel_energy(&self.elements, |e| Ok(e.energy(self.law, x)?))
     }
 
-    fn accumulate(
-        &self,
-        x: &[Node],
-        grad: &mut [Node],
-        mut hess: Option<&mut HessianSink>,
-    ) -> Result<f64, EngineError> {
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         if hess.is_none() {
             return super::solver::parallel_gradient(
                 &self.elements,

@@ -71,6 +71,7 @@
 //! `F = Ds Dm⁻¹` and element energy `V0 · W(F)`. Everything is on the stack:
 //! [`TetElement::evaluate`] runs thousands of times per real-time step.
 
+use crate::math::{norm, sub, V3};
 use crate::mechanics::material::MaterialError;
 
 /// Name of the law in errors and reports.
@@ -79,8 +80,6 @@ const LAW: &str = "demiray-3d";
 /// Largest exponent accepted inside `exp` (as in [`crate::mechanics::material`]): beyond
 /// it `f64` overflows.
 const MAX_EXPONENT: f64 = 700.0;
-
-type V3 = [f64; 3];
 
 /// 3×3 matrix, row-major: `m[i][j]`.
 pub type Mat3 = [[f64; 3]; 3];
@@ -415,13 +414,6 @@ pub struct TetElement {
     dm_inv: Mat3,
     /// Reference volume `V0 = det(Dm)/6 > 0`.
     pub volume: f64,
-}
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn norm(a: V3) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
 }
 
 impl TetElement {

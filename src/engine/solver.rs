@@ -33,7 +33,7 @@ use crate::mechanics::material::MaterialError;
 use faer::sparse::SymbolicSparseColMat;
 use faer::Mat;
 
-pub type V3 = [f64; 3];
+pub use crate::math::V3;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EngineError {

@@ -32,20 +32,11 @@
 //! bulk modulus `K` with the pressure lagged by one step.
 
 use super::mesh::TriMesh;
-use super::solver::{EngineError, ForceField, HessianSink, NewtonOptions, SolveReport, System, V3};
+use super::solver::{EngineError, ForceField, HessianSink, NewtonOptions, SolveReport, System};
+use crate::math::{cross, dot, sub, V3};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// Why a mesh cannot enclose a volume.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -3,7 +3,7 @@
 //! between two rigid, frictionless, parallel plates, for the cross-check
 //! against the axisymmetric solver of [`crate::mechanics::membrane::compression`].
 //!
-//! This module owns the icosphere mesh of the capsule, the plates (kinematic
+//! This module owns the capsule (an [`icosphere`] of membrane), the plates (kinematic
 //! rapier3d bodies in a [`RigidWorld`], their cuboid colliders queried by
 //! parry3d), the plate-contact penalty field, the symmetry pins that remove
 //! the rigid motions the frictionless plates leave free, and the squeeze
@@ -17,7 +17,7 @@
 //! the upper plate.
 
 use crate::engine::capsule::Capsule;
-use crate::engine::mesh::TriMesh;
+use crate::engine::mesh::{icosphere, TriMesh};
 use crate::engine::solver::{EngineError, ForceField, HessianSink, NewtonOptions, System, V3};
 use crate::engine::volume::{equilibrate_at_volume, EnclosedVolume};
 use crate::mechanics::material::MembraneLaw;
@@ -26,60 +26,7 @@ use crate::sim::world::RigidWorld;
 use glam::DVec3;
 use rapier3d_f64::math::Pose;
 use rapier3d_f64::prelude::{ColliderBuilder, ColliderHandle, RigidBodyBuilder, RigidBodyHandle, SharedShape};
-use std::collections::HashMap;
 use std::sync::{Arc, RwLock};
-
-/// A sphere of radius `radius` centred at the origin, by `subdivisions`
-/// midpoint refinements of the icosahedron projected onto the sphere;
-/// outward-oriented triangles. The icosahedron stands on a vertex, so there
-/// are nodes at both poles `(0, 0, ±r)` and, from one refinement on, on the
-/// equator `z = 0`. Level `n` has `10·4ⁿ + 2` nodes.
-pub fn icosphere(radius: f64, subdivisions: usize) -> TriMesh {
-    let z = 1.0 / 5f64.sqrt();
-    let rr = 2.0 * z;
-    let mut vertices: Vec<V3> = vec![[0.0, 0.0, 1.0]];
-    for k in 0..5 {
-        let t = 2.0 * std::f64::consts::PI * k as f64 / 5.0;
-        vertices.push([rr * t.cos(), rr * t.sin(), z]);
-    }
-    for k in 0..5 {
-        let t = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / 5.0;
-        vertices.push([rr * t.cos(), rr * t.sin(), -z]);
-    }
-    vertices.push([0.0, 0.0, -1.0]);
-    let mut triangles = vec![];
-    for k in 0..5 {
-        let (u0, u1) = (1 + k, 1 + (k + 1) % 5);
-        let (l0, l1) = (6 + k, 6 + (k + 1) % 5);
-        triangles.push([0, u0, u1]);
-        triangles.push([u0, l0, u1]);
-        triangles.push([u1, l0, l1]);
-        triangles.push([11, l1, l0]);
-    }
-    for _ in 0..subdivisions {
-        let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
-        let mut next = Vec::with_capacity(4 * triangles.len());
-        let mut midpoint = |a: usize, b: usize, v: &mut Vec<V3>| -> usize {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                let m = [0.5 * (v[a][0] + v[b][0]), 0.5 * (v[a][1] + v[b][1]), 0.5 * (v[a][2] + v[b][2])];
-                let n = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-                v.push([m[0] / n, m[1] / n, m[2] / n]);
-                v.len() - 1
-            })
-        };
-        for t in &triangles {
-            let ab = midpoint(t[0], t[1], &mut vertices);
-            let bc = midpoint(t[1], t[2], &mut vertices);
-            let ca = midpoint(t[2], t[0], &mut vertices);
-            next.extend([[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]);
-        }
-        triangles = next;
-    }
-    for v in &mut vertices {
-        v.iter_mut().for_each(|c| *c *= radius);
-    }
-    TriMesh { vertices, triangles }
-}
 
 /// Zero-length springs along fixed directions: `k/2 ((x_n − x_n⁰)·d)²`. Used
 /// to pin the rigid motions a problem leaves free at nodes whose motion along
@@ -494,27 +441,6 @@ impl<'l> PlateScene<'l> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn icosphere_is_closed_outward_and_converges_to_the_sphere() {
-        let mut prev = f64::INFINITY;
-        for level in 0..4 {
-            let m = icosphere(2.0, level);
-            assert_eq!(m.vertices.len(), 10 * 4usize.pow(level as u32) + 2);
-            assert_eq!(m.triangles.len(), 20 * 4usize.pow(level as u32));
-            let v = EnclosedVolume::new(&m).unwrap().target();
-            let exact = 4.0 / 3.0 * std::f64::consts::PI * 8.0;
-            let err = 1.0 - v / exact;
-            // Inscribed polyhedron: below the sphere, error falling ~4× per level.
-            assert!(err > 0.0 && err < prev / 3.0, "level {level}: {err}");
-            prev = err;
-            assert!(m.vertices.iter().all(|p| ((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 2.0).abs() < 1e-12));
-        }
-        let m = icosphere(1.0, 1);
-        assert!(m.vertices.iter().any(|p| p[2].abs() < 1e-15));
-        assert_eq!(m.vertices[0], [0.0, 0.0, 1.0]);
-        assert_eq!(m.vertices[11], [0.0, 0.0, -1.0]);
-    }
 
     #[test]
     fn plates_follow_rapier_and_push_nodes_out() {

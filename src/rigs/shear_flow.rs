@@ -1,6 +1,6 @@
 //! Seed 002's first-order problem on the tissue engine: the closed capsule
 //! (icosphere of membrane triangles around an incompressible liquid, see
-//! [`super::plates::icosphere`] and [`crate::engine::volume`]) loaded by the
+//! [`crate::engine::mesh::icosphere`] and [`crate::engine::volume`]) loaded by the
 //! viscous traction of simple shear flow, for the cross-check of its shape
 //! against the first-order ellipsoid of [`crate::mechanics::shear`].
 //!
@@ -69,8 +69,8 @@
 //! `r(θ) = R + A cos 2(θ − θ_max)`, so `L = R + A`, `B = R − A`,
 //! `D = (L − B)/(L + B) = A/R` and the orientation `θ_max`.
 
-use super::plates::icosphere;
 use crate::engine::capsule::Capsule;
+use crate::engine::mesh::icosphere;
 use crate::engine::solver::{Anchors, EngineError, ForceField, HessianSink, NewtonOptions, System, V3};
 use crate::engine::volume::{equilibrate_at_volume, EnclosedVolume};
 use crate::mechanics::material::MembraneLaw;

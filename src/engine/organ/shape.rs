@@ -121,6 +121,10 @@ pub(super) fn icosahedron() -> (Vec<V3>, Vec<[usize; 3]>) {
 
 /// Unit icosphere: the icosahedron with each triangle split into four
 /// `level` times, new vertices pushed onto the sphere. Wound outwards.
+///
+/// Not [`crate::engine::mesh::icosphere`] (the capsules' sphere, standing on
+/// a vertex): this one refines [`icosahedron`], whose corners the graded
+/// mesh's grid keys name, and the bundled spleen's nodes follow its order.
 fn icosphere(level: usize) -> TriMesh {
     let (mut vertices, mut triangles) = icosahedron();
     for _ in 0..level {

@@ -1,11 +1,10 @@
-//! Surface meshes of membrane patches.
+//! Generated surface meshes: the graded annulus and disc of the membrane
+//! patches and the icosphere of the capsules.
 
-/// A triangle surface mesh in millimetres.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TriMesh {
-    pub vertices: Vec<[f64; 3]>,
-    pub triangles: Vec<[usize; 3]>,
-}
+use std::collections::HashMap;
+
+use super::TriMesh;
+use crate::math::V3;
 
 /// A flat annulus `a ≤ R ≤ A` in the plane `z = 0`, meshed on rings equally
 /// spaced in `ln R` with `n_theta` nodes each, so that every triangle is close
@@ -91,9 +90,62 @@ pub fn disc(probe_radius: f64, outer: f64, n_theta: usize) -> (TriMesh, Vec<usiz
     (TriMesh { vertices, triangles }, ring, n_inner + 1)
 }
 
+/// A sphere of radius `radius` centred at the origin, by `subdivisions`
+/// midpoint refinements of the icosahedron projected onto the sphere;
+/// outward-oriented triangles. The icosahedron stands on a vertex, so there
+/// are nodes at both poles `(0, 0, ±r)` and, from one refinement on, on the
+/// equator `z = 0`. Level `n` has `10·4ⁿ + 2` nodes.
+pub fn icosphere(radius: f64, subdivisions: usize) -> TriMesh {
+    let z = 1.0 / 5f64.sqrt();
+    let rr = 2.0 * z;
+    let mut vertices: Vec<V3> = vec![[0.0, 0.0, 1.0]];
+    for k in 0..5 {
+        let t = 2.0 * std::f64::consts::PI * k as f64 / 5.0;
+        vertices.push([rr * t.cos(), rr * t.sin(), z]);
+    }
+    for k in 0..5 {
+        let t = 2.0 * std::f64::consts::PI * (k as f64 + 0.5) / 5.0;
+        vertices.push([rr * t.cos(), rr * t.sin(), -z]);
+    }
+    vertices.push([0.0, 0.0, -1.0]);
+    let mut triangles = vec![];
+    for k in 0..5 {
+        let (u0, u1) = (1 + k, 1 + (k + 1) % 5);
+        let (l0, l1) = (6 + k, 6 + (k + 1) % 5);
+        triangles.push([0, u0, u1]);
+        triangles.push([u0, l0, u1]);
+        triangles.push([u1, l0, l1]);
+        triangles.push([11, l1, l0]);
+    }
+    for _ in 0..subdivisions {
+        let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut next = Vec::with_capacity(4 * triangles.len());
+        let mut midpoint = |a: usize, b: usize, v: &mut Vec<V3>| -> usize {
+            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let m = [0.5 * (v[a][0] + v[b][0]), 0.5 * (v[a][1] + v[b][1]), 0.5 * (v[a][2] + v[b][2])];
+                let n = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+                v.push([m[0] / n, m[1] / n, m[2] / n]);
+                v.len() - 1
+            })
+        };
+        for t in &triangles {
+            let ab = midpoint(t[0], t[1], &mut vertices);
+            let bc = midpoint(t[1], t[2], &mut vertices);
+            let ca = midpoint(t[2], t[0], &mut vertices);
+            next.extend([[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]);
+        }
+        triangles = next;
+    }
+    for v in &mut vertices {
+        v.iter_mut().for_each(|c| *c *= radius);
+    }
+    TriMesh { vertices, triangles }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::volume::EnclosedVolume;
 
     #[test]
     fn annulus_covers_the_ring_area_with_ccw_triangles() {
@@ -139,5 +191,26 @@ mod tests {
             let on_rim = ring[a] == rim && ring[b] == rim;
             assert_eq!(n, if on_rim { 1 } else { 2 }, "edge {a}-{b}");
         }
+    }
+
+    #[test]
+    fn icosphere_is_closed_outward_and_converges_to_the_sphere() {
+        let mut prev = f64::INFINITY;
+        for level in 0..4 {
+            let m = icosphere(2.0, level);
+            assert_eq!(m.vertices.len(), 10 * 4usize.pow(level as u32) + 2);
+            assert_eq!(m.triangles.len(), 20 * 4usize.pow(level as u32));
+            let v = EnclosedVolume::new(&m).unwrap().target();
+            let exact = 4.0 / 3.0 * std::f64::consts::PI * 8.0;
+            let err = 1.0 - v / exact;
+            // Inscribed polyhedron: below the sphere, error falling ~4× per level.
+            assert!(err > 0.0 && err < prev / 3.0, "level {level}: {err}");
+            prev = err;
+            assert!(m.vertices.iter().all(|p| ((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 2.0).abs() < 1e-12));
+        }
+        let m = icosphere(1.0, 1);
+        assert!(m.vertices.iter().any(|p| p[2].abs() < 1e-15));
+        assert_eq!(m.vertices[0], [0.0, 0.0, 1.0]);
+        assert_eq!(m.vertices[11], [0.0, 0.0, -1.0]);
     }
 }

@@ -1,0 +1,9 @@
+//! Surface meshes of membrane patches and capsules: the triangle mesh type
+//! ([`TriMesh`]) and the generated shapes built on it ([`annulus`],
+//! [`disc`], [`icosphere`]).
+
+mod shapes;
+mod tri_mesh;
+
+pub use shapes::{annulus, disc, icosphere};
+pub use tri_mesh::TriMesh;

@@ -1,14 +1,19 @@
-//! Soft-tissue finite elements: the capsule (membrane triangles using the
-//! laws of [`crate::mechanics::material`]), the meshes they live on, and the implicit
-//! nonlinear solver that brings them to equilibrium.
-//!
-//! Separation of concerns follows SOFA: meshes ([`mesh`], [`organ`]) hold
-//! topology and reference geometry, force fields ([`capsule`], [`interior`],
-//! and the contact and attachment fields elsewhere) turn positions into
-//! energy, forces and stiffness, and the solver ([`solver`]) owns the Newton
-//! iteration, the time integration and the constraints, with the sparse
+//! Soft-tissue finite elements. This room owns the meshes that hold
+//! topology and reference geometry ([`mesh`]: the triangle mesh and the
+//! generated patch and capsule shapes; [`organ`]: organ surfaces loaded,
+//! checked and tetrahedralised, and the bundled spleen), the force fields
+//! that turn positions into energy, forces and stiffness ([`capsule`]: the
+//! membrane triangles using the laws of [`crate::mechanics::material`];
+//! [`interior`]: the tetrahedra of the 3-D Demiray law; [`volume`]: the
+//! enclosed-liquid constraint; [`viscous`]: the quasi-linear viscoelastic
+//! wrapper), and the implicit nonlinear solver that brings them to
+//! equilibrium or steps them in time ([`solver`]: Newton iteration, time
+//! integration, constraints and anchor springs, with the sparse Cholesky
 //! factor in [`factor`] and the element loops' helper threads in
-//! [`workers`]. Nothing here knows about rendering.
+//! [`workers`]); separation of concerns follows SOFA. It must not touch
+//! rendering, the instruments or the scene (the instruments' contact fields
+//! live in [`crate::sim`]), nor any file other than the organ meshes that
+//! [`organ`] loads.
 
 pub mod capsule;
 pub mod factor;

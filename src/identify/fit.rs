@@ -17,6 +17,7 @@
 //! the nonlinear fit. Other geometries or extra physics implement
 //! [`ForwardModel`] and reuse [`fit_model`].
 
+use crate::identify::progress::Progress;
 use crate::mechanics::material::{LawKind, MembraneLaw};
 use crate::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -271,7 +272,7 @@ struct Problem<'m, M: ForwardModel> {
     x: &'m [f64],
     y: &'m [f64],
     theta: DVector<f64>,
-    progress: Option<&'m indicatif::ProgressBar>,
+    progress: Option<&'m dyn Progress>,
 }
 
 impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
@@ -289,7 +290,7 @@ impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
     }
     fn residuals(&self) -> Option<DVector<f64>> {
         if let Some(p) = self.progress {
-            p.inc(1);
+            p.advance(1);
         }
         let pred = self.model.predict(self.theta.as_slice(), self.x).ok()?;
         Some(DVector::from_iterator(self.x.len(), pred.iter().zip(self.y).map(|(p, y)| p - y)))
@@ -304,7 +305,7 @@ pub fn fit_model<M: ForwardModel>(
     model: &M,
     x: &[f64],
     y: &[f64],
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<FitResult, FitError> {
     let p = model.param_names().len();
     if x.len() <= p {
@@ -400,7 +401,7 @@ pub fn fit_indentation(
     force: &[f64],
     subset: Subset,
     options: SolverOptions,
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<(FitResult, Vec<usize>), FitError> {
     let used = select(displacement, subset)?;
     let x: Vec<f64> = used.iter().map(|&i| displacement[i]).collect();

@@ -3,10 +3,13 @@
 //!
 //! This room owns the least-squares fit of a law to a recording with its
 //! uncertainty ([`fit`]), the mismatch diagnosis that scores a catalogue of
-//! left-out effects ([`diagnose`]) and the blind generator that tests it
-//! ([`synth`]). It reads recordings and calls the mechanics; it draws no
+//! left-out effects ([`diagnose`]), the blind generator that tests it
+//! ([`synth`]) and the [`Progress`] those long computations tick. It reads recordings and calls the mechanics; it draws no
 //! figures, writes no files and knows nothing of the engine or the window.
 
 pub mod diagnose;
 pub mod fit;
+pub mod progress;
 pub mod synth;
+
+pub use progress::{Progress, Silent};

@@ -28,6 +28,7 @@
 
 use crate::identify::diagnose::hypotheses::{plate_stiffness, Kind};
 use crate::identify::diagnose::{self, Diagnosis};
+use crate::identify::progress::Progress;
 use crate::io::recording::Recording;
 use crate::mechanics::material::FungDemiray;
 use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolveError, SolverOptions};
@@ -398,7 +399,7 @@ pub fn evaluate(
     n: usize,
     seed: u64,
     samples: usize,
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<Evaluation, String> {
     let outcomes: Result<Vec<Outcome>, String> = (0..n)
         .into_par_iter()
@@ -406,7 +407,7 @@ pub fn evaluate(
             let kind = Kind::ALL[i % Kind::ALL.len()];
             let r = run_case(kind, seed.wrapping_mul(1_000_003).wrapping_add(i as u64), samples);
             if let Some(p) = progress {
-                p.inc(1);
+                p.advance(1);
             }
             r
         })

@@ -334,7 +334,7 @@ impl MembraneLaw for NeoHookean {
 }
 
 /// The laws the project knows, by name (command line, presets, reports).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LawKind {
     FungDemiray,

@@ -24,6 +24,7 @@ pub mod locate;
 pub mod noise;
 
 use crate::identify::fit::{fit_model, FitResult};
+use crate::identify::progress::Progress;
 use crate::io::preset::Preset;
 use crate::io::recording::Recording;
 use crate::mechanics::membrane::Geometry;
@@ -301,7 +302,7 @@ fn score(kind: Kind, s: &Samples, base: Option<[f64; 3]>, sigma: f64) -> Scored 
 pub fn diagnose(
     recordings: &[Recording],
     options: &Options,
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<Diagnosis, DiagnoseError> {
     let s = samples_from(recordings)?;
     let run_id: Vec<usize> = s.series.iter().enumerate().flat_map(|(i, r)| std::iter::repeat_n(i, r.len())).collect();
@@ -315,7 +316,7 @@ pub fn diagnose(
 
     let none = score(Kind::None, &s, None, sigma);
     if let Some(p) = progress {
-        p.inc(1);
+        p.advance(1);
     }
     let base_fit = none
         .fit
@@ -333,7 +334,7 @@ pub fn diagnose(
         .map(|&k| {
             let r = score(k, &s, Some(base), sigma);
             if let Some(p) = progress {
-                p.inc(1);
+                p.advance(1);
             }
             r
         })

@@ -1,0 +1,15 @@
+//! One file per subcommand, each a `run` taking its parsed arguments; what
+//! several of them share is in [`shared`].
+
+pub mod compress;
+pub mod diagnose;
+pub mod fit;
+pub mod indent;
+#[cfg(feature = "gui")]
+pub mod render;
+pub mod shear;
+#[cfg(feature = "gui")]
+pub mod simulator;
+pub mod synth;
+
+mod shared;

@@ -1,0 +1,42 @@
+//! `keyhole render`: the default laparoscopic scene drawn offscreen to a PNG.
+
+use crate::args::RenderArgs;
+use crate::commands::shared::check_writable;
+use anyhow::{Context, Result};
+
+pub fn run(a: RenderArgs) -> Result<()> {
+    use keyhole::render::offscreen::{render_default_scene, RenderRequest};
+    use keyhole::render::Shading;
+    check_writable(&Some(a.out.clone()), a.force)?;
+    let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    let req = RenderRequest {
+        width: a.width,
+        height: a.height,
+        preset,
+        probe_depth: a.probe_depth,
+        tension: a.tension,
+        shading: if a.mask { Shading::Mask } else { Shading::Lit },
+    };
+    let started = std::time::Instant::now();
+    let r = render_default_scene(&req)?;
+    let bytes = png_bytes(&r.image)?;
+    keyhole::io::preset::write_new_file(&a.out, &bytes, a.force)
+        .map_err(|e| anyhow::anyhow!(keyhole::ui::write_error(&a.out, e)))?;
+    eprintln!(
+        "rendered {}x{} on {} in {:.2} s: probe force {:.3} N, max capsule tension {:.2} of the damage threshold -> {}",
+        a.width,
+        a.height,
+        r.adapter,
+        started.elapsed().as_secs_f64(),
+        r.probe_force.length(),
+        r.max_tension_ratio,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn png_bytes(img: &image::RgbaImage) -> Result<Vec<u8>> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageOutputFormat::Png).context("encoding the PNG")?;
+    Ok(out.into_inner())
+}

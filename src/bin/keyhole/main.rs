@@ -1,0 +1,43 @@
+//! The `keyhole` command line: thin wrappers over the library.
+//!
+//! This binary owns the command line and nothing else: [`args`] declares
+//! the flags, [`commands`] holds one file per subcommand (each parses
+//! nothing, calls the library's public API and prints), and [`progress`]
+//! shows the library's [`keyhole::identify::Progress`] as a terminal bar.
+//! The physics, the fits and the files' formats belong to the library.
+
+mod args;
+mod commands;
+mod progress;
+
+use args::{Cli, Command};
+use clap::Parser;
+
+fn main() {
+    let cli = Cli::parse();
+    // Before any thread: the graphics drivers want a private runtime directory.
+    #[cfg(feature = "gui")]
+    if matches!(cli.command, None | Some(Command::Render(_))) {
+        keyhole::render::environment::prepare_runtime_dir();
+    }
+    let result = match cli.command {
+        Some(Command::Indent(a)) => commands::indent::run(a),
+        Some(Command::Fit(a)) => commands::fit::run(a),
+        Some(Command::Compress(a)) => commands::compress::run(a),
+        Some(Command::Shear(a)) => commands::shear::run(a),
+        Some(Command::Diagnose(a)) => commands::diagnose::run(a),
+        Some(Command::Synth(a)) => commands::synth::run(a),
+        #[cfg(feature = "gui")]
+        Some(Command::Render(a)) => commands::render::run(a),
+        #[cfg(feature = "gui")]
+        None => commands::simulator::run(cli.simulator),
+        #[cfg(not(feature = "gui"))]
+        None => {
+            Err(anyhow::anyhow!("this keyhole was built without the `gui` feature; name a subcommand (see --help)"))
+        }
+    };
+    if let Err(e) = result {
+        eprintln!("keyhole: error: {e:#}");
+        std::process::exit(1);
+    }
+}

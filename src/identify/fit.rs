@@ -18,6 +18,7 @@
 //! [`ForwardModel`] and reuse [`fit_model`].
 
 use crate::identify::progress::Progress;
+use crate::math::linear_fit;
 use crate::mechanics::material::{LawKind, MembraneLaw};
 use crate::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -199,22 +200,6 @@ impl ForwardModel for IndentationModel {
             theta[1 + k] = theta[1 + k].clamp(*lo, 4.0 * hi);
         }
     }
-}
-
-/// Least squares `y ≈ μ f + ε`: returns `(μ, ε, SSR)`.
-fn linear_fit(f: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
-    let n = f.len() as f64;
-    let (sf, sy) = (f.iter().sum::<f64>(), y.iter().sum::<f64>());
-    let sff: f64 = f.iter().map(|v| v * v).sum();
-    let sfy: f64 = f.iter().zip(y).map(|(a, b)| a * b).sum();
-    let det = n * sff - sf * sf;
-    if det.abs() <= 1e-300 || det.is_nan() {
-        return None;
-    }
-    let mu = (n * sfy - sf * sy) / det;
-    let eps = (sy - mu * sf) / n;
-    let ssr = f.iter().zip(y).map(|(a, b)| (mu * a + eps - b).powi(2)).sum();
-    Some((mu, eps, ssr))
 }
 
 /// The paper's M-point subset (Section 4.3): split `[d_min, d_max]` into
@@ -441,14 +426,6 @@ mod tests {
         assert!(paper_subset(&d, 5, 20.0).is_err());
         // More nodes than points: distinct indices only.
         assert_eq!(paper_subset(&[6.0, 7.0, 8.0], 40, 6.0).unwrap(), vec![0, 1, 2]);
-    }
-
-    #[test]
-    fn linear_fit_is_exact_on_lines() {
-        let f = [0.0, 1.0, 2.0, 5.0];
-        let y: Vec<f64> = f.iter().map(|v| 0.3 * v - 0.1).collect();
-        let (mu, eps, ssr) = linear_fit(&f, &y).unwrap();
-        assert!((mu - 0.3).abs() < 1e-14 && (eps + 0.1).abs() < 1e-14 && ssr < 1e-28);
     }
 
     #[test]

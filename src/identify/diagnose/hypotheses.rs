@@ -12,6 +12,7 @@
 //! evaluation is one small solve (cached) plus a pass over the samples.
 
 use crate::identify::fit::{FitError, ForwardModel};
+use crate::math::linear_fit;
 use crate::mechanics::material::FungDemiray;
 use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolverOptions};
 use nalgebra::DMatrix;
@@ -514,22 +515,6 @@ pub fn qlv_recursive(time: &[f64], fe: impl Iterator<Item = f64>, g: f64, tau: f
         out.push((1.0 - g) * fe[k] + g * h);
     }
     out
-}
-
-/// Least squares `y ≈ a p + ε`: `(a, ε, SSR)`.
-pub fn linear_fit(p: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
-    let n = p.len() as f64;
-    let (sp, sy) = (p.iter().sum::<f64>(), y.iter().sum::<f64>());
-    let spp: f64 = p.iter().map(|v| v * v).sum();
-    let spy: f64 = p.iter().zip(y).map(|(a, b)| a * b).sum();
-    let det = n * spp - sp * sp;
-    if det.abs() <= 1e-300 || !det.is_finite() {
-        return None;
-    }
-    let a = (n * spy - sp * sy) / det;
-    let eps = (sy - a * sp) / n;
-    let ssr = p.iter().zip(y).map(|(p, y)| (a * p + eps - y).powi(2)).sum();
-    Some((a, eps, ssr))
 }
 
 impl ForwardModel for Candidate<'_> {

@@ -1,21 +1,13 @@
-//! Offline fitting: identify membrane-law parameters and a force offset from
-//! a force–displacement recording by nonlinear least squares over the
-//! boundary value problem (Davies et al., seed 000, Section 4.2).
-//!
-//! This module owns the forward-model abstraction ([`ForwardModel`]), the
+//! Offline fitting: membrane-law parameters and a force offset identified
+//! from a force–displacement recording by nonlinear least squares over the
+//! boundary value problem (Davies et al., seed 000, Section 4.2). This module
+//! owns the forward-model abstraction ([`ForwardModel`]), the
 //! probe-indentation forward model ([`IndentationModel`]), the data-subset
 //! rule of the paper (Section 4.3), the fit itself (robust start +
 //! Levenberg–Marquardt from the `levenberg-marquardt` crate) and the
-//! uncertainty report (standard errors, 95 % intervals, correlations from
-//! the Jacobian at the optimum).
-//!
-//! The model is `f_k = 2πΛ(μ, shape, d_k) + ε` (Section 4.2). Every law of
-//! [`crate::mechanics::material`] is linear in its modulus, so `2πΛ = μ F(d; shape)`:
-//! the Jacobian columns of `μ` and `ε` are exact and free, and the robust start
-//! needs no user guess — for each shape value on a grid, `μ` and `ε` follow
-//! from a 2×2 linear least-squares problem, and the best grid point starts
-//! the nonlinear fit. Other geometries or extra physics implement
-//! [`ForwardModel`] and reuse [`fit_model`].
+//! uncertainty report (standard errors, 95 % intervals, correlations from the
+//! Jacobian at the optimum); it solves through the mechanics and must not read
+//! or write files, print, or draw.
 
 use crate::identify::progress::Progress;
 use crate::math::linear_fit;
@@ -84,6 +76,14 @@ impl CurveCache {
 
 /// Probe indentation of a clamped membrane with a force offset:
 /// θ = (law parameters…, ε).
+///
+/// The model is `f_k = 2πΛ(μ, shape, d_k) + ε` (Section 4.2). Every law of
+/// [`crate::mechanics::material`] is linear in its modulus, so `2πΛ = μ F(d; shape)`:
+/// the Jacobian columns of `μ` and `ε` are exact and free, and the robust start
+/// needs no user guess — for each shape value on a grid, `μ` and `ε` follow
+/// from a 2×2 linear least-squares problem, and the best grid point starts
+/// the nonlinear fit. Other geometries or extra physics implement
+/// [`ForwardModel`] and reuse [`fit_model`].
 pub struct IndentationModel {
     pub law: LawKind,
     pub geometry: Geometry,

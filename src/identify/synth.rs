@@ -1,30 +1,12 @@
 //! Synthetic recordings with one hidden effect (or none), and the blind
-//! evaluation of [`crate::identify::diagnose`] on them.
-//!
-//! This module owns the generator behind `keyhole synth` and the evaluation
-//! behind `keyhole synth --evaluate N`. A case draws the elastic parameters,
-//! the noise, the force offset, a protocol and the effect's parameters from a
-//! seeded generator and writes recordings in the shared format; the analysis
-//! sees only their CSV text.
-//!
-//! **No inverse crime.** The analysis interpolates unit curves solved on a
-//! 97-node depth grid at solver tolerance 1e-9 and updates viscoelastic
-//! history recursively per sample. The generator instead solves the
-//! boundary value problem directly at every sample depth at tolerance
-//! 1e-11; integrates the viscoelastic history with the implicit trapezoidal
-//! rule on four sub-steps per sample interval (the elastic force solved at
-//! every sub-step); and inverts the rig compliance on a fine grid of 4,000
-//! membrane depths by linear interpolation instead of Newton on a spline.
-//!
-//! **Ranges** (chosen to be physical and detectable at the drawn noise of
-//! 2–6 mN on forces of a few newtons, seed 000's scale): μ 0.12–0.30 N/mm,
-//! γ 1.5–3.5, offset ±0.03 N, depth 10–14 mm at 0.5–2 mm/s; relaxation
-//! g 0.15–0.40 with τ 2–15 s (shorter than the 40 s hold, longer than a
-//! sample interval); preconditioning s 0.12–0.30, c0 0.7–2 over 3–4 cycles;
-//! bending with plate stiffness 0.01–0.03 N/mm (0.03–0.09 N at 3 mm, where
-//! the membrane force is of that size); pre-strain 2–6 %; contact-point
-//! offset 0.6–1.5 mm either way; rig compliance 0.15–0.5 mm/N (0.5–2 mm at
-//! the largest forces).
+//! evaluation of [`crate::identify::diagnose`] on them. This module owns the
+//! generator behind `keyhole synth` and the evaluation behind `keyhole synth
+//! --evaluate N`. A case draws the elastic parameters, the noise, the force
+//! offset, a protocol and the effect's parameters from a seeded generator and
+//! returns recordings in the shared format; the analysis sees only their CSV
+//! text. The generator must not reuse the analysis's approximations (see
+//! [`generate`]: no inverse crime), and this module writes no files: the
+//! caller does.
 
 use crate::identify::diagnose::hypotheses::{plate_stiffness, Kind};
 use crate::identify::diagnose::{self, Diagnosis};
@@ -190,6 +172,25 @@ fn pick(rng: &mut StdRng, lo: f64, hi: f64) -> f64 {
 }
 
 /// Generates one case with `kind` hidden, `samples` samples in all.
+///
+/// **No inverse crime.** The analysis interpolates unit curves solved on a
+/// 97-node depth grid at solver tolerance 1e-9 and updates viscoelastic
+/// history recursively per sample. The generator instead solves the
+/// boundary value problem directly at every sample depth at tolerance
+/// 1e-11; integrates the viscoelastic history with the implicit trapezoidal
+/// rule on four sub-steps per sample interval (the elastic force solved at
+/// every sub-step); and inverts the rig compliance on a fine grid of 4,000
+/// membrane depths by linear interpolation instead of Newton on a spline.
+///
+/// **Ranges** (chosen to be physical and detectable at the drawn noise of
+/// 2–6 mN on forces of a few newtons, seed 000's scale): μ 0.12–0.30 N/mm,
+/// γ 1.5–3.5, offset ±0.03 N, depth 10–14 mm at 0.5–2 mm/s; relaxation
+/// g 0.15–0.40 with τ 2–15 s (shorter than the 40 s hold, longer than a
+/// sample interval); preconditioning s 0.12–0.30, c0 0.7–2 over 3–4 cycles;
+/// bending with plate stiffness 0.01–0.03 N/mm (0.03–0.09 N at 3 mm, where
+/// the membrane force is of that size); pre-strain 2–6 %; contact-point
+/// offset 0.6–1.5 mm either way; rig compliance 0.15–0.5 mm/N (0.5–2 mm at
+/// the largest forces).
 pub fn generate(kind: Kind, seed: u64, samples: usize) -> Result<Case, SynthError> {
     if samples < 60 {
         return Err(SynthError::TooFewSamples(samples));
@@ -395,12 +396,7 @@ pub fn run_case(kind: Kind, seed: u64, samples: usize) -> Result<Outcome, String
 }
 
 /// The blind evaluation: `n` cases cycling through the catalogue.
-pub fn evaluate(
-    n: usize,
-    seed: u64,
-    samples: usize,
-    progress: Option<&dyn Progress>,
-) -> Result<Evaluation, String> {
+pub fn evaluate(n: usize, seed: u64, samples: usize, progress: Option<&dyn Progress>) -> Result<Evaluation, String> {
     let outcomes: Result<Vec<Outcome>, String> = (0..n)
         .into_par_iter()
         .map(|i| {

@@ -1,15 +1,12 @@
 //! The catalogue of left-out physics: each entry extends the elastic
-//! Fung–Demiray indentation model (seed 000, Section 4.2, `f = 2π|Λ| + ε`)
-//! by a few parameters and has a one-line physical description.
-//!
-//! This module owns the elastic core (unit-modulus curves from
-//! [`crate::mechanics::membrane::IndentationSolver`] interpolated by a cubic spline), the
-//! forward model of every entry ([`Candidate`], a [`ForwardModel`] over the
-//! sample indices of a [`Samples`] set) and the plate-bending stiffness.
-//!
-//! Every model is linear in `μ` (all laws scale with their modulus), so one
-//! solved unit curve per `(γ, λ0)` serves every sample: the cost of a model
-//! evaluation is one small solve (cached) plus a pass over the samples.
+//! Fung–Demiray indentation model (seed 000, Section 4.2, `f = 2π|Λ| + ε`) by
+//! a few parameters and has a one-line physical description. This module owns
+//! the elastic core (unit-modulus curves from
+//! [`crate::mechanics::membrane::IndentationSolver`] interpolated by a cubic
+//! spline, [`ElasticCore`]), the forward model of every entry ([`Candidate`],
+//! a [`ForwardModel`] over the sample indices of a [`Samples`] set) and the
+//! plate-bending stiffness; it must not score or choose between entries (the
+//! pipeline in [`super`] does).
 
 use crate::identify::fit::{FitError, ForwardModel};
 use crate::math::linear_fit;
@@ -276,6 +273,10 @@ impl Spline {
 
 /// Unit-modulus indentation curves `U(d; γ, λ0) = f/μ`, solved on a depth
 /// grid and cached per `(γ, λ0)`.
+///
+/// Every model is linear in `μ` (all laws scale with their modulus), so one
+/// solved unit curve per `(γ, λ0)` serves every sample: the cost of a model
+/// evaluation is one small solve (cached) plus a pass over the samples.
 #[derive(Debug)]
 pub struct ElasticCore {
     pub geometry: Geometry,

@@ -1,12 +1,9 @@
 //! Where a model and a recording disagree: phases of the protocol, cycles,
-//! and regions of systematic residual beyond the noise.
-//!
-//! This module owns the protocol segmentation (loading, hold, unloading from
-//! the displacement history; cycles from the recording or inferred) and the
-//! mismatch locator: inside each run of one phase of one cycle the residuals
-//! are averaged over blocks of `w` samples; a block whose mean exceeds
-//! [`Z_BLOCK`] standard errors `σ/√w` is systematic, and neighbouring
-//! systematic blocks of one sign merge into a region.
+//! and regions of systematic residual beyond the noise. This module owns the
+//! protocol segmentation (loading, hold, unloading from the displacement
+//! history; cycles from the recording or inferred) and the mismatch locator
+//! ([`systematic_regions`]); it sees residuals only and must not fit or
+//! name a model.
 
 use serde::Serialize;
 
@@ -105,6 +102,11 @@ pub struct Run<'a> {
 
 /// Systematic regions of `residual` (data − model) with noise `sigma`.
 /// `runs` lists sample indices of each (recording, cycle, phase) run.
+///
+/// Inside each run of one phase of one cycle the residuals
+/// are averaged over blocks of `w` samples; a block whose mean exceeds
+/// [`Z_BLOCK`] standard errors `σ/√w` is systematic, and neighbouring
+/// systematic blocks of one sign merge into a region.
 pub fn systematic_regions(
     runs: &[Run],
     residual: &[f64],

@@ -1,23 +1,9 @@
 //! Mismatch diagnosis: where a recording and the elastic simulation differ,
-//! which left-out physics explains it, and how much the fit improves.
-//!
-//! This module owns the pipeline behind `keyhole diagnose`:
-//! 1. **Noise** ([`noise`]): the measurement noise `σ̂` from the data's own
-//!    short-scale scatter, without any model.
-//! 2. **Baseline**: the elastic Fung–Demiray indentation model with a force
-//!    offset (seed 000, Section 4.2), from a preset or fitted.
-//! 3. **Locate** ([`locate`]): runs of residual beyond `σ̂` by phase, cycle,
-//!    depth and time; and an unphysical baseline (the fitted offset making the
-//!    model *pull* on the probe at small depth, as the seed's cap1/cap2 fits do).
-//! 4. **Name** ([`hypotheses`]): every catalogue entry is fitted by
-//!    Levenberg–Marquardt ([`crate::identify::fit::fit_model`]) and scored by the
-//!    Bayesian information criterion with the estimated noise,
-//!    `BIC = RSS/σ̂² + p ln n` (Schwarz 1978). The verdict is the lowest BIC if
-//!    it beats the baseline by [`DECISION_MARGIN`], else `none`; entries within
-//!    [`AMBIGUITY_MARGIN`] of the winner are reported as ambiguous with it,
-//!    with the measurement that would separate them.
-//! 5. **Model/Show**: the chosen extension's parameters with standard errors,
-//!    before/after RMS and reduced χ², and the regions left after it.
+//! which left-out physics explains it, and how much the fit improves. This
+//! module owns the pipeline behind `keyhole diagnose` ([`diagnose`], its
+//! stages in [`noise`], [`locate`] and [`hypotheses`]) and its report (text,
+//! JSON, the extended preset); it fits through [`crate::identify::fit`] and
+//! must not read or write files, print, or draw.
 
 pub mod hypotheses;
 pub mod locate;
@@ -299,6 +285,24 @@ fn score(kind: Kind, s: &Samples, base: Option<[f64; 3]>, sigma: f64) -> Scored 
 
 /// The whole pipeline on the recordings of one specimen. `progress` (if
 /// any) advances once per fitted catalogue entry.
+///
+/// The stages:
+/// 1. **Noise** ([`noise`]): the measurement noise `σ̂` from the data's own
+///    short-scale scatter, without any model.
+/// 2. **Baseline**: the elastic Fung–Demiray indentation model with a force
+///    offset (seed 000, Section 4.2), from a preset or fitted.
+/// 3. **Locate** ([`locate`]): runs of residual beyond `σ̂` by phase, cycle,
+///    depth and time; and an unphysical baseline (the fitted offset making the
+///    model *pull* on the probe at small depth, as the seed's cap1/cap2 fits do).
+/// 4. **Name** ([`hypotheses`]): every catalogue entry is fitted by
+///    Levenberg–Marquardt ([`crate::identify::fit::fit_model`]) and scored by the
+///    Bayesian information criterion with the estimated noise,
+///    `BIC = RSS/σ̂² + p ln n` (Schwarz 1978). The verdict is the lowest BIC if
+///    it beats the baseline by [`DECISION_MARGIN`], else `none`; entries within
+///    [`AMBIGUITY_MARGIN`] of the winner are reported as ambiguous with it,
+///    with the measurement that would separate them.
+/// 5. **Model/Show**: the chosen extension's parameters with standard errors,
+///    before/after RMS and reduced χ², and the regions left after it.
 pub fn diagnose(
     recordings: &[Recording],
     options: &Options,

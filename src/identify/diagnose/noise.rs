@@ -1,19 +1,20 @@
-//! Model-free estimate of the force noise of a recording.
-//!
-//! This module owns the noise estimate the criteria are scaled by. It never
-//! looks at a model: for a smooth signal sampled densely, the second
-//! difference `Δ²f_k = f_{k+1} − 2f_k + f_{k−1}` is almost pure noise, with
-//! variance `6σ²` for white noise of standard deviation `σ`. Differences are
-//! taken only inside runs of one phase (a kink at a ramp→hold change is
-//! signal, not noise), and the scale is the median absolute deviation
-//! (`σ ≈ 1.4826 MAD/√6`), so the few differences that straddle a fast
-//! transient cannot inflate it.
+//! Model-free estimate of the force noise of a recording. This module owns
+//! the noise estimate the criteria are scaled by ([`estimate`]) and must never
+//! look at a model.
 
 use super::locate::Phase;
 
 /// Robust noise standard deviation (N) of `force` sampled in the order given,
 /// differencing only within runs of equal `phase` and equal `run` id (e.g.
 /// recording index). `None` with fewer than 8 usable differences.
+///
+/// For a smooth signal sampled densely, the second
+/// difference `Δ²f_k = f_{k+1} − 2f_k + f_{k−1}` is almost pure noise, with
+/// variance `6σ²` for white noise of standard deviation `σ`. Differences are
+/// taken only inside runs of one phase (a kink at a ramp→hold change is
+/// signal, not noise), and the scale is the median absolute deviation
+/// (`σ ≈ 1.4826 MAD/√6`), so the few differences that straddle a fast
+/// transient cannot inflate it.
 pub fn estimate(force: &[f64], phase: &[Phase], run: &[usize]) -> Option<f64> {
     let mut d2 = Vec::with_capacity(force.len());
     for k in 1..force.len().saturating_sub(1) {

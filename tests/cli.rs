@@ -2,24 +2,6 @@
 
 mod common;
 use common::*;
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn keyhole(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn is_png(path: &Path) -> bool {
-    std::fs::read(path).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG")).unwrap_or(false)
-}
 
 #[test]
 fn indent_prints_table_and_writes_recording_and_plot() {

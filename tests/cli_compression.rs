@@ -5,19 +5,7 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn keyhole(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn is_png(path: &Path) -> bool {
-    std::fs::read(path).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG")).unwrap_or(false)
-}
+use std::process::Output;
 
 /// Liu's capsule (r0 = 32.5 µm, h = 2 µm, E = 2.69 MPa, Mooney–Rivlin
 /// β = 0.1): E h = 5.38 N/m.

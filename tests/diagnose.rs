@@ -4,10 +4,10 @@
 //! fit, and the extended preset.
 
 mod common;
+use common::keyhole;
 use keyhole::identify::diagnose::{self, hypotheses::Kind};
 use keyhole::identify::synth;
 use keyhole::io::recording::Recording;
-use std::process::Command;
 
 /// Samples per blind case in the suite (the README's evaluation uses 2,000).
 const SUITE_SAMPLES: usize = 400;
@@ -25,10 +25,6 @@ fn blind_set_names_every_hidden_effect() {
     for k in Kind::ALL {
         assert_eq!(ev.outcomes.iter().filter(|o| o.truth.effect == k).count(), 2, "{k:?}");
     }
-}
-
-fn keyhole(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
 }
 
 #[test]

@@ -41,3 +41,23 @@ pub fn read_table(path: &std::path::Path) -> Table {
 pub fn meta_f64(meta: &[(String, String)], key: &str) -> f64 {
     meta.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no {key}")).1.parse().unwrap()
 }
+
+/// Runs the `keyhole` binary of this build with `args`.
+pub fn keyhole(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
+}
+
+/// A command's standard output as text.
+pub fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// A command's standard error as text.
+pub fn stderr(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Whether `path` holds a PNG of some substance (over 1000 bytes).
+pub fn is_png(path: &std::path::Path) -> bool {
+    std::fs::read(path).map(|b| b.len() > 1000 && b.starts_with(b"\x89PNG")).unwrap_or(false)
+}

@@ -1,22 +1,16 @@
-//! Offline fitting: identify membrane-law parameters and a force offset from
-//! a force–displacement recording by nonlinear least squares over the
-//! boundary value problem (Davies et al., seed 000, Section 4.2).
-//!
-//! This module owns the forward-model abstraction ([`ForwardModel`]), the
+//! Offline fitting: membrane-law parameters and a force offset identified
+//! from a force–displacement recording by nonlinear least squares over the
+//! boundary value problem (Davies et al., seed 000, Section 4.2). This module
+//! owns the forward-model abstraction ([`ForwardModel`]), the
 //! probe-indentation forward model ([`IndentationModel`]), the data-subset
 //! rule of the paper (Section 4.3), the fit itself (robust start +
 //! Levenberg–Marquardt from the `levenberg-marquardt` crate) and the
-//! uncertainty report (standard errors, 95 % intervals, correlations from
-//! the Jacobian at the optimum).
-//!
-//! The model is `f_k = 2πΛ(μ, shape, d_k) + ε` (Section 4.2). Every law of
-//! [`crate::mechanics::material`] is linear in its modulus, so `2πΛ = μ F(d; shape)`:
-//! the Jacobian columns of `μ` and `ε` are exact and free, and the robust start
-//! needs no user guess — for each shape value on a grid, `μ` and `ε` follow
-//! from a 2×2 linear least-squares problem, and the best grid point starts
-//! the nonlinear fit. Other geometries or extra physics implement
-//! [`ForwardModel`] and reuse [`fit_model`].
+//! uncertainty report (standard errors, 95 % intervals, correlations from the
+//! Jacobian at the optimum); it solves through the mechanics and must not read
+//! or write files, print, or draw.
 
+use crate::identify::progress::Progress;
+use crate::math::linear_fit;
 use crate::mechanics::material::{LawKind, MembraneLaw};
 use crate::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
@@ -82,6 +76,14 @@ impl CurveCache {
 
 /// Probe indentation of a clamped membrane with a force offset:
 /// θ = (law parameters…, ε).
+///
+/// The model is `f_k = 2πΛ(μ, shape, d_k) + ε` (Section 4.2). Every law of
+/// [`crate::mechanics::material`] is linear in its modulus, so `2πΛ = μ F(d; shape)`:
+/// the Jacobian columns of `μ` and `ε` are exact and free, and the robust start
+/// needs no user guess — for each shape value on a grid, `μ` and `ε` follow
+/// from a 2×2 linear least-squares problem, and the best grid point starts
+/// the nonlinear fit. Other geometries or extra physics implement
+/// [`ForwardModel`] and reuse [`fit_model`].
 pub struct IndentationModel {
     pub law: LawKind,
     pub geometry: Geometry,
@@ -200,22 +202,6 @@ impl ForwardModel for IndentationModel {
     }
 }
 
-/// Least squares `y ≈ μ f + ε`: returns `(μ, ε, SSR)`.
-fn linear_fit(f: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
-    let n = f.len() as f64;
-    let (sf, sy) = (f.iter().sum::<f64>(), y.iter().sum::<f64>());
-    let sff: f64 = f.iter().map(|v| v * v).sum();
-    let sfy: f64 = f.iter().zip(y).map(|(a, b)| a * b).sum();
-    let det = n * sff - sf * sf;
-    if det.abs() <= 1e-300 || det.is_nan() {
-        return None;
-    }
-    let mu = (n * sfy - sf * sy) / det;
-    let eps = (sy - mu * sf) / n;
-    let ssr = f.iter().zip(y).map(|(a, b)| (mu * a + eps - b).powi(2)).sum();
-    Some((mu, eps, ssr))
-}
-
 /// The paper's M-point subset (Section 4.3): split `[d_min, d_max]` into
 /// `M − 1` equal intervals and take, for each node `d_min + (k−1)(d_max −
 /// d_min)/(M−1)`, the data point closest to it. Returns sorted, distinct indices.
@@ -271,7 +257,7 @@ struct Problem<'m, M: ForwardModel> {
     x: &'m [f64],
     y: &'m [f64],
     theta: DVector<f64>,
-    progress: Option<&'m indicatif::ProgressBar>,
+    progress: Option<&'m dyn Progress>,
 }
 
 impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
@@ -289,7 +275,7 @@ impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
     }
     fn residuals(&self) -> Option<DVector<f64>> {
         if let Some(p) = self.progress {
-            p.inc(1);
+            p.advance(1);
         }
         let pred = self.model.predict(self.theta.as_slice(), self.x).ok()?;
         Some(DVector::from_iterator(self.x.len(), pred.iter().zip(self.y).map(|(p, y)| p - y)))
@@ -304,7 +290,7 @@ pub fn fit_model<M: ForwardModel>(
     model: &M,
     x: &[f64],
     y: &[f64],
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<FitResult, FitError> {
     let p = model.param_names().len();
     if x.len() <= p {
@@ -400,7 +386,7 @@ pub fn fit_indentation(
     force: &[f64],
     subset: Subset,
     options: SolverOptions,
-    progress: Option<&indicatif::ProgressBar>,
+    progress: Option<&dyn Progress>,
 ) -> Result<(FitResult, Vec<usize>), FitError> {
     let used = select(displacement, subset)?;
     let x: Vec<f64> = used.iter().map(|&i| displacement[i]).collect();
@@ -440,14 +426,6 @@ mod tests {
         assert!(paper_subset(&d, 5, 20.0).is_err());
         // More nodes than points: distinct indices only.
         assert_eq!(paper_subset(&[6.0, 7.0, 8.0], 40, 6.0).unwrap(), vec![0, 1, 2]);
-    }
-
-    #[test]
-    fn linear_fit_is_exact_on_lines() {
-        let f = [0.0, 1.0, 2.0, 5.0];
-        let y: Vec<f64> = f.iter().map(|v| 0.3 * v - 0.1).collect();
-        let (mu, eps, ssr) = linear_fit(&f, &y).unwrap();
-        assert!((mu - 0.3).abs() < 1e-14 && (eps + 0.1).abs() < 1e-14 && ssr < 1e-28);
     }
 
     #[test]

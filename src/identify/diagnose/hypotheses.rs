@@ -1,17 +1,15 @@
 //! The catalogue of left-out physics: each entry extends the elastic
-//! Fung–Demiray indentation model (seed 000, Section 4.2, `f = 2π|Λ| + ε`)
-//! by a few parameters and has a one-line physical description.
-//!
-//! This module owns the elastic core (unit-modulus curves from
-//! [`crate::mechanics::membrane::IndentationSolver`] interpolated by a cubic spline), the
-//! forward model of every entry ([`Candidate`], a [`ForwardModel`] over the
-//! sample indices of a [`Samples`] set) and the plate-bending stiffness.
-//!
-//! Every model is linear in `μ` (all laws scale with their modulus), so one
-//! solved unit curve per `(γ, λ0)` serves every sample: the cost of a model
-//! evaluation is one small solve (cached) plus a pass over the samples.
+//! Fung–Demiray indentation model (seed 000, Section 4.2, `f = 2π|Λ| + ε`) by
+//! a few parameters and has a one-line physical description. This module owns
+//! the elastic core (unit-modulus curves from
+//! [`crate::mechanics::membrane::IndentationSolver`] interpolated by a cubic
+//! spline, [`ElasticCore`]), the forward model of every entry ([`Candidate`],
+//! a [`ForwardModel`] over the sample indices of a [`Samples`] set) and the
+//! plate-bending stiffness; it must not score or choose between entries (the
+//! pipeline in [`super`] does).
 
 use crate::identify::fit::{FitError, ForwardModel};
+use crate::math::linear_fit;
 use crate::mechanics::material::FungDemiray;
 use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolverOptions};
 use nalgebra::DMatrix;
@@ -275,6 +273,10 @@ impl Spline {
 
 /// Unit-modulus indentation curves `U(d; γ, λ0) = f/μ`, solved on a depth
 /// grid and cached per `(γ, λ0)`.
+///
+/// Every model is linear in `μ` (all laws scale with their modulus), so one
+/// solved unit curve per `(γ, λ0)` serves every sample: the cost of a model
+/// evaluation is one small solve (cached) plus a pass over the samples.
 #[derive(Debug)]
 pub struct ElasticCore {
     pub geometry: Geometry,
@@ -514,22 +516,6 @@ pub fn qlv_recursive(time: &[f64], fe: impl Iterator<Item = f64>, g: f64, tau: f
         out.push((1.0 - g) * fe[k] + g * h);
     }
     out
-}
-
-/// Least squares `y ≈ a p + ε`: `(a, ε, SSR)`.
-pub fn linear_fit(p: &[f64], y: &[f64]) -> Option<(f64, f64, f64)> {
-    let n = p.len() as f64;
-    let (sp, sy) = (p.iter().sum::<f64>(), y.iter().sum::<f64>());
-    let spp: f64 = p.iter().map(|v| v * v).sum();
-    let spy: f64 = p.iter().zip(y).map(|(a, b)| a * b).sum();
-    let det = n * spp - sp * sp;
-    if det.abs() <= 1e-300 || !det.is_finite() {
-        return None;
-    }
-    let a = (n * spy - sp * sy) / det;
-    let eps = (sy - a * sp) / n;
-    let ssr = p.iter().zip(y).map(|(p, y)| (a * p + eps - y).powi(2)).sum();
-    Some((a, eps, ssr))
 }
 
 impl ForwardModel for Candidate<'_> {

@@ -25,6 +25,17 @@ pub enum WriteError {
     Io(io::Error),
 }
 
+impl WriteError {
+    /// The one-line message for a failed write of `path`, naming the file
+    /// and, for an existing one, the flag that allows replacing it.
+    pub fn message(&self, path: &Path) -> String {
+        match self {
+            WriteError::Exists => format!("{} exists; pass --force to overwrite it", path.display()),
+            WriteError::Io(e) => format!("{}: cannot write: {e}", path.display()),
+        }
+    }
+}
+
 /// Writes `bytes` to `path` atomically, refusing to replace an existing file
 /// (or symlink) unless `overwrite`.
 pub fn write_new_file(path: &Path, bytes: &[u8], overwrite: bool) -> Result<(), WriteError> {

@@ -63,7 +63,7 @@ pub fn run(a: SynthArgs) -> Result<()> {
         "recordings": paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
     });
     keyhole::io::preset::write_new_file(&truth_path, serde_json::to_string_pretty(&truth)?.as_bytes(), a.force)
-        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e:?}", truth_path.display()))?;
+        .map_err(|e| anyhow::anyhow!(e.message(&truth_path)))?;
     eprintln!("wrote {}", truth_path.display());
     Ok(())
 }

@@ -9,6 +9,7 @@ use crate::engine::organ::{
     generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
 };
 use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, System, V3};
+use crate::math::tet_volume;
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{
     instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
@@ -110,7 +111,7 @@ impl Organ {
     pub fn from_tets(tets: TetMesh, attachment: Attachment) -> Self {
         let mut mass = vec![0.0; tets.vertices.len()];
         for t in &tets.tets {
-            let v = tet_volume(&tets.vertices, t);
+            let v = tet_volume(tets.vertices[t[0]], tets.vertices[t[1]], tets.vertices[t[2]], tets.vertices[t[3]]);
             for &n in t {
                 mass[n] += DENSITY * v / 4.0;
             }
@@ -179,16 +180,8 @@ impl Organ {
     }
 }
 
-fn tet_volume(x: &[V3], t: &[usize; 4]) -> f64 {
-    let (a, b, c, d) = (x[t[0]], x[t[1]], x[t[2]], x[t[3]]);
-    let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-    let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-    let w = [d[0] - a[0], d[1] - a[1], d[2] - a[2]];
-    (u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) + u[2] * (v[0] * w[1] - v[1] * w[0])) / 6.0
-}
-
 /// The organ's force fields with the given instruments, as a [`System`]
-/// (frictionless contact; [`system_with_friction`] adds friction).
+/// (frictionless contact; [`SceneFields`] with a `friction` adds friction).
 /// (One argument per force field of the scene: grouping them would only hide
 /// which fields a caller is switching on.)
 #[allow(clippy::too_many_arguments)]
@@ -202,7 +195,18 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
     extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
 ) -> Result<System<'l>, SceneError> {
-    system_with_friction(organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, None, extra)
+    SceneFields {
+        organ,
+        capsule_law,
+        interior,
+        attachment,
+        instruments,
+        contact_stiffness,
+        grasp,
+        friction: None,
+        extra,
+    }
+    .system()
 }
 
 /// Instrument friction for the organ's capsule nodes, matching the contact
@@ -213,40 +217,47 @@ pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f6
     Friction::new(&contact, coefficient)
 }
 
-/// [`system`] with instrument friction (see [`friction`]).
-#[allow(clippy::too_many_arguments)]
-pub fn system_with_friction<'l, L: MembraneLaw + ?Sized>(
-    organ: &Organ,
-    capsule_law: &'l L,
-    interior: Demiray3d,
-    attachment: Attachment,
-    instruments: InstrumentSet,
-    contact_stiffness: f64,
-    grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
-    friction: Option<Friction>,
-    extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
-) -> Result<System<'l>, SceneError> {
-    let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
-    let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
-    let anchors = Anchors {
-        nodes: organ.attached.clone(),
-        points: organ.attached.iter().map(|&n| organ.tets.vertices[n]).collect(),
-        stiffness: attachment.stiffness,
-    };
-    let contact = organ.contact(instruments, contact_stiffness);
-    // The jaws hold the same points contact pushes, at the same share.
-    let hold = grasp_stiffness(contact.stiffness);
-    let fixed = vec![false; organ.tets.vertices.len()];
-    let mut fields: Vec<Box<dyn crate::engine::solver::ForceField + 'l>> =
-        vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
-    if let Some(f) = friction {
-        fields.push(Box::new(f));
+/// The force fields of [`system`], with instrument friction where `friction`
+/// is given (see [`friction`]).
+pub struct SceneFields<'a, 'l, L: MembraneLaw + ?Sized> {
+    pub organ: &'a Organ,
+    pub capsule_law: &'l L,
+    pub interior: Demiray3d,
+    pub attachment: Attachment,
+    pub instruments: InstrumentSet,
+    pub contact_stiffness: f64,
+    pub grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
+    pub friction: Option<Friction>,
+    pub extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
+}
+
+impl<'l, L: MembraneLaw + ?Sized> SceneFields<'_, 'l, L> {
+    /// The fields as a [`System`].
+    pub fn system(self) -> Result<System<'l>, SceneError> {
+        let Self { organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, friction, extra } =
+            self;
+        let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
+        let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
+        let anchors = Anchors {
+            nodes: organ.attached.clone(),
+            points: organ.attached.iter().map(|&n| organ.tets.vertices[n]).collect(),
+            stiffness: attachment.stiffness,
+        };
+        let contact = organ.contact(instruments, contact_stiffness);
+        // The jaws hold the same points contact pushes, at the same share.
+        let hold = grasp_stiffness(contact.stiffness);
+        let fixed = vec![false; organ.tets.vertices.len()];
+        let mut fields: Vec<Box<dyn crate::engine::solver::ForceField + 'l>> =
+            vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
+        if let Some(f) = friction {
+            fields.push(Box::new(f));
+        }
+        if let Some(state) = grasp {
+            fields.push(Box::new(Grasp { state, candidates: organ.contact_points(), stiffness: hold }));
+        }
+        fields.extend(extra);
+        Ok(System::new(&fixed, fields)?)
     }
-    if let Some(state) = grasp {
-        fields.push(Box::new(Grasp { state, candidates: organ.contact_points(), stiffness: hold }));
-    }
-    fields.extend(extra);
-    Ok(System::new(&fixed, fields)?)
 }
 
 /// Penalty stiffness of instrument contact (N/mm per node): stiff against
@@ -412,17 +423,18 @@ impl<'l> Simulation<'l> {
         let set = instrument_set(instruments);
         let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
         let friction = friction(&organ, set.clone(), k, TISSUE_FRICTION);
-        let system = system_with_friction(
-            &organ,
+        let system = SceneFields {
+            organ: &organ,
             capsule_law,
             interior,
             attachment,
-            set.clone(),
-            k,
-            Some(grasp.clone()),
-            Some(friction.clone()),
+            instruments: set.clone(),
+            contact_stiffness: k,
+            grasp: Some(grasp.clone()),
+            friction: Some(friction.clone()),
             extra,
-        )?;
+        }
+        .system()?;
         let contact = organ.contact(set.clone(), k);
         let grasp_field = Grasp {
             state: grasp.clone(),
@@ -648,17 +660,18 @@ impl<'l> OscillatingProbe<'l> {
         let instruments = instrument_set(vec![Self::probe(top, 0.0)]);
         let k = contact_stiffness(capsule_law);
         let friction = friction(organ, instruments.clone(), k, TISSUE_FRICTION);
-        let mut system = system_with_friction(
+        let mut system = SceneFields {
             organ,
             capsule_law,
             interior,
             attachment,
-            instruments.clone(),
-            k,
-            None,
-            Some(friction.clone()),
-            vec![],
-        )?;
+            instruments: instruments.clone(),
+            contact_stiffness: k,
+            grasp: None,
+            friction: Some(friction.clone()),
+            extra: vec![],
+        }
+        .system()?;
         let mut x = organ.tets.vertices.clone();
         system.equilibrate(&mut x, NewtonOptions { force_tol: 1e-6, max_iterations: 100 })?;
         friction.update(&x);

@@ -1,74 +1,33 @@
-//! The default laparoscopic scene: the ports, the scope and the two
-//! instruments around an organ (the same layout the physics thread starts
-//! from, [`crate::sim::runtime::default_poses`]), the cavity geometry read from
-//! the rigid world, and one frame's geometry.
+//! The default laparoscopic scene as drawn: the ports, the scope and the two
+//! instruments around an organ ([`Layout`], the headless
+//! [`crate::sim::layout`] re-exported here; the same layout the physics
+//! thread starts from, [`crate::sim::runtime::default_poses`]), how each
+//! instrument looks, the cavity geometry read from the rigid world, and one
+//! frame's geometry.
 //!
 //! Shared by `keyhole render` (offscreen) and the interactive simulator, so
 //! that the screenshots show exactly what the window shows.
 
 use super::mesh::{self, Geometry, InstrumentLook, Solid};
 use super::FrameGeometry;
-use crate::sim::controls::Controls;
-use crate::sim::instrument::TrocarPose;
+use crate::sim::instrument::{InstrumentRole, PerInstrument, TrocarPose};
+pub use crate::sim::layout::{Layout, JAW_OPEN, STANDOFF};
 use crate::sim::spleen::Organ;
 use crate::sim::world::RigidWorld;
-use glam::DVec3;
 
-/// How far short of the organ's top the instruments start (mm), as in the
-/// physics thread's default poses.
-pub const STANDOFF: f64 = 15.0;
 /// Jaw length of the grasper (mm), as drawn.
 pub const JAW_LENGTH: f64 = 12.0;
-/// Jaw opening of the open grasper (rad).
-pub const JAW_OPEN: f64 = 0.6;
-
-/// Where everything sits around one organ.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Layout {
-    /// The organ's rest bounding box (mm).
-    pub lo: DVec3,
-    pub hi: DVec3,
-    /// The capsule point both instruments aim at (the organ's top).
-    pub target: DVec3,
-    /// The trainee's controls in their starting state (ports, scope).
-    pub controls: Controls,
-}
-
-impl Layout {
-    pub fn around(organ: &Organ) -> Layout {
-        let rest = &organ.tets.vertices;
-        let lo = rest.iter().fold(DVec3::splat(f64::MAX), |a, p| a.min(DVec3::from(*p)));
-        let hi = rest.iter().fold(DVec3::splat(f64::MIN), |a, p| a.max(DVec3::from(*p)));
-        let target = crate::sim::runtime::top_of(organ);
-        Layout { lo, hi, target, controls: Controls::around(target, STANDOFF) }
-    }
-
-    /// The probe aimed at the target, its tip `depth` mm past it along the
-    /// shaft (negative: short of it).
-    pub fn probe_pose(&self, depth: f64) -> TrocarPose {
-        let h = &self.controls.handles[0];
-        TrocarPose { insertion: (self.target - h.pivot).length() + depth, ..h.pose() }
-    }
-
-    /// The grasper at its start pose, jaws open.
-    pub fn grasper_pose(&self) -> TrocarPose {
-        TrocarPose { jaw: JAW_OPEN, ..self.controls.handles[1].pose() }
-    }
-
-    /// The probe's depth past the target for a pose through its port.
-    pub fn probe_depth(&self, probe: &TrocarPose) -> f64 {
-        probe.insertion - (self.target - probe.pivot).length()
-    }
-}
 
 /// How each instrument of the default scene is drawn, in instrument order,
 /// matching the physics thread's default tips.
-pub fn looks(config: &crate::sim::runtime::SceneConfig) -> [InstrumentLook; 2] {
-    let probe = match config.probe {
-        crate::sim::instrument::TipShape::BallProbe { radius } => InstrumentLook::BallProbe { radius },
-        crate::sim::instrument::TipShape::FlatProbe { radius } => InstrumentLook::FlatProbe { radius },
-    };
-    [probe, InstrumentLook::Grasper { jaw_length: JAW_LENGTH }]
+pub fn looks(config: &crate::sim::runtime::SceneConfig) -> PerInstrument<InstrumentLook> {
+    InstrumentRole::ALL.map(|role| match role {
+        InstrumentRole::Probe => match config.shape(role) {
+            crate::sim::instrument::TipShape::BallProbe { radius } => InstrumentLook::BallProbe { radius },
+            crate::sim::instrument::TipShape::FlatProbe { radius } => InstrumentLook::FlatProbe { radius },
+        },
+        InstrumentRole::Grasper => InstrumentLook::Grasper { jaw_length: JAW_LENGTH },
+    })
 }
 
 /// The static surroundings of a rigid world (colliders without a body).

@@ -27,6 +27,7 @@
 //! physics step reports the force at the end of the interval it computed.
 //! Export (CSV, JSON) never replaces an existing file unless asked.
 
+use crate::sim::instrument::TrocarPose;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -311,7 +312,7 @@ impl Exercise {
     pub fn record_probe(
         &mut self,
         time: f64,
-        pose: &crate::sim::instrument::TrocarPose,
+        pose: &TrocarPose,
         force: DVec3,
         in_contact: bool,
     ) -> Result<(), MetricsError> {
@@ -338,13 +339,7 @@ pub struct ProbeTrace {
 }
 
 impl ProbeTrace {
-    fn record(
-        &mut self,
-        time: f64,
-        pose: &crate::sim::instrument::TrocarPose,
-        force: DVec3,
-        in_contact: bool,
-    ) -> Result<(), MetricsError> {
+    fn record(&mut self, time: f64, pose: &TrocarPose, force: DVec3, in_contact: bool) -> Result<(), MetricsError> {
         let finite = |ok: bool, what| if ok { Ok(()) } else { Err(MetricsError::NotFinite { time, what }) };
         finite(time.is_finite(), "the time")?;
         finite(pose.tip().is_finite() && pose.direction.is_finite(), "the probe pose")?;

@@ -12,6 +12,7 @@ use crate::render::mesh::InstrumentLook;
 use crate::render::scene::{self, Layout};
 use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
 use crate::sim::controls::{Controls, InputState, Key, KeySet};
+use crate::sim::instrument::{InstrumentRole, PerInstrument};
 use crate::sim::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
 use crate::sim::spleen::{Organ, SceneError};
 use std::path::PathBuf;
@@ -125,7 +126,7 @@ pub struct ControlsState {
     /// The active instrument (0 probe, 1 grasper).
     pub active: usize,
     /// Target poses of the probe and the grasper.
-    pub instruments: [PoseState; 2],
+    pub instruments: PerInstrument<PoseState>,
     /// The laparoscope's lens position (mm), view direction and up vector.
     pub camera_eye_mm: [f64; 3],
     pub camera_view: [f64; 3],
@@ -147,8 +148,8 @@ pub struct PoseState {
 
 impl ControlsState {
     pub fn of(c: &Controls) -> Self {
-        let pose = |i: usize| {
-            let p = c.handles[i].pose();
+        let pose = |role: InstrumentRole| {
+            let p = c.handles[role].pose();
             PoseState {
                 tip_mm: p.tip().to_array(),
                 direction: p.direction.to_array(),
@@ -160,7 +161,7 @@ impl ControlsState {
         let cam = &c.camera;
         ControlsState {
             active: c.active,
-            instruments: [pose(0), pose(1)],
+            instruments: InstrumentRole::ALL.map(pose),
             camera_eye_mm: cam.eye().to_array(),
             camera_view: cam.view_direction().to_array(),
             camera_up: cam.up().to_array(),
@@ -224,7 +225,7 @@ struct Running {
     egui_renderer: egui_wgpu::Renderer,
     runtime: Runtime,
     mesh: Arc<SurfaceMesh>,
-    looks: [InstrumentLook; 2],
+    looks: PerInstrument<InstrumentLook>,
     layout: Layout,
     controls: Controls,
     panels: Panels,
@@ -548,7 +549,7 @@ impl Running {
         if snap.behind_real_time {
             self.behind_frames += 1;
         }
-        self.grasper_held_max = self.grasper_held_max.max(snap.instruments[1].held);
+        self.grasper_held_max = self.grasper_held_max.max(snap.instruments[InstrumentRole::Grasper].held);
         if self.first_step.is_none() && snap.step > 0 {
             self.first_step = Some((snap.time, Instant::now()));
         }
@@ -571,7 +572,7 @@ impl Running {
         let target = surface_texture.texture.create_view(&Default::default());
         let size = (self.config.width, self.config.height);
         let tension = self.panels.tension_view.then_some(snap.tension_ratio.as_slice());
-        let tools = [(snap.instruments[0].pose, self.looks[0]), (snap.instruments[1].pose, self.looks[1])];
+        let tools = InstrumentRole::ALL.map(|r| (snap.instruments[r].pose, self.looks[r]));
         let geometry: FrameGeometry = scene::frame(&snap.positions, &self.mesh.triangles, tension, &tools);
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         self.renderer.draw(

@@ -5,6 +5,7 @@ use crate::io::preset::Preset;
 use crate::io::presets::{self, Parameter};
 use crate::render::scene::Layout;
 use crate::sim::controls::Optics;
+use crate::sim::instrument::InstrumentRole;
 use crate::sim::metrics::{ForceBand, Thresholds};
 use crate::sim::runtime::{Command, Snapshot};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
@@ -111,12 +112,13 @@ impl Panels {
             return;
         }
         self.last_step = s.step;
-        let f = [s.instruments[0].force.length(), s.instruments[1].force.length()];
-        self.history.push_back([s.time, f[0], f[1]]);
+        let f = s.instruments.map(|i| i.force.length());
+        let (probe, grasper) = (InstrumentRole::Probe, InstrumentRole::Grasper);
+        self.history.push_back([s.time, f[probe], f[grasper]]);
         while self.history.front().is_some_and(|h| h[0] < s.time - HISTORY_S) {
             self.history.pop_front();
         }
-        self.depth_trace.push([layout.probe_depth(&s.instruments[0].pose), f[0]]);
+        self.depth_trace.push([layout.probe_depth(&s.instruments[probe].pose), f[probe]]);
         if self.depth_trace.len() > TRACE_POINTS {
             self.depth_trace.drain(..TRACE_POINTS / 2);
         }
@@ -150,13 +152,18 @@ impl Panels {
     fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
         let t = s.metrics.thresholds;
         ui.heading("Tip forces");
-        for (k, name) in ["Probe", "Grasper"].iter().enumerate() {
-            let held = if k == 1 && s.instruments[1].held > 0 {
-                format!(" · holding {} points", s.instruments[1].held)
+        for role in InstrumentRole::ALL {
+            let name = match role {
+                InstrumentRole::Probe => "Probe",
+                InstrumentRole::Grasper => "Grasper",
+            };
+            let i = &s.instruments[role];
+            let held = if role == InstrumentRole::Grasper && i.held > 0 {
+                format!(" · holding {} points", i.held)
             } else {
                 String::new()
             };
-            gauge(ui, &format!("{name}{held}"), s.instruments[k].force.length(), &t, status.active == k);
+            gauge(ui, &format!("{name}{held}"), i.force.length(), &t, status.active == role.index());
         }
         let rtf = format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms);
         if s.behind_real_time {

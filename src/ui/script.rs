@@ -8,7 +8,7 @@
 //! the probe pushes the tissue away from its jaws.)
 
 use crate::render::scene::{Layout, JAW_OPEN};
-use crate::sim::instrument::TrocarPose;
+use crate::sim::instrument::{PerInstrument, TrocarPose};
 
 /// Deepest scripted probe press (mm past the organ's top).
 pub const PROBE_PRESS: f64 = 6.0;
@@ -18,7 +18,7 @@ pub const GRASP_DEPTH: f64 = 2.0;
 pub const LIFT: f64 = 6.0;
 
 /// Both instrument targets at progress `s`.
-pub fn at(layout: &Layout, s: f64) -> [TrocarPose; 2] {
+pub fn at(layout: &Layout, s: f64) -> PerInstrument<TrocarPose> {
     let s = s.clamp(0.0, 1.0);
     // Two presses from 3 mm above the top to PROBE_PRESS mm into it, then out.
     let press = if s < 0.5 { (4.0 * std::f64::consts::PI * s).sin().powi(2) } else { 0.0 };
@@ -46,22 +46,28 @@ pub fn at(layout: &Layout, s: f64) -> [TrocarPose; 2] {
 mod tests {
     use super::*;
     use crate::render::scene::STANDOFF;
+    use crate::sim::instrument::InstrumentRole;
     use crate::sim::spleen::{Attachment, Organ};
 
     #[test]
     fn the_script_presses_grasps_and_lets_go() {
         let organ = Organ::bundled_spleen(4, 10.0, Attachment::default()).unwrap();
         let layout = Layout::around(&organ);
-        let depth = |s: f64| layout.probe_depth(&at(&layout, s)[0]);
+        let depth = |s: f64| layout.probe_depth(&at(&layout, s)[InstrumentRole::Probe]);
         assert!((depth(0.0) + 3.0).abs() < 1e-9);
         assert!((depth(0.125) - PROBE_PRESS).abs() < 1e-9 && (depth(0.375) - PROBE_PRESS).abs() < 1e-9);
         // The probe is out while the grasper works.
         assert!((0..=50).all(|i| (depth(0.5 + 0.01 * i as f64) + 3.0).abs() < 1e-9));
-        let jaw = |s: f64| at(&layout, s)[1].jaw;
+        let jaw = |s: f64| at(&layout, s)[InstrumentRole::Grasper].jaw;
         assert!(jaw(0.1) > 0.0 && jaw(0.6) > 0.0 && jaw(0.7) == 0.0 && jaw(0.95) > 0.0);
         // Closed at GRASP_DEPTH past the top, then lifting while closed.
-        let past_top = |s: f64| at(&layout, s)[1].insertion - layout.grasper_pose().insertion - STANDOFF;
+        let past_top =
+            |s: f64| at(&layout, s)[InstrumentRole::Grasper].insertion - layout.grasper_pose().insertion - STANDOFF;
         assert!((past_top(0.65) - GRASP_DEPTH).abs() < 1e-9);
-        assert!(at(&layout, 0.86)[1].insertion < at(&layout, 0.65)[1].insertion - 0.99 * LIFT && jaw(0.86) == 0.0);
+        assert!(
+            at(&layout, 0.86)[InstrumentRole::Grasper].insertion
+                < at(&layout, 0.65)[InstrumentRole::Grasper].insertion - 0.99 * LIFT
+                && jaw(0.86) == 0.0
+        );
     }
 }

@@ -34,7 +34,7 @@ pub use handle::{Handle, PortLimits, DEFAULT_LEVER};
 pub use input::{Gamepad, InputState, Key, KeySet, MouseButton, PadAxis, PadButton};
 pub use laparoscope::{Laparoscope, Optics};
 
-use crate::sim::instrument::TrocarPose;
+use crate::sim::instrument::{PerInstrument, TrocarPose, INSTRUMENTS};
 use glam::DVec3;
 
 /// Speeds of the controls.
@@ -90,8 +90,8 @@ pub struct Events {
 /// The controls' output for one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Frame {
-    /// Target poses of the two instruments (left, right).
-    pub poses: [TrocarPose; 2],
+    /// Target poses of the instruments, by role (probe left, grasper right).
+    pub poses: PerInstrument<TrocarPose>,
     pub active: usize,
     pub camera: Laparoscope,
     pub events: Events,
@@ -100,17 +100,18 @@ pub struct Frame {
 /// The trainee's controls: two handles, the scope, the active instrument.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controls {
-    pub handles: [Handle; 2],
+    /// One handle per [`crate::sim::instrument::InstrumentRole`].
+    pub handles: PerInstrument<Handle>,
     pub camera: Laparoscope,
     pub active: usize,
     pub rates: Rates,
     /// Jaw opening each handle is moving towards (rad).
-    pub jaw_target: [f64; 2],
+    pub jaw_target: PerInstrument<f64>,
 }
 
 impl Controls {
-    pub fn new(handles: [Handle; 2], camera: Laparoscope) -> Self {
-        Self { handles, camera, active: 0, rates: Rates::default(), jaw_target: [0.0; 2] }
+    pub fn new(handles: PerInstrument<Handle>, camera: Laparoscope) -> Self {
+        Self { handles, camera, active: 0, rates: Rates::default(), jaw_target: [0.0; INSTRUMENTS] }
     }
 
     /// The standard layout around `target` (e.g. the top of the organ): the
@@ -139,7 +140,7 @@ impl Controls {
     /// The current frame without any input.
     pub fn frame(&self) -> Frame {
         Frame {
-            poses: [self.handles[0].pose(), self.handles[1].pose()],
+            poses: self.handles.each_ref().map(Handle::pose),
             active: self.active,
             camera: self.camera,
             events: Events::default(),
@@ -162,7 +163,7 @@ impl Controls {
 
         // Active instrument.
         if pressed(Key::Tab) || pad_pressed(PadButton::North) {
-            self.active = 1 - self.active;
+            self.active = (self.active + 1) % INSTRUMENTS;
             events.switched = true;
         }
         for (k, i) in [(Key::Digit1, 0), (Key::Digit2, 1)] {

@@ -120,6 +120,11 @@ impl Friction {
         self.state.read().unwrap_or_else(|e| e.into_inner())
     }
 
+    /// The friction term of a point at `p` stuck by `s` to the anchor `a`.
+    fn term(&self, p: DVec3, a: DVec3, s: &Stick) -> FrictionTerm {
+        friction_term(p, a, s.normal, self.tangential_stiffness, self.coefficient * s.normal_force)
+    }
+
     /// World position of a stick's anchor with the tools where they are now.
     fn anchor(tools: &[Instrument], s: &Stick) -> Option<DVec3> {
         tools.get(s.tool).map(|t| t.pose.tip() + t.pose.rotation() * s.local)
@@ -179,13 +184,7 @@ impl Friction {
         for (s, pt) in self.sticks().iter().zip(&self.points) {
             let Some(s) = s else { continue };
             let Some(a) = Self::anchor(&tools, s) else { continue };
-            let t = friction_term(
-                pt.position(x),
-                a,
-                s.normal,
-                self.tangential_stiffness,
-                self.coefficient * s.normal_force,
-            );
+            let t = self.term(pt.position(x), a, s);
             if let Some(o) = out.get_mut(s.tool) {
                 o.force += t.grad;
                 o.torque += (a - tools[s.tool].pose.tip()).cross(t.grad);
@@ -228,13 +227,7 @@ impl Friction {
         for (stencil, (s, pt)) in self.sticks().iter().zip(&self.points).enumerate() {
             let Some(s) = s else { continue };
             let Some(a) = Self::anchor(&tools, s) else { continue };
-            let t = friction_term(
-                pt.position(x),
-                a,
-                s.normal,
-                self.tangential_stiffness,
-                self.coefficient * s.normal_force,
-            );
+            let t = self.term(pt.position(x), a, s);
             e += t.energy;
             if with_grad {
                 pt.add_gradient(grad, t.grad);

@@ -17,6 +17,7 @@
 mod contact;
 mod friction;
 mod grasp;
+mod role;
 mod surface_point;
 mod tip;
 mod trocar;
@@ -28,6 +29,7 @@ pub(crate) use contact::{penalty_accumulate, penalty_energy};
 pub use contact::{Contact, Reaction};
 pub use friction::{Friction, Stick, TISSUE_FRICTION};
 pub use grasp::{Grasp, GraspState, Grasper, Held};
+pub use role::{InstrumentRole, PerInstrument, INSTRUMENTS};
 pub(crate) use surface_point::dv;
 pub use surface_point::{node_points, surface_points, SurfacePoint, TRIANGLE_POINTS};
 pub use tip::{instrument_set, Instrument, InstrumentSet, TipShape};

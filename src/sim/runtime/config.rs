@@ -3,7 +3,7 @@
 use crate::engine::solver::NewtonOptions;
 use crate::io::preset::Preset;
 use crate::io::presets;
-use crate::sim::instrument::{Grasper, TipShape, TrocarPose};
+use crate::sim::instrument::{Grasper, InstrumentRole, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::Thresholds;
 use crate::sim::spleen::{Attachment, ContactSampling};
 use glam::DVec3;
@@ -40,7 +40,7 @@ pub struct SceneConfig {
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
     /// Initial instrument poses (None: [`Controls::around`] the organ's top).
-    pub poses: Option<[TrocarPose; 2]>,
+    pub poses: Option<PerInstrument<TrocarPose>>,
     pub thresholds: Thresholds,
     /// Damage tension override (N/mm); None: from the preset.
     pub damage_tension: Option<f64>,
@@ -50,6 +50,16 @@ pub struct SceneConfig {
     /// engine is further behind, the excess is dropped (the simulation runs
     /// slower than real time rather than spiralling) and the snapshot says so.
     pub max_catch_up: usize,
+}
+
+impl SceneConfig {
+    /// The contact shape of the instrument playing `role`.
+    pub fn shape(&self, role: InstrumentRole) -> TipShape {
+        match role {
+            InstrumentRole::Probe => self.probe,
+            InstrumentRole::Grasper => self.grasper_shape,
+        }
+    }
 }
 
 /// How [`Runtime`] paces the physics.

@@ -5,7 +5,7 @@ use super::{RuntimeError, Script, DEFAULT_STANDOFF};
 use crate::io::preset::Preset;
 use crate::io::presets::Parameter;
 use crate::sim::controls::Controls;
-use crate::sim::instrument::{Grasper, TipShape, TrocarPose};
+use crate::sim::instrument::{Grasper, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::{Exercise, Report, Thresholds};
 use crate::sim::spleen::StepReport;
 use glam::DVec3;
@@ -38,8 +38,8 @@ pub struct Snapshot {
     pub tension_ratio: Vec<f32>,
     pub max_tension_ratio: f64,
     pub damage_tension: f64,
-    /// Probe (0) and grasper (1).
-    pub instruments: [InstrumentState; 2],
+    /// One per [`crate::sim::instrument::InstrumentRole`]: probe and grasper.
+    pub instruments: PerInstrument<InstrumentState>,
     pub last_report: Option<StepReport>,
     /// Simulated over wall-clock time over the last half second.
     pub real_time_factor: f64,
@@ -59,12 +59,14 @@ pub struct Snapshot {
 /// What the UI can ask of the physics.
 #[derive(Debug, Clone)]
 pub enum Command {
-    /// Target pose of instrument `index` (0 probe, 1 grasper); jaw included.
+    /// Target pose of instrument `index`
+    /// ([`crate::sim::instrument::InstrumentRole::index`]: 0 probe, 1
+    /// grasper); jaw included.
     SetPose {
         index: usize,
         pose: TrocarPose,
     },
-    SetPoses([TrocarPose; 2]),
+    SetPoses(PerInstrument<TrocarPose>),
     /// Jaw opening of instrument `index` (rad; at or below the grasper's
     /// `closed_below` the jaws are closed and take hold).
     SetJaw {
@@ -116,7 +118,7 @@ pub struct SceneInfo {
     /// The highest point of the organ at rest (mm).
     pub organ_top: DVec3,
     /// Instrument poses at the start (and after a reset).
-    pub initial_poses: [TrocarPose; 2],
+    pub initial_poses: PerInstrument<TrocarPose>,
     pub probe: TipShape,
     pub grasper_shape: TipShape,
     pub grasper: Grasper,
@@ -136,7 +138,7 @@ impl SceneInfo {
         for (h, pose) in c.handles.iter_mut().zip(self.initial_poses) {
             *h = crate::sim::controls::Handle::from_pose(&pose, h.limits);
         }
-        c.jaw_target = [self.initial_poses[0].jaw, self.initial_poses[1].jaw];
+        c.jaw_target = self.initial_poses.map(|p| p.jaw);
         c
     }
 

@@ -10,8 +10,8 @@ use crate::engine::solver::V3;
 use crate::io::preset::Preset;
 use crate::io::presets::{self, Parameter};
 use crate::mechanics::material::LawKind;
-use crate::sim::controls::Controls;
-use crate::sim::instrument::{Grasper, Instrument, TrocarPose};
+use crate::sim::controls::{Controls, Handle};
+use crate::sim::instrument::{Grasper, Instrument, InstrumentRole, PerInstrument, TrocarPose};
 use crate::sim::metrics::{Exercise, Sample, Thresholds};
 use crate::sim::spleen::{Organ, Simulation, StepReport};
 use glam::DVec3;
@@ -35,12 +35,12 @@ pub struct Physics<'l> {
     surface: SurfaceMesh,
     tension: TensionField,
     damage_tension: f64,
-    initial: [TrocarPose; 2],
+    initial: PerInstrument<TrocarPose>,
     /// Where the trainee (or the script) wants the instruments.
-    targets: [TrocarPose; 2],
+    targets: PerInstrument<TrocarPose>,
     /// Where the instruments are: the targets followed at no more than
     /// [`MAX_TIP_SPEED`] (see [`follow`]).
-    driven: [TrocarPose; 2],
+    driven: PerInstrument<TrocarPose>,
     script: Option<(f64, Script)>,
     pub(super) exercise: Exercise,
     /// Simulated time before the last rebuild of the simulation.
@@ -82,9 +82,9 @@ fn copy_organ(o: &Organ) -> Organ {
 }
 
 /// The default instrument poses: [`Controls::around`] the organ's top.
-pub fn default_poses(organ: &Organ) -> [TrocarPose; 2] {
+pub fn default_poses(organ: &Organ) -> PerInstrument<TrocarPose> {
     let c = Controls::around(top_of(organ), DEFAULT_STANDOFF);
-    [c.handles[0].pose(), c.handles[1].pose()]
+    c.handles.each_ref().map(Handle::pose)
 }
 
 /// The highest capsule node's rest position.
@@ -154,7 +154,7 @@ impl<'l> Physics<'l> {
             exercise,
             time_offset: 0.0,
             steps: 0,
-            jaw_open: initial[1].jaw > config_closed_below,
+            jaw_open: initial[InstrumentRole::Grasper].jaw > config_closed_below,
             held: 0,
             interior,
             interior_dirty: false,
@@ -175,12 +175,9 @@ impl<'l> Physics<'l> {
         organ: Organ,
         interior: Demiray3d,
         config: &SceneConfig,
-        poses: [TrocarPose; 2],
+        poses: PerInstrument<TrocarPose>,
     ) -> Result<Simulation<'l>, RuntimeError> {
-        let instruments = vec![
-            Instrument { shape: config.probe, pose: poses[0] },
-            Instrument { shape: config.grasper_shape, pose: poses[1] },
-        ];
+        let instruments = InstrumentRole::ALL.map(|r| Instrument { shape: config.shape(r), pose: poses[r] }).to_vec();
         let mut sim = Simulation::new(organ, law, interior, config.attachment, instruments, config.cavity)?;
         sim.dt = config.dt;
         sim.damping = config.damping;
@@ -379,7 +376,7 @@ impl<'l> Physics<'l> {
         if rest {
             self.held = 0;
         } else if self.held > 0 {
-            self.held = self.sim.grasp(&self.grasper(self.driven[1]));
+            self.held = self.sim.grasp(&self.grasper(self.driven[InstrumentRole::Grasper]));
         }
         Ok(())
     }
@@ -397,7 +394,7 @@ impl<'l> Physics<'l> {
         self.targets = self.initial;
         self.driven = self.initial;
         self.script = None;
-        self.jaw_open = self.initial[1].jaw > self.config.grasper.closed_below;
+        self.jaw_open = self.initial[InstrumentRole::Grasper].jaw > self.config.grasper.closed_below;
         self.last_report = None;
         self.last_tensions.clear();
         self.error = None;
@@ -407,7 +404,7 @@ impl<'l> Physics<'l> {
 
     /// Closing jaws take hold, opening jaws let go, held tissue follows.
     fn drive_grasp(&mut self) {
-        let pose = self.driven[1];
+        let pose = self.driven[InstrumentRole::Grasper];
         let closed = pose.jaw <= self.config.grasper.closed_below;
         if self.jaw_open && closed {
             self.held = self.sim.grasp(&self.grasper(pose));
@@ -465,17 +462,20 @@ impl<'l> Physics<'l> {
         self.tension.tensions_into(self.law, &self.sim.x, &mut self.last_tensions);
         let max_ratio = self.last_tensions.iter().fold(0.0, |a: f64, &t| a.max(t)) / self.damage_tension;
         let time = self.time();
-        let tips = [self.driven[0].tip(), self.driven[1].tip()];
-        let forces = [report.reactions[0].force, report.reactions[1].force + report.grasp_force];
+        let tips = self.driven.map(|p| p.tip());
+        let forces = InstrumentRole::ALL.map(|r| match r {
+            InstrumentRole::Probe => report.reactions[r.index()].force,
+            InstrumentRole::Grasper => report.reactions[r.index()].force + report.grasp_force,
+        });
         let recorded = self
             .exercise
             .record(Sample { time, tips: &tips, forces: &forces, max_tension_ratio: max_ratio })
             .and_then(|_| {
                 self.exercise.record_probe(
                     time,
-                    &self.driven[0],
-                    report.reactions[0].force,
-                    report.reactions[0].contacts > 0,
+                    &self.driven[InstrumentRole::Probe],
+                    report.reactions[InstrumentRole::Probe.index()].force,
+                    report.reactions[InstrumentRole::Probe.index()].contacts > 0,
                 )
             });
         if let Err(e) = recorded {
@@ -496,13 +496,20 @@ impl<'l> Physics<'l> {
             self.last_tensions.iter().map(|t| (t * inv) as f32).collect()
         };
         let max_tension_ratio = self.last_tensions.iter().fold(0.0, |a: f64, &t| a.max(t)) * inv;
-        let state = |i: usize| {
-            let r = self.last_report.as_ref().map(|r| (r.reactions[i], r.grasp_force));
+        let state = |role: InstrumentRole| {
+            let grasper = role == InstrumentRole::Grasper;
+            let r = self.last_report.as_ref().map(|r| (r.reactions[role.index()], r.grasp_force));
             let (force, torque, contacts) = match r {
-                Some((re, g)) => (re.force + if i == 1 { g } else { DVec3::ZERO }, re.torque, re.contacts),
+                Some((re, g)) => (re.force + if grasper { g } else { DVec3::ZERO }, re.torque, re.contacts),
                 None => (DVec3::ZERO, DVec3::ZERO, 0),
             };
-            InstrumentState { pose: self.driven[i], force, torque, contacts, held: if i == 1 { self.held } else { 0 } }
+            InstrumentState {
+                pose: self.driven[role],
+                force,
+                torque,
+                contacts,
+                held: if grasper { self.held } else { 0 },
+            }
         };
         Snapshot {
             step: self.steps,
@@ -511,7 +518,7 @@ impl<'l> Physics<'l> {
             tension_ratio,
             max_tension_ratio,
             damage_tension: self.damage_tension,
-            instruments: [state(0), state(1)],
+            instruments: InstrumentRole::ALL.map(state),
             last_report: self.last_report.clone(),
             real_time_factor,
             behind_real_time,
@@ -525,9 +532,9 @@ impl<'l> Physics<'l> {
     }
 }
 
-/// The exercise of the two instruments.
+/// The exercise of the instruments, named by role.
 fn new_exercise(thresholds: Thresholds) -> Result<Exercise, crate::sim::metrics::MetricsError> {
-    Exercise::new(&["probe", "grasper"], thresholds)
+    Exercise::new(&InstrumentRole::ALL.map(InstrumentRole::name), thresholds)
 }
 
 fn check_pose(p: &TrocarPose) -> Result<(), RuntimeError> {

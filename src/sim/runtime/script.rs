@@ -1,14 +1,14 @@
 //! Scripted instrument motion and the bounded-speed following of targets.
 
 use super::RuntimeError;
-use crate::sim::instrument::TrocarPose;
+use crate::sim::instrument::{InstrumentRole, PerInstrument, TrocarPose};
 
 /// Interpolated instrument motion: keyframes of both target poses at times
 /// (s) from the script's start; linear between keys (
 /// [`TrocarPose::lerp`]), the last pose held after the end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Script {
-    pub keys: Vec<(f64, [TrocarPose; 2])>,
+    pub keys: Vec<(f64, PerInstrument<TrocarPose>)>,
 }
 
 impl Script {
@@ -32,7 +32,7 @@ impl Script {
     }
 
     /// The poses at time `t` since the start.
-    pub fn poses_at(&self, t: f64) -> [TrocarPose; 2] {
+    pub fn poses_at(&self, t: f64) -> PerInstrument<TrocarPose> {
         let k = self.keys.partition_point(|(tk, _)| *tk <= t);
         if k == 0 {
             return self.keys[0].1;
@@ -42,17 +42,17 @@ impl Script {
         }
         let ((t0, a), (t1, b)) = (self.keys[k - 1], self.keys[k]);
         let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
-        [a[0].lerp(&b[0], s), a[1].lerp(&b[1], s)]
+        std::array::from_fn(|i| a[i].lerp(&b[i], s))
     }
 
     /// The probe pressed straight along its own shaft by `depth` mm beyond
     /// `start` and back over `period` s (half in, half out), `cycles`
     /// times, the grasper held at its pose: the scripted exercise of
     /// `--frames N` runs and the tests.
-    pub fn probe_press(start: [TrocarPose; 2], depth: f64, period: f64, cycles: usize) -> Self {
+    pub fn probe_press(start: PerInstrument<TrocarPose>, depth: f64, period: f64, cycles: usize) -> Self {
         let mut keys = vec![(0.0, start)];
         let mut deep = start;
-        deep[0].insertion += depth;
+        deep[InstrumentRole::Probe].insertion += depth;
         for c in 0..cycles {
             let t0 = c as f64 * period;
             keys.push((t0 + 0.5 * period, deep));

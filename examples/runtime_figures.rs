@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release --example runtime_figures`
 
-use keyhole::io::presets::Parameter;
+use keyhole::io::preset::bundled::Parameter;
 use keyhole::sim::instrument::TrocarPose;
 use keyhole::sim::runtime::{top_of, Command, Pacing, Physics, Runtime, SceneConfig, Script};
 use std::time::{Duration, Instant};

@@ -4,7 +4,7 @@
 //! shutdown joins the thread and hands back the exercise.
 
 use glam::DVec3;
-use keyhole::io::presets::Parameter;
+use keyhole::io::preset::bundled::Parameter;
 use keyhole::sim::instrument::TrocarPose;
 use keyhole::sim::runtime::{Command, Pacing, Physics, Runtime, SceneConfig, Script, Snapshot};
 use std::sync::Arc;
@@ -106,8 +106,8 @@ fn live_capsule_and_interior_edits_change_the_probe_force() {
     let f1 = stiff.instruments[0].force.z;
     assert_eq!(stiff.preset.capsule.mu, 4.0 * mu);
     // Interior four times stiffer: the fields are rebuilt, state kept.
-    let i_mu = keyhole::io::presets::value(&stiff.preset, Parameter::InteriorMu).unwrap();
-    let bulk = keyhole::io::presets::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
+    let i_mu = keyhole::io::preset::bundled::value(&stiff.preset, Parameter::InteriorMu).unwrap();
+    let bulk = keyhole::io::preset::bundled::value(&stiff.preset, Parameter::InteriorBulk).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorBulk, value: 4.0 * bulk }).unwrap();
     rt.send(Command::SetParameter { parameter: Parameter::InteriorMu, value: 4.0 * i_mu }).unwrap();
     rt.send(Command::Step(100)).unwrap();
@@ -262,7 +262,7 @@ fn each_press_past_the_damage_tension_is_one_over_stress_episode() {
     p.step().unwrap();
     assert_eq!(p.damage_tension(), 0.7 * peak_tension);
     p.apply(Command::UsePresetDamageTension).unwrap();
-    let own = keyhole::io::presets::damage_tension(p.preset()).unwrap();
+    let own = keyhole::io::preset::bundled::damage_tension(p.preset()).unwrap();
     assert!((p.damage_tension() - own).abs() < 1e-9 * own);
     // The damage tension in force is part of the preset the panel saves...
     p.apply(Command::SetDamageTension(0.3)).unwrap();

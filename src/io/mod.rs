@@ -3,7 +3,7 @@
 //! This room owns the force–displacement recording format ([`recording`]:
 //! reading, validating, writing), tissue presets ([`preset`]: the file schema
 //! and, in [`preset::bundled`], the simulator's bundled presets with their
-//! validated edits; [`presets`] is the older path of the latter), the PNG
+//! validated edits), the PNG
 //! figures ([`plot`]) and the one atomic file writer they all write through
 //! ([`atomic`]). It turns bytes into checked values and back, with errors
 //! that name the file, line and field; it solves nothing.
@@ -12,9 +12,3 @@ pub mod atomic;
 pub mod plot;
 pub mod preset;
 pub mod recording;
-
-/// The simulator's bundled presets under their former path; the items live
-/// in [`preset::bundled`].
-pub mod presets {
-    pub use super::preset::bundled::*;
-}

@@ -3,8 +3,8 @@
 
 use super::scene::{self, Layout};
 use super::{render_image, Gpu, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
+use crate::io::preset::bundled::{self, PresetsError};
 use crate::io::preset::Preset;
-use crate::io::presets::{self, PresetsError};
 use crate::sim::instrument::Instrument;
 use crate::sim::runtime::{SceneConfig, TensionField};
 use crate::sim::spleen::{encloses, press_static, Organ, SceneError};
@@ -65,10 +65,10 @@ pub struct Rendered {
 
 /// A preset by bundled name (`default`, `cap1`…) or TOML path.
 pub fn resolve_preset(name_or_path: &str) -> Result<Preset, PresetsError> {
-    if presets::bundled_names().contains(&name_or_path) {
-        presets::bundled(name_or_path)
+    if bundled::bundled_names().contains(&name_or_path) {
+        bundled::bundled(name_or_path)
     } else {
-        presets::load(std::path::Path::new(name_or_path))
+        bundled::load(std::path::Path::new(name_or_path))
     }
 }
 
@@ -83,9 +83,9 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     if req.width == 0 || req.height == 0 || req.width > super::MAX_SIDE || req.height > super::MAX_SIDE {
         return Err(RenderError::Size { width: req.width, height: req.height, max: super::MAX_SIDE }.into());
     }
-    let preset = req.preset.clone().unwrap_or_else(presets::default_preset);
+    let preset = req.preset.clone().unwrap_or_else(bundled::default_preset);
     let (law, interior) = (preset.law()?, preset.interior()?);
-    let damage = presets::damage_tension(&preset)?;
+    let damage = bundled::damage_tension(&preset)?;
     // The GPU first: with no adapter, fail before any physics.
     let gpu = Gpu::headless()?;
     let config = SceneConfig { preset: preset.clone(), ..SceneConfig::default() };

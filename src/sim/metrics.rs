@@ -16,7 +16,7 @@
 //!   limit** (the force-feedback measures of instrumented box trainers);
 //! * **capsule over-stress events**: distinct episodes in which the largest
 //!   membrane tension ratio (tension over the preset's damage tension,
-//!   [`crate::io::presets::damage_tension`]) exceeds 1; an episode ends only
+//!   [`crate::io::preset::bundled::damage_tension`]) exceeds 1; an episode ends only
 //!   when the ratio falls below a release level (0.9 by default), so a ratio
 //!   hovering around 1 counts once, not at every crossing (hysteresis);
 //! * the probe's force–depth trace, exportable as a

@@ -194,17 +194,9 @@ pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
     if let Some(p) = &app.opts.metrics_out {
         let json = serde_json::to_string_pretty(&summary).map_err(|e| AppError::Metrics(e.to_string()))?;
         crate::io::preset::write_new_file(p, json.as_bytes(), app.opts.force)
-            .map_err(|e| AppError::Metrics(write_error(p, e)))?;
+            .map_err(|e| AppError::Metrics(e.message(p)))?;
     }
     Ok(summary)
-}
-
-/// What a failed [`crate::io::preset::write_new_file`] means, naming the file.
-pub fn write_error(path: &std::path::Path, e: crate::io::preset::WriteError) -> String {
-    match e {
-        crate::io::preset::WriteError::Exists => format!("{} exists; pass --force to overwrite it", path.display()),
-        crate::io::preset::WriteError::Io(e) => format!("writing {}: {e}", path.display()),
-    }
 }
 
 struct App {
@@ -412,7 +404,7 @@ impl Running {
         surface.configure(&gpu.device, &config);
 
         let config_scene = SceneConfig {
-            preset: opts.preset.clone().unwrap_or_else(crate::io::presets::default_preset),
+            preset: opts.preset.clone().unwrap_or_else(crate::io::preset::bundled::default_preset),
             ..SceneConfig::default()
         };
         let organ =

@@ -16,4 +16,4 @@ pub mod gamepad;
 mod panels;
 pub mod script;
 
-pub use app::{run, write_error, AppError, AppOptions, ControlsState, PoseState, RunSummary};
+pub use app::{run, AppError, AppOptions, ControlsState, PoseState, RunSummary};

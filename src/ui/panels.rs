@@ -1,8 +1,8 @@
 //! The egui panels: trainee force gauges and plots, exercise metrics and
 //! their export, the help overlay, and the clinician's preset panel.
 
+use crate::io::preset::bundled::{self, Parameter};
 use crate::io::preset::Preset;
-use crate::io::presets::{self, Parameter};
 use crate::render::scene::Layout;
 use crate::sim::controls::Optics;
 use crate::sim::instrument::InstrumentRole;
@@ -251,9 +251,9 @@ impl Panels {
         ui.heading("Tissue preset");
         ui.label(format!("current: {} ({})", preset.name, preset.capsule.law));
         ui.horizontal_wrapped(|ui| {
-            for name in presets::bundled_names() {
+            for name in bundled::bundled_names() {
                 if ui.selectable_label(preset.name == name, name).clicked() {
-                    match presets::bundled(name) {
+                    match bundled::bundled(name) {
                         Ok(p) => {
                             self.preset_file = None;
                             self.commands.push(Command::SetPreset(Box::new(p)));
@@ -267,7 +267,7 @@ impl Panels {
             ui.add(egui::TextEdit::singleline(&mut self.load_path).hint_text("preset.toml").desired_width(170.0));
             if ui.button("Load").clicked() {
                 let path = PathBuf::from(self.load_path.trim());
-                match presets::load(&path) {
+                match bundled::load(&path) {
                     Ok(p) => {
                         self.message = format!("loaded {}", p.name);
                         self.preset_file = Some(path);
@@ -281,7 +281,7 @@ impl Panels {
         ui.label("Live edits (take effect at once)");
         let law = preset.capsule.law;
         for p in Parameter::ALL.into_iter().filter(|p| p.applies_to(law)) {
-            let Some(mut v) = presets::value(preset, p) else { continue };
+            let Some(mut v) = bundled::value(preset, p) else { continue };
             let (lo, hi) = p.range(law);
             let log = lo > 0.0 && hi / lo > 100.0;
             let label = p.key(law);
@@ -315,7 +315,7 @@ impl Panels {
         });
         if ui.button("Save").clicked() {
             let path = PathBuf::from(self.save_path.trim());
-            self.message = match presets::save_as(preset, self.save_name.trim(), &path, self.overwrite) {
+            self.message = match bundled::save_as(preset, self.save_name.trim(), &path, self.overwrite) {
                 Ok(_) => format!("saved {}", path.display()),
                 Err(e) => e.to_string(),
             };
@@ -328,10 +328,10 @@ impl Panels {
     /// it was fitted to (recomputed only when the preset changes).
     fn curve_plot(&mut self, ui: &mut egui::Ui, preset: &Preset) {
         if self.curve.as_ref().is_none_or(|c| &c.preset != preset) {
-            let curve = presets::indentation_curve(preset, presets::SEED_MAX_DEPTH_MM, 24)
+            let curve = bundled::indentation_curve(preset, bundled::SEED_MAX_DEPTH_MM, 24)
                 .map(|c| c.depth_mm.iter().zip(&c.force_n).map(|(d, f)| [*d, *f]).collect())
                 .unwrap_or_default();
-            let recording = presets::source_recording(preset, self.preset_file.as_deref())
+            let recording = bundled::source_recording(preset, self.preset_file.as_deref())
                 .ok()
                 .flatten()
                 .map(|r| r.displacement_mm.iter().zip(&r.force_n).map(|(d, f)| [*d, *f]).collect());

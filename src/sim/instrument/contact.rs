@@ -10,7 +10,7 @@ use glam::DVec3;
 pub struct Contact {
     pub instruments: InstrumentSet,
     /// Tissue points that may touch an instrument (e.g. the capsule's nodes
-    /// and points inside its triangles, [`surface_points`]).
+    /// and points inside its triangles, [`surface_points`](super::surface_points)).
     pub points: Vec<SurfacePoint>,
     /// Penalty stiffness per point (N/mm).
     pub stiffness: f64,

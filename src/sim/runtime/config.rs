@@ -1,8 +1,8 @@
 //! What the scene is built from and how the physics thread is paced.
 
 use crate::engine::solver::NewtonOptions;
+use crate::io::preset::bundled;
 use crate::io::preset::Preset;
-use crate::io::presets;
 use crate::sim::instrument::{Grasper, InstrumentRole, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::Thresholds;
 use crate::sim::spleen::{Attachment, ContactSampling};
@@ -39,7 +39,7 @@ pub struct SceneConfig {
     pub contact_sampling: ContactSampling,
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
-    /// Initial instrument poses (None: [`Controls::around`] the organ's top).
+    /// Initial instrument poses (None: [`Controls::around`](crate::sim::controls::Controls::around) the organ's top).
     pub poses: Option<PerInstrument<TrocarPose>>,
     pub thresholds: Thresholds,
     /// Damage tension override (N/mm); None: from the preset.
@@ -62,19 +62,19 @@ impl SceneConfig {
     }
 }
 
-/// How [`Runtime`] paces the physics.
+/// How [`Runtime`](super::Runtime) paces the physics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pacing {
     /// One step per `dt` of wall-clock time.
     RealTime,
-    /// Steps only on [`Command::Step`] (deterministic; tests, scripted runs).
+    /// Steps only on [`Command::Step`](super::Command::Step) (deterministic; tests, scripted runs).
     Manual,
 }
 
 impl Default for SceneConfig {
     fn default() -> Self {
         Self {
-            preset: presets::default_preset(),
+            preset: bundled::default_preset(),
             surface_resolution: 4,
             spacing: 8.0,
             attachment: Attachment::default(),

@@ -1,6 +1,6 @@
 //! Why the runtime could not do what was asked.
 
-use crate::io::presets;
+use crate::io::preset::bundled;
 use crate::sim::spleen::SceneError;
 
 /// Why the runtime could not do what was asked.
@@ -9,7 +9,7 @@ pub enum RuntimeError {
     #[error("building the scene: {0}")]
     Scene(#[from] SceneError),
     #[error(transparent)]
-    Presets(#[from] presets::PresetsError),
+    Presets(#[from] bundled::PresetsError),
     #[error(transparent)]
     Preset(#[from] crate::io::preset::PresetError),
     #[error(transparent)]

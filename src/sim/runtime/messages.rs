@@ -2,8 +2,8 @@
 //! in, snapshots and the scene's description out.
 
 use super::{RuntimeError, Script, DEFAULT_STANDOFF};
+use crate::io::preset::bundled::Parameter;
 use crate::io::preset::Preset;
-use crate::io::presets::Parameter;
 use crate::sim::controls::Controls;
 use crate::sim::instrument::{Grasper, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::{Exercise, Report, Thresholds};
@@ -32,7 +32,7 @@ pub struct Snapshot {
     pub step: u64,
     /// Simulated time (s).
     pub time: f64,
-    /// Capsule vertex positions in [`SurfaceMesh`] order (mm).
+    /// Capsule vertex positions in [`SurfaceMesh`](super::SurfaceMesh) order (mm).
     pub positions: Vec<[f32; 3]>,
     /// Tension ratio of each capsule triangle (1 = damage tension).
     pub tension_ratio: Vec<f32>,
@@ -85,7 +85,7 @@ pub enum Command {
     /// into the preset (`capsule.damage_tension_N_per_mm`), so that saving
     /// it keeps it.
     SetDamageTension(f64),
-    /// Back to the preset's damage tension ([`presets::damage_tension`]: the
+    /// Back to the preset's damage tension ([`bundled::damage_tension`](crate::io::preset::bundled::damage_tension): the
     /// value it was loaded with, else derived from its law, following its
     /// edits).
     UsePresetDamageTension,

@@ -1,6 +1,6 @@
 //! The physics thread of the interactive simulator.
 //!
-//! This module owns running the spleen scene ([`Simulation`]) for a front
+//! This module owns running the spleen scene ([`Simulation`](crate::sim::spleen::Simulation)) for a front
 //! end: [`Physics`] is the scene with everything the simulator adds around
 //! it (two instruments — a probe and a grasper — driven to target poses,
 //! grasping on jaw closure, live tissue edits, scripted motion, the capsule's
@@ -24,7 +24,7 @@
 //! The tension ratio of a capsule triangle is its largest principal tension
 //! (seed 000 eqs. (4.7)–(4.8): `t_α = ∂w/∂λ_α`, N per mm of reference
 //! length) over the preset's damage tension
-//! ([`crate::io::presets::damage_tension`]). The principal stretches come from
+//! ([`crate::io::preset::bundled::damage_tension`]). The principal stretches come from
 //! the triangle's metric: with reference and current edge Gram matrices
 //! `G₀`, `G`, the eigenvalues of `G₀⁻¹G` are `λ1²`, `λ2²`.
 

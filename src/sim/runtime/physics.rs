@@ -7,8 +7,8 @@ use super::{
 };
 use crate::engine::interior::Demiray3d;
 use crate::engine::solver::V3;
+use crate::io::preset::bundled::{self, Parameter};
 use crate::io::preset::Preset;
-use crate::io::presets::{self, Parameter};
 use crate::mechanics::material::LawKind;
 use crate::sim::controls::{Controls, Handle};
 use crate::sim::instrument::{Grasper, Instrument, InstrumentRole, PerInstrument, TrocarPose};
@@ -25,7 +25,7 @@ pub const REBUILD_INTERVAL: Duration = Duration::from_millis(250);
 pub const DEFAULT_STANDOFF: f64 = 15.0;
 
 /// The scene and everything the simulator adds to it, stepped by whoever
-/// owns it (the [`Runtime`] thread, or a test calling [`Physics::step`]).
+/// owns it (the [`Runtime`](super::Runtime) thread, or a test calling [`Physics::step`]).
 pub struct Physics<'l> {
     law: &'l LiveLaw,
     pub(super) sim: Simulation<'l>,
@@ -117,7 +117,7 @@ impl<'l> Physics<'l> {
         let interior = config.preset.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
         let damage_tension = match config.damage_tension {
             Some(t) => positive_tension(t)?,
-            None => presets::damage_tension(&config.preset)?,
+            None => bundled::damage_tension(&config.preset)?,
         };
         let surface = SurfaceMesh::new(&organ);
         let tension = TensionField::new(&organ.tets.vertices, &organ.tets.boundary);
@@ -127,7 +127,7 @@ impl<'l> Physics<'l> {
         // The derived damage tension is proportional to μ; see `damage_tension_of`.
         let damage_per_mu = match (config.damage_tension, config.preset.capsule.damage_tension) {
             (None, None) => Some((
-                (config.preset.capsule.law, presets::value(&config.preset, Parameter::CapsuleShape).map(f64::to_bits)),
+                (config.preset.capsule.law, bundled::value(&config.preset, Parameter::CapsuleShape).map(f64::to_bits)),
                 damage_tension / config.preset.capsule.mu,
             )),
             _ => None,
@@ -229,7 +229,7 @@ impl<'l> Physics<'l> {
     }
 
     /// Applies one command: `Step(n)` steps here, `Exercise` replies with a
-    /// copy; `Pause` and `Shutdown` are the [`Runtime`] loop's and do
+    /// copy; `Pause` and `Shutdown` are the [`Runtime`](super::Runtime) loop's and do
     /// nothing here. Bad commands leave the state as it was and are
     /// reported.
     pub fn apply(&mut self, command: Command) -> Result<(), RuntimeError> {
@@ -257,7 +257,7 @@ impl<'l> Physics<'l> {
                 self.targets = poses;
             }
             Command::SetParameter { parameter, value } => {
-                let p = presets::with_parameter(&self.preset, parameter, value)?;
+                let p = bundled::with_parameter(&self.preset, parameter, value)?;
                 self.set_preset(p)?;
             }
             Command::SetPreset(p) => {
@@ -342,20 +342,20 @@ impl<'l> Physics<'l> {
         Ok(())
     }
 
-    /// [`presets::damage_tension`], which is proportional to μ (the energy
+    /// [`bundled::damage_tension`], which is proportional to μ (the energy
     /// is): solved once per law shape and scaled, so that dragging μ costs
     /// nothing.
     fn damage_tension_of(&mut self, p: &Preset) -> Result<f64, RuntimeError> {
         if let Some(t) = p.capsule.damage_tension {
             return Ok(t);
         }
-        let key = (p.capsule.law, presets::value(p, Parameter::CapsuleShape).map(f64::to_bits));
+        let key = (p.capsule.law, bundled::value(p, Parameter::CapsuleShape).map(f64::to_bits));
         if let Some((k, per_mu)) = self.damage_per_mu {
             if k == key {
                 return Ok(per_mu * p.capsule.mu);
             }
         }
-        let t = presets::derived_damage_tension(p)?;
+        let t = bundled::derived_damage_tension(p)?;
         self.damage_per_mu = Some((key, t / p.capsule.mu));
         Ok(t)
     }

@@ -20,8 +20,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let r = render_default_scene(&req)?;
     let bytes = png_bytes(&r.image)?;
-    keyhole::io::preset::write_new_file(&a.out, &bytes, a.force)
-        .map_err(|e| anyhow::anyhow!(keyhole::ui::write_error(&a.out, e)))?;
+    keyhole::io::preset::write_new_file(&a.out, &bytes, a.force).map_err(|e| anyhow::anyhow!(e.message(&a.out)))?;
     eprintln!(
         "rendered {}x{} on {} in {:.2} s: probe force {:.3} N, max capsule tension {:.2} of the damage threshold -> {}",
         a.width,

@@ -6,7 +6,7 @@
 //! the outputs (force, internal pressure, contact angle and radius, lateral
 //! extension, tension resultants, deformed profile) and the forward model that
 //! lets the fitter identify a membrane law from a force–approach recording.
-//! It is law-agnostic: anything implementing [`MembraneLaw`] works.
+//! It is law-agnostic: anything implementing [`MembraneLaw`](crate::mechanics::material::MembraneLaw) works.
 //!
 //! # The model
 //! Written out in `docs/models/compression.md`: the problem (§ The problem:

@@ -31,6 +31,8 @@ pub mod mechanics;
 pub mod render;
 pub mod rigs;
 pub mod sim;
+#[cfg(test)]
+mod testing;
 #[cfg(feature = "gui")]
 pub mod ui;
 

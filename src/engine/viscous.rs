@@ -263,18 +263,14 @@ mod tests {
         let e = field.accumulate(&x, &mut grad, None).unwrap();
         assert!((e - field.energy(&x).unwrap()).abs() < 1e-12 * e.abs().max(1.0));
         let h = 1e-6;
-        for n in 0..x.len() {
-            for i in 0..3 {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[n][i] += h;
-                xm[n][i] -= h;
-                let fd = (field.energy(&xp).unwrap() - field.energy(&xm).unwrap()) / (2.0 * h);
-                assert!(
-                    (fd - grad[n][i]).abs() < 1e-6 * (1.0 + grad[n][i].abs()),
-                    "g[{n}][{i}]: {fd} vs {}",
-                    grad[n][i]
-                );
-            }
+        let fd = crate::testing::central_gradient(&x, h, |y| field.energy(y).unwrap());
+        for (n, i) in (0..x.len()).flat_map(|n| (0..3).map(move |i| (n, i))) {
+            assert!(
+                (fd[n][i] - grad[n][i]).abs() < 1e-6 * (1.0 + grad[n][i].abs()),
+                "g[{n}][{i}]: {} vs {}",
+                fd[n][i],
+                grad[n][i]
+            );
         }
         // Hessian over the free dofs against differences of the gradient.
         let fixed = fixed_rings(&ring);
@@ -285,9 +281,7 @@ mod tests {
         let mut worst = 0.0f64;
         for (cb, &nb) in free.iter().enumerate() {
             for j in 0..3 {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[nb][j] += h;
-                xm[nb][j] -= h;
+                let (xp, xm) = crate::testing::nudged(&x, nb, j, h);
                 let (mut gp, mut gm) = (vec![[0.0; 3]; x.len()], vec![[0.0; 3]; x.len()]);
                 field.accumulate(&xp, &mut gp, None).unwrap();
                 field.accumulate(&xm, &mut gm, None).unwrap();

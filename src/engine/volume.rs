@@ -344,14 +344,9 @@ mod tests {
         let x = perturbed(&m.vertices);
         let g = field.volume_gradient(&x);
         let h = 1e-6;
-        for n in 0..x.len() {
-            for i in 0..3 {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[n][i] += h;
-                xm[n][i] -= h;
-                let fd = (field.volume(&xp) - field.volume(&xm)) / (2.0 * h);
-                assert!((fd - g[n][i]).abs() < 1e-8, "∂V/∂x[{n}][{i}]: {fd} vs {}", g[n][i]);
-            }
+        let fd = crate::testing::central_gradient(&x, h, |y| field.volume(y));
+        for (n, i) in (0..x.len()).flat_map(|n| (0..3).map(move |i| (n, i))) {
+            assert!((fd[n][i] - g[n][i]).abs() < 1e-8, "∂V/∂x[{n}][{i}]: {} vs {}", fd[n][i], g[n][i]);
         }
         // Triangle Hessian against differences of the analytic gradient of
         // that triangle's term alone.
@@ -370,9 +365,7 @@ mod tests {
             };
             for b in 0..3 {
                 for j in 0..3 {
-                    let (mut xp, mut xm) = (x.clone(), x.clone());
-                    xp[t[b]][j] += h;
-                    xm[t[b]][j] -= h;
+                    let (xp, xm) = crate::testing::nudged(&x, t[b], j, h);
                     let (gp, gm) = (tri_grad(&xp), tri_grad(&xm));
                     for r in 0..9 {
                         let fd = (gp[r] - gm[r]) / (2.0 * h);

@@ -133,9 +133,7 @@ fn element_gradient_and_hessian_match_finite_differences() {
         let step = 1e-6;
         for n in 0..4 {
             for i in 0..3 {
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[n][i] += step;
-                xm[n][i] -= step;
+                let (xp, xm) = crate::testing::nudged(&x, n, i, step);
                 let fd = (e.energy(&law, &xp).unwrap() - e.energy(&law, &xm).unwrap()) / (2.0 * step);
                 assert!(
                     (fd - g[n][i]).abs() < 1e-7 * g_scale,

@@ -160,9 +160,7 @@ fn contact_gradient_matches_finite_differences_and_reaction() {
     c.accumulate(&x, &mut g, None).unwrap();
     for i in 0..3 {
         let h = 1e-7;
-        let (mut xp, mut xm) = (x.clone(), x.clone());
-        xp[0][i] += h;
-        xm[0][i] -= h;
+        let (xp, xm) = crate::testing::nudged(&x, 0, i, h);
         let fd = (c.energy(&xp).unwrap() - c.energy(&xm).unwrap()) / (2.0 * h);
         assert!((fd - g[0][i]).abs() < 1e-5, "{i}: {fd} vs {}", g[0][i]);
     }
@@ -217,9 +215,7 @@ fn triangle_points_spread_contact_and_friction_over_their_nodes() {
         assert!(g.iter().flatten().any(|v| v.abs() > 1e-3), "{which} acts: {g:?}");
         let k = System::new(&[false; 3], vec![boxed()]).unwrap().dense_hessian(&x).unwrap();
         for (n, i) in (0..3).flat_map(|n| (0..3).map(move |i| (n, i))) {
-            let (mut xp, mut xm) = (x.clone(), x.clone());
-            xp[n][i] += h;
-            xm[n][i] -= h;
+            let (xp, xm) = crate::testing::nudged(&x, n, i, h);
             let fd = (field.energy(&xp).unwrap() - field.energy(&xm).unwrap()) / (2.0 * h);
             assert!((fd - g[n][i]).abs() < 1e-6, "{which} grad {n}.{i}: {fd} vs {}", g[n][i]);
             let (gp, gm) = (grad(&xp), grad(&xm));

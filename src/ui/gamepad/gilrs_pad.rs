@@ -180,12 +180,6 @@ impl GamepadReader {
     }
 }
 
-impl Default for GamepadReader {
-    fn default() -> Self {
-        Self::new()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

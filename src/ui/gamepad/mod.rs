@@ -50,6 +50,12 @@ pub struct PadFrame {
     pub notices: Vec<PadNotice>,
 }
 
+impl Default for GamepadReader {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -18,7 +18,7 @@ use keyhole::mechanics::material::{FungDemiray, NeoHookean};
 use keyhole::mechanics::membrane::Geometry;
 use keyhole::rigs::patch::{indent_stepped, indent_stuck, Ramp};
 use keyhole::rigs::rapier_patch::indent_rapier;
-use keyhole::sim::spleen::{Attachment, Organ, OscillatingProbe};
+use keyhole::sim::spleen::{Attachment, OrganBody, OscillatingProbe};
 use std::time::Duration;
 
 fn spleen_step(c: &mut Criterion) {
@@ -29,7 +29,7 @@ fn spleen_step(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(6));
     for (frequency, threads) in [(8, 1), (10, 1), (12, 1), (8, 2), (10, 2), (12, 2)] {
         keyhole::engine::workers::set_threads(threads);
-        let organ = Organ::graded_spleen(frequency, attachment).unwrap();
+        let organ = OrganBody::graded_spleen(frequency, attachment).unwrap();
         let mut scene = OscillatingProbe::new(&organ, &capsule, interior, attachment).unwrap();
         let opts = NewtonOptions { force_tol: 1e-6, max_iterations: 30 };
         let name = format!(

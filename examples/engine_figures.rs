@@ -22,7 +22,7 @@ use keyhole::mechanics::material::{FungDemiray, NeoHookean};
 use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::rigs::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
 use keyhole::rigs::rapier_patch::indent_rapier;
-use keyhole::sim::spleen::{Attachment, ContactSampling, Organ, OscillatingProbe};
+use keyhole::sim::spleen::{Attachment, ContactSampling, OrganBody, OscillatingProbe};
 use std::time::Instant;
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
@@ -41,7 +41,7 @@ fn thread_cpu_seconds() -> Option<f64> {
     Some(ticks / 100.0)
 }
 
-fn spleen_row(label: &str, organ: &Organ, steps: usize) -> Res<()> {
+fn spleen_row(label: &str, organ: &OrganBody, steps: usize) -> Res<()> {
     let capsule = FungDemiray::new(0.174839, 2.68764)?;
     let opts = NewtonOptions { force_tol: tolerance(), max_iterations: 30 };
     let mut scene = OscillatingProbe::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default())?;
@@ -191,21 +191,21 @@ fn main() -> Res<()> {
     let steps = if quick { 200 } else { 1000 };
     if std::env::args().any(|a| a == "default") {
         // Only the default scene, for profiling.
-        let organ = Organ::default_spleen(attachment)?.with_contact_sampling(sampling());
+        let organ = OrganBody::default_spleen(attachment)?.with_contact_sampling(sampling());
         return spleen_row("default", &organ, 5 * steps);
     }
     let chosen = keyhole::engine::workers::threads();
     for threads in [1, 2] {
         keyhole::engine::workers::set_threads(threads);
         for f in [8, 10, 12] {
-            let organ = Organ::graded_spleen(f, attachment)?.with_contact_sampling(sampling());
+            let organ = OrganBody::graded_spleen(f, attachment)?.with_contact_sampling(sampling());
             spleen_row(&format!("f={f} {threads}thr"), &organ, steps)?;
         }
     }
     keyhole::engine::workers::set_threads(chosen);
     if !quick {
         for spacing in [8.0, 6.0] {
-            let organ = Organ::bundled_spleen(5, spacing, attachment)?.with_contact_sampling(sampling());
+            let organ = OrganBody::bundled_spleen(5, spacing, attachment)?.with_contact_sampling(sampling());
             spleen_row(&format!("lattice {spacing}mm"), &organ, steps / 2)?;
         }
     }

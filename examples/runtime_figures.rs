@@ -12,7 +12,7 @@ use keyhole::sim::runtime::{top_of, Command, Pacing, Physics, Runtime, SceneConf
 use std::time::{Duration, Instant};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let organ = keyhole::sim::spleen::Organ::bundled_spleen(4, 8.0, Default::default())?;
+    let organ = keyhole::sim::spleen::OrganBody::bundled_spleen(4, 8.0, Default::default())?;
     let top = top_of(&organ);
     let park = TrocarPose::above(top + glam::DVec3::new(60.0, 0.0, 40.0), 0.0);
     let start = [TrocarPose::above(top, -1.0), park];

@@ -19,7 +19,7 @@ use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
-use keyhole::sim::spleen::{Attachment, Organ, Simulation, StepReport};
+use keyhole::sim::spleen::{Attachment, OrganBody, Simulation, StepReport};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -71,7 +71,7 @@ fn step(sim: &mut Simulation, report: &mut StepReport) -> usize {
 /// `warm` steps of the probe pressing in (factorisation, contact, friction
 /// and report buffers all made).
 fn scene(law: &FungDemiray) -> (Simulation<'_>, impl Fn(f64) -> TrocarPose) {
-    let organ = Organ::default_spleen(Attachment::default()).unwrap();
+    let organ = OrganBody::default_spleen(Attachment::default()).unwrap();
     let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
     let p = DVec3::from_array(organ.tets.vertices[top]);
     let pose = move |depth: f64| TrocarPose::above(p, depth);

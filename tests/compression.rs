@@ -10,7 +10,7 @@
 //! reference value is half ours times two: `y = 2F/(μ r0)`.
 
 use keyhole::mechanics::material::{MembraneLaw, MooneyRivlin, NeoHookean};
-use keyhole::mechanics::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
+use keyhole::mechanics::membrane::compression::{CompressionOptions, CompressionSolver, RestCapsule};
 use std::path::PathBuf;
 
 fn reference(name: &str) -> PathBuf {
@@ -48,7 +48,8 @@ fn check_table(law: &dyn MembraneLaw, file: &str, reach: f64) -> f64 {
     let (header, rows) = read_csv(file);
     assert_eq!(header, ["approach", "lateral_extension", "force_dimless", "pressure_dimless", "contact_angle_rad"]);
     assert!(rows.len() >= 40 && (num(&rows[0][0]) - 0.21).abs() < 1e-12);
-    let solver = CompressionSolver::new(law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
+    let solver =
+        CompressionSolver::new(law, RestCapsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
     let (below, rows): (Vec<_>, Vec<_>) = rows.into_iter().partition(|r| num(&r[0]) < reach - 1e-9);
     let alphas: Vec<f64> = rows.iter().map(|r| num(&r[0])).collect();
     let sols = solver.solve_curve(&alphas).unwrap();
@@ -99,7 +100,7 @@ fn tension_profile_at_58_percent_matches_the_reference_solver() {
         let mine: Vec<&Vec<String>> = rows.iter().filter(|r| r[0] == id).collect();
         assert!(mine.len() >= 10, "{id}: {} rows", mine.len());
         let solver =
-            CompressionSolver::new(law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
+            CompressionSolver::new(law, RestCapsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
         let sol = solver.solve(0.58).unwrap();
         // A dense profile; each reference ψ is then found on it exactly
         // (the profile samples uniformly in each region, so interpolate).
@@ -112,8 +113,9 @@ fn tension_profile_at_58_percent_matches_the_reference_solver() {
             let k = pts.partition_point(|p| p.psi < psi).clamp(1, pts.len() - 1);
             let (a, b) = (&pts[k - 1], &pts[k]);
             let t = if b.psi > a.psi { (psi - a.psi) / (b.psi - a.psi) } else { 0.0 };
-            let lerp =
-                |f: fn(&keyhole::mechanics::membrane::compression::ProfilePoint) -> f64| f(a) + t * (f(b) - f(a));
+            let lerp = |f: fn(&keyhole::mechanics::membrane::compression::CompressionProfilePoint) -> f64| {
+                f(a) + t * (f(b) - f(a))
+            };
             let ours =
                 [lerp(|p| p.lambda1), lerp(|p| p.lambda2), 2.0 * lerp(|p| p.tension1), 2.0 * lerp(|p| p.tension2)];
             for (j, o) in ours.iter().enumerate() {
@@ -149,7 +151,7 @@ fn table_one_is_a_capsule_pre_inflated_by_ten_percent() {
     let within = |v: f64, p: f64, tol: f64| (v / p - 1.0).abs() < tol;
     let mr = MooneyRivlin::new(1.0, 0.1).unwrap();
     let solve = |law: &dyn MembraneLaw, ls: f64, alphas: &[f64]| {
-        CompressionSolver::new(law, Capsule::new(1.0, ls).unwrap(), CompressionOptions::default())
+        CompressionSolver::new(law, RestCapsule::new(1.0, ls).unwrap(), CompressionOptions::default())
             .unwrap()
             .solve_curve(alphas)
     };

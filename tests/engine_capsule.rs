@@ -7,7 +7,7 @@
 mod common;
 
 use keyhole::mechanics::material::{MooneyRivlin, NeoHookean};
-use keyhole::mechanics::membrane::compression::{Capsule, CompressionOptions, CompressionSolver};
+use keyhole::mechanics::membrane::compression::{CompressionOptions, CompressionSolver, RestCapsule};
 use keyhole::rigs::plates::{PlateOptions, PlateScene};
 use keyhole::rigs::shear_flow::{deform_in_shear, ShearFlowOptions};
 
@@ -26,7 +26,7 @@ use keyhole::rigs::shear_flow::{deform_in_shear, ShearFlowOptions};
 #[test]
 fn squeezed_capsule_matches_the_axisymmetric_solution() {
     let law = MooneyRivlin::new(1.0, 0.1).unwrap();
-    let axi = CompressionSolver::new(&law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
+    let axi = CompressionSolver::new(&law, RestCapsule::new(1.0, 1.0).unwrap(), CompressionOptions::default()).unwrap();
     let reference = axi.solve_curve(&[0.25, 0.40]).unwrap();
     let t = std::time::Instant::now();
     let inflated = 1.1;
@@ -76,7 +76,7 @@ fn table_one_capsule_matches_the_axisymmetric_solution_at_20_and_40_percent() {
     let law = MooneyRivlin::new(1.0, 0.1).unwrap();
     let inflated = 1.1;
     let axi =
-        CompressionSolver::new(&law, Capsule::new(1.0, inflated).unwrap(), CompressionOptions::default()).unwrap();
+        CompressionSolver::new(&law, RestCapsule::new(1.0, inflated).unwrap(), CompressionOptions::default()).unwrap();
     let reference = axi.solve_curve(&[0.20, 0.40]).unwrap();
     let t = std::time::Instant::now();
     let options = PlateOptions { subdivisions: 3, max_step: 0.1, ..Default::default() };
@@ -165,8 +165,8 @@ fn spleen_capsule_holds_its_volume_under_a_probe() {
     use keyhole::engine::solver::{ForceField, NewtonOptions};
     use keyhole::engine::volume::{equilibrate_at_volume, EnclosedVolume};
     use keyhole::sim::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
-    use keyhole::sim::spleen::{contact_stiffness, system, Attachment, Organ};
-    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    use keyhole::sim::spleen::{contact_stiffness, system, Attachment, OrganBody};
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let volume = EnclosedVolume::new(&organ.capsule_mesh()).unwrap();
     let tets: f64 = organ
         .tets

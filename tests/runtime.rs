@@ -18,7 +18,7 @@ fn poses(top: DVec3, depth: f64) -> [TrocarPose; 2] {
 }
 
 fn organ_top() -> DVec3 {
-    let organ = keyhole::sim::spleen::Organ::bundled_spleen(4, 8.0, Default::default()).unwrap();
+    let organ = keyhole::sim::spleen::OrganBody::bundled_spleen(4, 8.0, Default::default()).unwrap();
     keyhole::sim::runtime::top_of(&organ)
 }
 

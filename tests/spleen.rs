@@ -4,12 +4,12 @@ use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Instrument, TipShape, TrocarPose};
-use keyhole::sim::spleen::{probe_static, Attachment, Organ};
+use keyhole::sim::spleen::{probe_static, Attachment, OrganBody};
 
 #[test]
 fn probing_the_bundled_spleen_is_monotone_and_elastic() {
     let started = std::time::Instant::now();
-    let organ = Organ::bundled_spleen(4, 6.0, Attachment::default()).unwrap();
+    let organ = OrganBody::bundled_spleen(4, 6.0, Attachment::default()).unwrap();
     let n = organ.tets.vertices.len();
     eprintln!(
         "spleen: {n} nodes, {} tets, {} capsule triangles, {} attached nodes",
@@ -59,8 +59,9 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
 #[test]
 fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
     use keyhole::sim::spleen::{encloses, press_static, ContactSampling};
-    let organ =
-        Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap().with_contact_sampling(ContactSampling::Triangles);
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default())
+        .unwrap()
+        .with_contact_sampling(ContactSampling::Triangles);
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let interior = Demiray3d::spleen_default();
     let top = DVec3::from_array(organ.tets.vertices[organ.top_node_near(0.0, 0.0, 8.0).unwrap()]);
@@ -103,7 +104,7 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     use keyhole::sim::spleen::{contact_stiffness, grasp_stiffness, system};
     use std::sync::{Arc, RwLock};
 
-    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let interior = Demiray3d::spleen_default();
     let rest = organ.tets.vertices.clone();
@@ -176,7 +177,7 @@ fn stepped_simulation_reports_forces_and_recovers() {
     use keyhole::sim::instrument::Grasper;
     use keyhole::sim::spleen::Simulation;
 
-    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
     let p = DVec3::from_array(rest[top]);
@@ -242,7 +243,7 @@ fn stepped_simulation_reports_forces_and_recovers() {
 #[test]
 fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
     use keyhole::sim::spleen::Simulation;
-    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
     let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
     let pose = TrocarPose {
@@ -280,7 +281,7 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
 #[test]
 fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
     use keyhole::sim::spleen::Simulation;
-    let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
     let p = DVec3::from_array(rest[top]);
@@ -313,7 +314,7 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
 fn stepping_is_reproducible_bit_for_bit() {
     use keyhole::sim::spleen::Simulation;
     let run = || {
-        let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
         let rest = organ.tets.vertices.clone();
         let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
         let p = DVec3::from_array(rest[top]);
@@ -343,7 +344,7 @@ fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
     use keyhole::sim::instrument::TISSUE_FRICTION;
     use keyhole::sim::spleen::Simulation;
 
-    let organ = Organ::default_spleen(Attachment::default()).unwrap();
+    let organ = OrganBody::default_spleen(Attachment::default()).unwrap();
     assert!(organ.surface_nodes.len() >= 1000, "{} capsule nodes", organ.surface_nodes.len());
     assert!(organ.tets.tets.len() >= 2000, "{} tets", organ.tets.tets.len());
     let rest = organ.tets.vertices.clone();

@@ -203,7 +203,7 @@ impl<F: ForceField> ForceField for Viscous<F> {
 }
 
 /// A shared reference is the same field, so that a scene can hand the
-/// [`System`](super::solver::System) `&field` and still call
+/// [`TissueSystem`](super::solver::TissueSystem) `&field` and still call
 /// [`Viscous::commit_step`] between steps.
 impl<F: ForceField> ForceField for &Viscous<F> {
     fn stencils(&self) -> Vec<Vec<usize>> {
@@ -224,7 +224,7 @@ mod tests {
     use super::*;
     use crate::engine::capsule::Capsule;
     use crate::engine::mesh::annulus;
-    use crate::engine::solver::System;
+    use crate::engine::solver::TissueSystem;
     use crate::mechanics::material::NeoHookean;
 
     fn deformed(reference: &[V3], s: f64) -> Vec<V3> {
@@ -274,7 +274,7 @@ mod tests {
         }
         // Hessian over the free dofs against differences of the gradient.
         let fixed = fixed_rings(&ring);
-        let system = System::new(&fixed, vec![Box::new(&field)]).unwrap();
+        let system = TissueSystem::new(&fixed, vec![Box::new(&field)]).unwrap();
         let k = system.dense_hessian(&x).unwrap();
         let nd = system.n_free_dofs();
         let free: Vec<usize> = (0..x.len()).filter(|&n| !fixed[n]).collect();
@@ -298,7 +298,7 @@ mod tests {
         assert!(worst < 1e-6 * scale, "Hessian off by {worst} (largest entry {scale})");
         // And it is exactly c times the elastic stiffness.
         let capsule = Capsule::new(&law, &mesh).unwrap();
-        let ke = System::new(&fixed, vec![Box::new(capsule)]).unwrap().dense_hessian(&x).unwrap();
+        let ke = TissueSystem::new(&fixed, vec![Box::new(capsule)]).unwrap().dense_hessian(&x).unwrap();
         let c = field.instantaneous_scale();
         assert!(c > field.prony().g_inf() && c < 1.0);
         for (a, b) in k.iter().zip(&ke) {

@@ -26,13 +26,13 @@
 //! sparse Cholesky of [`super::solver`] cannot hold).
 //! [`equilibrate_at_volume`] finds the `p` that makes the equilibrium hold
 //! `V0`: a secant iteration on `g(p) = V(x*(p)) − V0` around the Newton solve
-//! of [`super::solver::System::equilibrate`], each solve warm-started from
+//! of [`super::solver::TissueSystem::equilibrate`], each solve warm-started from
 //! the last. For time stepping (the spleen) [`EnclosedVolume::relax_pressure`]
 //! updates the pressure once per step, `p ← p + K (V0 − V)/V0`, a liquid of
 //! bulk modulus `K` with the pressure lagged by one step.
 
 use super::mesh::TriMesh;
-use super::solver::{EngineError, ForceField, HessianSink, NewtonOptions, SolveReport, System};
+use super::solver::{EngineError, ForceField, HessianSink, NewtonOptions, SolveReport, TissueSystem};
 use crate::math::{cross, dot, sub, V3};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -59,7 +59,7 @@ impl From<VolumeError> for EngineError {
     }
 }
 
-/// A number shared between clones (the copy boxed into a [`System`] and
+/// A number shared between clones (the copy boxed into a [`TissueSystem`] and
 /// the caller's handle): the pressure and the target volume.
 #[derive(Debug, Clone, Default)]
 struct Shared(Arc<AtomicU64>);
@@ -75,7 +75,7 @@ impl Shared {
 
 /// Liquid of fixed volume inside a closed triangle surface, as the force
 /// field `−p (V(x) − V0)`. Clones share the pressure and the target: box
-/// one into the [`System`] and keep the other to read and set them.
+/// one into the [`TissueSystem`] and keep the other to read and set them.
 #[derive(Debug, Clone)]
 pub struct EnclosedVolume {
     triangles: Vec<[usize; 3]>,
@@ -265,7 +265,7 @@ pub struct VolumeSolve {
 /// volume of a solve is only as exact as its equilibrium); a secant that
 /// stalls before reaching it is reported as not converged.
 pub fn equilibrate_at_volume(
-    system: &mut System,
+    system: &mut TissueSystem,
     volume: &EnclosedVolume,
     x: &mut [V3],
     opts: NewtonOptions,

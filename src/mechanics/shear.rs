@@ -98,7 +98,7 @@ pub fn law_constants(law: &Law) -> Result<(f64, f64), MaterialError> {
 
 /// One point of the profile in the shear plane (`x3 = 0`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ProfilePoint {
+pub struct ShearProfilePoint {
     pub theta: f64,
     pub x1: f64,
     pub x2: f64,
@@ -185,12 +185,12 @@ impl ShearCapsule {
     }
 
     /// The second-order profile in the shear plane at `n` angles over `[0, 2π)`.
-    pub fn profile(&self, n: usize) -> Vec<ProfilePoint> {
+    pub fn profile(&self, n: usize) -> Vec<ShearProfilePoint> {
         (0..n)
             .map(|k| {
                 let theta = 2.0 * PI * k as f64 / n as f64;
                 let r = self.radius(PI / 2.0, theta);
-                ProfilePoint { theta, x1: r * theta.cos(), x2: r * theta.sin(), r }
+                ShearProfilePoint { theta, x1: r * theta.cos(), x2: r * theta.sin(), r }
             })
             .collect()
     }

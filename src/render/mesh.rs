@@ -23,14 +23,14 @@ pub struct Vertex {
 
 /// Triangles to draw.
 #[derive(Debug, Clone, Default)]
-pub struct Geometry {
+pub struct DrawMesh {
     pub vertices: Vec<Vertex>,
     pub indices: Vec<u32>,
 }
 
-impl Geometry {
+impl DrawMesh {
     /// Appends `other`, re-basing its indices.
-    pub fn append(&mut self, other: Geometry) {
+    pub fn append(&mut self, other: DrawMesh) {
         let base = self.vertices.len() as u32;
         self.vertices.extend(other.vertices);
         self.indices.extend(other.indices.into_iter().map(|i| i + base));
@@ -85,7 +85,7 @@ pub fn tension_colour(r: f64) -> [f32; 4] {
 /// The organ's capsule at vertex positions `x`: smooth normals, tissue
 /// colour or, with `tension` (one ratio per triangle), the tension colour
 /// map averaged onto the vertices.
-pub fn organ(x: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) -> Geometry {
+pub fn organ(x: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) -> DrawMesh {
     let normals = vertex_normals(x, triangles);
     let colours: Vec<[f32; 4]> = match tension {
         Some(ratios) => {
@@ -109,7 +109,7 @@ pub fn organ(x: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) ->
         .map(|((p, n), c)| Vertex { position: *p, normal: n.to_array(), color: *c, material })
         .collect();
     let indices = triangles.iter().flatten().copied().collect();
-    Geometry { vertices, indices }
+    DrawMesh { vertices, indices }
 }
 
 /// Any unit vector perpendicular to `d`.
@@ -126,8 +126,8 @@ pub fn sphere(
     colour: [f32; 4],
     material: [f32; 4],
     inward: bool,
-) -> Geometry {
-    let mut g = Geometry::default();
+) -> DrawMesh {
+    let mut g = DrawMesh::default();
     let (rings, sectors) = (segments, 2 * segments);
     for i in 0..=rings {
         let theta = std::f64::consts::PI * i as f64 / rings as f64;
@@ -153,8 +153,8 @@ pub fn sphere(
 }
 
 /// A capped cylinder from `a` to `b`.
-pub fn cylinder(a: DVec3, b: DVec3, radius: f64, segments: usize, colour: [f32; 4], material: [f32; 4]) -> Geometry {
-    let mut g = Geometry::default();
+pub fn cylinder(a: DVec3, b: DVec3, radius: f64, segments: usize, colour: [f32; 4], material: [f32; 4]) -> DrawMesh {
+    let mut g = DrawMesh::default();
     let axis = (b - a).try_normalize().unwrap_or(DVec3::Z);
     let u = perpendicular(axis);
     let v = axis.cross(u);
@@ -187,8 +187,8 @@ pub fn cylinder(a: DVec3, b: DVec3, radius: f64, segments: usize, colour: [f32; 
 }
 
 /// An oriented box: `centre`, half extents along the rotated axes.
-pub fn cuboid(centre: DVec3, half: DVec3, rotation: DQuat, colour: [f32; 4], material: [f32; 4]) -> Geometry {
-    let mut g = Geometry::default();
+pub fn cuboid(centre: DVec3, half: DVec3, rotation: DQuat, colour: [f32; 4], material: [f32; 4]) -> DrawMesh {
+    let mut g = DrawMesh::default();
     let axes = [rotation * DVec3::X, rotation * DVec3::Y, rotation * DVec3::Z];
     for (k, sign) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0), (2, 1.0), (2, -1.0)] {
         let n = axes[k] * sign;
@@ -227,7 +227,7 @@ pub const SHAFT_RADIUS: f64 = 2.5;
 
 /// An instrument on its trocar pose: the insulated shaft from beyond the
 /// port to the tip, and a metal tip.
-pub fn instrument(pose: &TrocarPose, look: InstrumentLook) -> Geometry {
+pub fn instrument(pose: &TrocarPose, look: InstrumentLook) -> DrawMesh {
     let metal = [METAL, 1.0, 0.0, 0.0];
     let d = pose.direction.normalize();
     let tip = pose.tip();
@@ -237,7 +237,7 @@ pub fn instrument(pose: &TrocarPose, look: InstrumentLook) -> Geometry {
         InstrumentLook::Grasper { jaw_length } => jaw_length,
     };
     let back = pose.pivot - d * 40.0;
-    let mut g = Geometry::default();
+    let mut g = DrawMesh::default();
     match look {
         InstrumentLook::BallProbe { radius } => {
             let neck = tip - d * radius;
@@ -280,7 +280,7 @@ fn mottle(p: DVec3, c: [f32; 4], amount: f32) -> [f32; 4] {
 /// surroundings (balls and boxes from the rigid world) — except those above
 /// the organ: the abdominal wall is where the scope and ports enter, and
 /// the peritoneum already draws it.
-pub fn cavity(lo: DVec3, hi: DVec3, surroundings: &[Solid]) -> Geometry {
+pub fn cavity(lo: DVec3, hi: DVec3, surroundings: &[Solid]) -> DrawMesh {
     let centre = 0.5 * (lo + hi);
     let size = hi - lo;
     let wall = [CAVITY, 0.6, 0.0, 0.0];
@@ -319,7 +319,7 @@ mod tests {
     use super::*;
 
     /// Outward winding: the signed volume of a closed mesh is positive.
-    fn signed_volume(g: &Geometry) -> f64 {
+    fn signed_volume(g: &DrawMesh) -> f64 {
         g.indices
             .chunks(3)
             .map(|t| {

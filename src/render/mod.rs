@@ -15,7 +15,7 @@ pub mod offscreen;
 pub mod scene;
 
 use camera::View;
-use mesh::{Geometry, Vertex};
+use mesh::{DrawMesh, Vertex};
 use wgpu::util::DeviceExt;
 
 /// Why rendering could not happen.
@@ -110,8 +110,8 @@ pub enum Shading {
 /// What changes from frame to frame: the organ and the instruments.
 #[derive(Debug, Clone, Default)]
 pub struct FrameGeometry {
-    pub organ: Geometry,
-    pub instruments: Geometry,
+    pub organ: DrawMesh,
+    pub instruments: DrawMesh,
 }
 
 #[repr(C)]
@@ -131,7 +131,7 @@ struct GpuMesh {
 }
 
 impl GpuMesh {
-    fn new(device: &wgpu::Device, g: &Geometry) -> Self {
+    fn new(device: &wgpu::Device, g: &DrawMesh) -> Self {
         // Never empty: wgpu rejects zero-sized vertex buffers in draws.
         let v: &[Vertex] = if g.vertices.is_empty() { &[Vertex::zeroed()] } else { &g.vertices };
         let i: &[u32] = if g.indices.is_empty() { &[0, 0, 0] } else { &g.indices };
@@ -148,7 +148,7 @@ impl GpuMesh {
         Self { vertices, indices, count: g.indices.len() as u32 }
     }
 
-    fn update(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, g: &Geometry) {
+    fn update(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, g: &DrawMesh) {
         let vbytes = std::mem::size_of_val(g.vertices.as_slice()) as u64;
         let ibytes = std::mem::size_of_val(g.indices.as_slice()) as u64;
         if g.vertices.is_empty() || vbytes > self.vertices.size() || ibytes > self.indices.size() {
@@ -186,7 +186,7 @@ struct Targets {
 impl Renderer {
     /// The pipeline for `format` at `samples` MSAA samples, with the static
     /// `cavity` geometry.
-    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32, cavity: &Geometry) -> Self {
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32, cavity: &DrawMesh) -> Self {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("scene.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/scene.wgsl").into()),

@@ -7,7 +7,7 @@ use crate::io::preset::bundled::{self, PresetsError};
 use crate::io::preset::Preset;
 use crate::sim::instrument::Instrument;
 use crate::sim::runtime::{SceneConfig, TensionField};
-use crate::sim::spleen::{encloses, press_static, Organ, SceneError};
+use crate::sim::spleen::{encloses, press_static, OrganBody, SceneError};
 
 /// Probe depths `keyhole render` accepts (mm past the organ's top): up to
 /// beyond the seed's deepest indentation (16 mm).
@@ -89,7 +89,7 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     // The GPU first: with no adapter, fail before any physics.
     let gpu = Gpu::headless()?;
     let config = SceneConfig { preset: preset.clone(), ..SceneConfig::default() };
-    let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
+    let organ = OrganBody::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
         .with_contact_sampling(config.contact_sampling);
     let layout = Layout::around(&organ);
     let tools_at = |depth: f64| {

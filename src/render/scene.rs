@@ -8,11 +8,11 @@
 //! Shared by `keyhole render` (offscreen) and the interactive simulator, so
 //! that the screenshots show exactly what the window shows.
 
-use super::mesh::{self, Geometry, InstrumentLook, Solid};
+use super::mesh::{self, DrawMesh, InstrumentLook, Solid};
 use super::FrameGeometry;
 use crate::sim::instrument::{InstrumentRole, PerInstrument, TrocarPose};
 pub use crate::sim::layout::{Layout, JAW_OPEN, STANDOFF};
-use crate::sim::spleen::Organ;
+use crate::sim::spleen::OrganBody;
 use crate::sim::world::RigidWorld;
 
 /// Jaw length of the grasper (mm), as drawn.
@@ -55,7 +55,7 @@ pub fn surroundings(world: &RigidWorld) -> Vec<Solid> {
 
 /// The cavity around `organ`: the peritoneum and the same kidney and
 /// diaphragm the physics uses (built here from the organ's rest shape).
-pub fn cavity(organ: &Organ) -> Geometry {
+pub fn cavity(organ: &OrganBody) -> DrawMesh {
     let mut world = RigidWorld::new();
     world.abdominal_cavity(&organ.tets.vertices);
     let layout = Layout::around(organ);
@@ -70,7 +70,7 @@ pub fn frame(
     tension: Option<&[f32]>,
     instruments: &[(TrocarPose, InstrumentLook)],
 ) -> FrameGeometry {
-    let mut tools = Geometry::default();
+    let mut tools = DrawMesh::default();
     for (pose, look) in instruments {
         tools.append(mesh::instrument(pose, *look));
     }

@@ -10,7 +10,7 @@
 
 use super::patch::{stuck_patch, StuckPatch};
 use crate::engine::capsule::Capsule;
-use crate::engine::solver::{EngineError, NewtonOptions, System};
+use crate::engine::solver::{EngineError, NewtonOptions, TissueSystem};
 use crate::engine::viscous::{Prony, Viscous};
 use crate::mechanics::material::MembraneLaw;
 use crate::mechanics::membrane::Geometry;
@@ -77,7 +77,7 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
     let StuckPatch { mesh, fixed, probe, mass } = stuck_patch(geometry, resolution);
     let mut x = mesh.vertices.clone();
     let field = Viscous::new(Capsule::new(law, &mesh)?, prony.clone(), dt_ramp, &x)?;
-    let mut system = System::new(&fixed, vec![Box::new(&field)])?;
+    let mut system = TissueSystem::new(&fixed, vec![Box::new(&field)])?;
     let opts = NewtonOptions { force_tol: 1e-9 * law.modulus() * big_a, max_iterations: 60 };
     let mut v = vec![[0.0; 3]; x.len()];
     let mut grad = vec![[0.0; 3]; x.len()];
@@ -85,7 +85,7 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
     let mut max_iterations = 0;
     for s in 1..=n_ramp + n_hold {
         let d = depth * (s as f64 / n_ramp as f64).min(1.0);
-        // (System::step warm-starts the free nodes from x + h·v.)
+        // (TissueSystem::step warm-starts the free nodes from x + h·v.)
         for &n in &probe {
             x[n][2] = d;
         }

@@ -7,7 +7,7 @@
 
 use crate::engine::capsule::Capsule;
 use crate::engine::mesh::{annulus, disc, TriMesh};
-use crate::engine::solver::{EngineError, NewtonOptions, System};
+use crate::engine::solver::{EngineError, NewtonOptions, TissueSystem};
 use crate::mechanics::material::MembraneLaw;
 use crate::mechanics::membrane::Geometry;
 use crate::sim::instrument::{instrument_set, node_points, Contact, Instrument, TipShape, TrocarPose};
@@ -78,7 +78,7 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last_ring).collect();
     let probe: Vec<usize> = (0..ring.len()).filter(|&n| ring[n] == 0).collect();
     let capsule = Capsule::new(law, &mesh)?;
-    let mut system = System::new(&fixed, vec![Box::new(capsule)])?;
+    let mut system = TissueSystem::new(&fixed, vec![Box::new(capsule)])?;
     // Force tolerance relative to the law's natural force scale μ·A.
     let opts = NewtonOptions { force_tol: 1e-10 * law.modulus() * big_a, max_iterations: 80 };
     let reference = mesh.vertices.clone();
@@ -146,7 +146,7 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
         let capsule = Capsule::new(law, &mesh)?;
         let contact =
             Contact { instruments: instrument_set(vec![probe_at(d)]), points: node_points(&nodes), stiffness };
-        let mut system = System::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;
+        let mut system = TissueSystem::new(&fixed, vec![Box::new(capsule), Box::new(contact)])?;
         let report = system.equilibrate(&mut x, opts)?;
         let contact =
             Contact { instruments: instrument_set(vec![probe_at(d)]), points: node_points(&nodes), stiffness };
@@ -243,7 +243,7 @@ pub(crate) fn stuck_patch(geometry: Geometry, resolution: usize) -> StuckPatch {
 
 /// The clamped patch with the probe stuck to the membrane (as
 /// [`indent_stuck`]) but stepped in time by backward Euler
-/// ([`System::step`]) at the ramp's `dt`, each step converged to
+/// ([`TissueSystem::step`]) at the ramp's `dt`, each step converged to
 /// `force_tol` (N): the real-time engine on the seed's rig. Lumped masses
 /// from [`STEPPED_AREAL_DENSITY`]; mass-proportional damping 5 /s. The
 /// force is the elastic reaction on the stuck ring.
@@ -255,7 +255,7 @@ pub fn indent_stepped<L: MembraneLaw + ?Sized>(
     force_tol: f64,
 ) -> Result<SteppedRun, EngineError> {
     let StuckPatch { mesh, fixed, probe, mass } = stuck_patch(geometry, resolution);
-    let mut system = System::new(&fixed, vec![Box::new(Capsule::new(law, &mesh)?)])?;
+    let mut system = TissueSystem::new(&fixed, vec![Box::new(Capsule::new(law, &mesh)?)])?;
     let opts = NewtonOptions { force_tol, max_iterations: 40 };
     let mut x = mesh.vertices.clone();
     let mut v = vec![[0.0; 3]; x.len()];

@@ -18,7 +18,7 @@
 
 use crate::engine::capsule::Capsule;
 use crate::engine::mesh::{icosphere, TriMesh};
-use crate::engine::solver::{EngineError, ForceField, HessianSink, NewtonOptions, System, V3};
+use crate::engine::solver::{EngineError, ForceField, HessianSink, NewtonOptions, TissueSystem, V3};
 use crate::engine::volume::{equilibrate_at_volume, EnclosedVolume};
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{dv, penalty_accumulate, penalty_energy};
@@ -176,7 +176,7 @@ pub struct PlateScene<'l> {
     pub mesh: TriMesh,
     /// Current node positions (mm).
     pub x: Vec<V3>,
-    system: System<'l>,
+    system: TissueSystem<'l>,
     volume: EnclosedVolume,
     contact_nodes: Vec<usize>,
     plates_shared: PlateShapes,
@@ -267,7 +267,7 @@ impl<'l> PlateScene<'l> {
             PlateContact { plates: plates_shared.clone(), nodes: contact_nodes.clone(), stiffness: k_contact };
         let fields: Vec<Box<dyn ForceField + 'l>> =
             vec![Box::new(capsule), Box::new(volume.clone()), Box::new(contact), Box::new(pins)];
-        let system = System::new(&vec![false; n], fields)?;
+        let system = TissueSystem::new(&vec![false; n], fields)?;
         let mut scene = Self {
             mesh,
             x,

@@ -71,7 +71,7 @@
 
 use crate::engine::capsule::Capsule;
 use crate::engine::mesh::icosphere;
-use crate::engine::solver::{Anchors, EngineError, ForceField, HessianSink, NewtonOptions, System, V3};
+use crate::engine::solver::{Anchors, EngineError, ForceField, HessianSink, NewtonOptions, TissueSystem, V3};
 use crate::engine::volume::{equilibrate_at_volume, EnclosedVolume};
 use crate::mechanics::material::MembraneLaw;
 use nalgebra::{SMatrix, SVector};
@@ -244,7 +244,7 @@ pub fn deform_prestressed<L: MembraneLaw + ?Sized>(
     let mut fixed = vec![false; n];
     fixed[0] = true;
     fixed[11] = true;
-    let mut system = System::new(&fixed, fields)?;
+    let mut system = TissueSystem::new(&fixed, fields)?;
     let mut x = x0;
     let opts = NewtonOptions { force_tol: 1e-12 * eh * d, max_iterations: 60 };
     let solve = equilibrate_at_volume(

@@ -7,7 +7,7 @@
 
 use crate::sim::controls::Controls;
 use crate::sim::instrument::{InstrumentRole, TrocarPose};
-use crate::sim::spleen::Organ;
+use crate::sim::spleen::OrganBody;
 use glam::DVec3;
 
 /// How far short of the organ's top the instruments start (mm): the
@@ -29,7 +29,7 @@ pub struct Layout {
 }
 
 impl Layout {
-    pub fn around(organ: &Organ) -> Layout {
+    pub fn around(organ: &OrganBody) -> Layout {
         let rest = &organ.tets.vertices;
         let lo = rest.iter().fold(DVec3::splat(f64::MAX), |a, p| a.min(DVec3::from(*p)));
         let hi = rest.iter().fold(DVec3::splat(f64::MIN), |a, p| a.max(DVec3::from(*p)));

@@ -8,7 +8,7 @@ use crate::engine::mesh::TriMesh;
 use crate::engine::organ::{
     generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
 };
-use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, System, V3};
+use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, TissueSystem, V3};
 use crate::math::tet_volume;
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{
@@ -36,7 +36,7 @@ impl Default for Attachment {
 }
 
 /// A soft organ ready to simulate.
-pub struct Organ {
+pub struct OrganBody {
     pub tets: TetMesh,
     /// Lumped node masses (kg).
     pub mass: Vec<f64>,
@@ -78,7 +78,7 @@ pub enum SceneError {
     Engine(#[from] EngineError),
 }
 
-impl Organ {
+impl OrganBody {
     /// The bundled spleen (about 110 mm long), tetrahedralised at `spacing` mm.
     pub fn bundled_spleen(surface_resolution: usize, spacing: f64, attachment: Attachment) -> Result<Self, SceneError> {
         let mut surface = generate_spleen(surface_resolution);
@@ -95,7 +95,7 @@ impl Organ {
         Ok(Self::from_tets(spleen_tets(frequency, 110.0)?, attachment))
     }
 
-    /// [`Organ::graded_spleen`] at the default capsule resolution.
+    /// [`OrganBody::graded_spleen`] at the default capsule resolution.
     pub fn default_spleen(attachment: Attachment) -> Result<Self, SceneError> {
         Self::graded_spleen(SPLEEN_CAPSULE_FREQUENCY, attachment)
     }
@@ -160,7 +160,7 @@ impl Organ {
         }
     }
 
-    /// Instrument contact on [`Organ::contact_points`] with penalty
+    /// Instrument contact on [`OrganBody::contact_points`] with penalty
     /// `stiffness` per capsule node (N/mm), shared among the points: each
     /// point gets `stiffness × nodes / Σ_points Σ_i wᵢ²`, so a patch of
     /// capsule pressed flat has the same contact stiffness on its nodes as
@@ -180,13 +180,13 @@ impl Organ {
     }
 }
 
-/// The organ's force fields with the given instruments, as a [`System`]
+/// The organ's force fields with the given instruments, as a [`TissueSystem`]
 /// (frictionless contact; [`SceneFields`] with a `friction` adds friction).
 /// (One argument per force field of the scene: grouping them would only hide
 /// which fields a caller is switching on.)
 #[allow(clippy::too_many_arguments)]
 pub fn system<'l, L: MembraneLaw + ?Sized>(
-    organ: &Organ,
+    organ: &OrganBody,
     capsule_law: &'l L,
     interior: Demiray3d,
     attachment: Attachment,
@@ -194,7 +194,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
     contact_stiffness: f64,
     grasp: Option<std::sync::Arc<std::sync::RwLock<GraspState>>>,
     extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
-) -> Result<System<'l>, SceneError> {
+) -> Result<TissueSystem<'l>, SceneError> {
     SceneFields {
         organ,
         capsule_law,
@@ -212,7 +212,7 @@ pub fn system<'l, L: MembraneLaw + ?Sized>(
 /// Instrument friction for the organ's capsule nodes, matching the contact
 /// of [`system`] (coefficient `coefficient`, e.g. [`TISSUE_FRICTION`]). Keep
 /// a clone to call [`Friction::update`] after each step.
-pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f64, coefficient: f64) -> Friction {
+pub fn friction(organ: &OrganBody, instruments: InstrumentSet, contact_stiffness: f64, coefficient: f64) -> Friction {
     let contact = organ.contact(instruments, contact_stiffness);
     Friction::new(&contact, coefficient)
 }
@@ -220,7 +220,7 @@ pub fn friction(organ: &Organ, instruments: InstrumentSet, contact_stiffness: f6
 /// The force fields of [`system`], with instrument friction where `friction`
 /// is given (see [`friction`]).
 pub struct SceneFields<'a, 'l, L: MembraneLaw + ?Sized> {
-    pub organ: &'a Organ,
+    pub organ: &'a OrganBody,
     pub capsule_law: &'l L,
     pub interior: Demiray3d,
     pub attachment: Attachment,
@@ -232,8 +232,8 @@ pub struct SceneFields<'a, 'l, L: MembraneLaw + ?Sized> {
 }
 
 impl<'l, L: MembraneLaw + ?Sized> SceneFields<'_, 'l, L> {
-    /// The fields as a [`System`].
-    pub fn system(self) -> Result<System<'l>, SceneError> {
+    /// The fields as a [`TissueSystem`].
+    pub fn system(self) -> Result<TissueSystem<'l>, SceneError> {
         let Self { organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, friction, extra } =
             self;
         let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
@@ -256,7 +256,7 @@ impl<'l, L: MembraneLaw + ?Sized> SceneFields<'_, 'l, L> {
             fields.push(Box::new(Grasp { state, candidates: organ.contact_points(), stiffness: hold }));
         }
         fields.extend(extra);
-        Ok(System::new(&fixed, fields)?)
+        Ok(TissueSystem::new(&fixed, fields)?)
     }
 }
 
@@ -276,7 +276,7 @@ pub fn grasp_stiffness(contact_stiffness: f64) -> f64 {
 /// (gravity off), returning the positions, the solve report and what each
 /// instrument feels.
 pub fn probe_static<L: MembraneLaw + ?Sized>(
-    organ: &Organ,
+    organ: &OrganBody,
     capsule_law: &L,
     interior: Demiray3d,
     attachment: Attachment,
@@ -303,7 +303,7 @@ pub const PRESS_STEP_MM: f64 = 1.0;
 /// (they only carry the state forward), the last to `force_tol`.
 #[allow(clippy::too_many_arguments)]
 pub fn press_static<L: MembraneLaw + ?Sized>(
-    organ: &Organ,
+    organ: &OrganBody,
     capsule_law: &L,
     interior: Demiray3d,
     attachment: Attachment,
@@ -369,11 +369,11 @@ pub struct StepReport {
 /// is what the interactive simulator runs on its own thread; nothing here
 /// renders.
 pub struct Simulation<'l> {
-    pub organ: Organ,
+    pub organ: OrganBody,
     /// The rapier3d world: instruments as kinematic bodies, surroundings.
     pub world: super::world::RigidWorld,
     instrument_bodies: Vec<rapier3d_f64::prelude::RigidBodyHandle>,
-    system: System<'l>,
+    system: TissueSystem<'l>,
     instruments: InstrumentSet,
     grasp: std::sync::Arc<std::sync::RwLock<GraspState>>,
     /// The limit of the current grasp (N).
@@ -405,7 +405,7 @@ impl<'l> Simulation<'l> {
     /// The organ with its instruments; with `cavity` the organ also rests
     /// against the static surroundings of [`super::world::RigidWorld::abdominal_cavity`].
     pub fn new<L: MembraneLaw + ?Sized>(
-        organ: Organ,
+        organ: OrganBody,
         capsule_law: &'l L,
         interior: Demiray3d,
         attachment: Attachment,
@@ -501,7 +501,7 @@ impl<'l> Simulation<'l> {
                 tool.pose = from.pose.lerp(&to.pose, t1);
             }
         }
-        // A failed step leaves x and v as they were (System::step restores
+        // A failed step leaves x and v as they were (TissueSystem::step restores
         // them), so nothing is copied on the normal path.
         match self.system.step(&mut self.x, &mut self.v, &self.organ.mass, h, self.gravity, self.damping, self.newton) {
             Ok(r) => {
@@ -627,7 +627,7 @@ impl<'l> Simulation<'l> {
 /// 1 Hz, instrument friction on, started from static equilibrium with the
 /// probe 2 mm in, stepped at dt = 2 ms with damping 5/s and no gravity.
 pub struct OscillatingProbe<'l> {
-    pub system: System<'l>,
+    pub system: TissueSystem<'l>,
     pub x: Vec<V3>,
     pub v: Vec<V3>,
     mass: Vec<f64>,
@@ -648,7 +648,7 @@ impl<'l> OscillatingProbe<'l> {
     }
 
     pub fn new<L: MembraneLaw + ?Sized>(
-        organ: &Organ,
+        organ: &OrganBody,
         capsule_law: &'l L,
         interior: Demiray3d,
         attachment: Attachment,
@@ -713,7 +713,7 @@ mod tests {
             assert!(!encloses(&x, &faces, DVec3::splat(0.4)), "beyond the slanted face");
             assert!(!encloses(&x, &faces, DVec3::new(-0.1, 0.2, 0.2)));
         }
-        let organ = Organ::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
         let (x, tris) = (&organ.tets.vertices, &organ.tets.boundary);
         let n = x.len() as f64;
         let centre = x.iter().fold(DVec3::ZERO, |a, p| a + DVec3::from_array(*p)) / n;

@@ -3,9 +3,9 @@
 //! physics snapshot to geometry, the scene and the egui panels drawn into the
 //! swap chain.
 
+use super::exercise;
 use super::gamepad::GamepadReader;
 use super::panels::Panels;
-use super::script;
 use crate::io::preset::Preset;
 use crate::render::camera::View;
 use crate::render::mesh::InstrumentLook;
@@ -14,7 +14,7 @@ use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
 use crate::sim::controls::{Controls, InputState, Key, KeySet};
 use crate::sim::instrument::{InstrumentRole, PerInstrument};
 use crate::sim::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
-use crate::sim::spleen::{Organ, SceneError};
+use crate::sim::spleen::{OrganBody, SceneError};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -408,7 +408,7 @@ impl Running {
             ..SceneConfig::default()
         };
         let organ =
-            Organ::bundled_spleen(config_scene.surface_resolution, config_scene.spacing, config_scene.attachment)?;
+            OrganBody::bundled_spleen(config_scene.surface_resolution, config_scene.spacing, config_scene.attachment)?;
         let layout = Layout::around(&organ);
         let looks = scene::looks(&config_scene);
         let probe_radius = config_scene.probe.size();
@@ -497,7 +497,7 @@ impl Running {
         };
         if let Some(n) = self.scripted {
             let s = self.frames as f64 / n.max(1) as f64;
-            self.send(Command::SetPoses(script::at(&self.layout, s)))?;
+            self.send(Command::SetPoses(exercise::at(&self.layout, s)))?;
             return Ok(View::from(&self.controls.camera));
         }
         let f = self.controls.update(&input, dt);

@@ -12,8 +12,8 @@
 //! what the live-input window test drives with synthetic X events.
 
 mod app;
+pub mod exercise;
 pub mod gamepad;
 mod panels;
-pub mod script;
 
 pub use app::{run, AppError, AppOptions, ControlsState, PoseState, RunSummary};

@@ -13,7 +13,7 @@ pub struct HessianSink<'s> {
     pub(super) row_idx: &'s [usize],
     /// Per stencil of the current force field: the value slot of every entry
     /// of its dense `(3n)×(3n)` Hessian, precomputed once in
-    /// [`System::new`](super::System::new).
+    /// [`TissueSystem::new`](super::TissueSystem::new).
     pub(super) stencil_slots: &'s [Vec<usize>],
     pub(super) values: &'s mut [f64],
     /// Factor applied to every entry added (1 unless [`HessianSink::scaled`]).
@@ -174,7 +174,7 @@ pub fn parallel_energy<E: Sync>(
     sum_chunks(partials)
 }
 
-/// An energy term over the nodes of a [`System`](super::System).
+/// An energy term over the nodes of a [`TissueSystem`](super::TissueSystem).
 pub trait ForceField {
     /// Node sets that couple in the Hessian (one per element), for the
     /// sparsity pattern.

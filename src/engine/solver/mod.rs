@@ -1,11 +1,11 @@
 //! The implicit nonlinear solver of the tissue engine.
 //!
-//! A [`System`] is a set of nodes (positions in mm, lumped masses in kg, each
+//! A [`TissueSystem`] is a set of nodes (positions in mm, lumped masses in kg, each
 //! node free or prescribed) and a list of force fields ([`ForceField`]: the
 //! capsule membrane, interior tetrahedra, attachment springs, contact
 //! penalties …). It does two things with them:
-//! * [`System::equilibrate`] — quasi-static equilibrium, `min E(x)`;
-//! * [`System::step`] — one backward-Euler time step posed as the
+//! * [`TissueSystem::equilibrate`] — quasi-static equilibrium, `min E(x)`;
+//! * [`TissueSystem::step`] — one backward-Euler time step posed as the
 //!   minimisation of the incremental potential
 //!   `Φ(x) = Σ m_i/(2h²)|x_i − x̃_i|² + Σ c m_i/(2h)|x_i − x_i⁰|² + E(x)`, with
 //!   `x̃ = x⁰ + h v⁰ + h² g` (inertia with gravity `g`) and mass-proportional
@@ -25,7 +25,7 @@
 //! constraint (a clamp, a stuck probe face) exerts.
 //!
 //! Units: mm, N, kg, s, so energy is in N·mm. An inertia energy
-//! `m|Δx|²/h²` comes out in kg·mm²/s² = 1e-3 N·mm; [`System::step`] applies
+//! `m|Δx|²/h²` comes out in kg·mm²/s² = 1e-3 N·mm; [`TissueSystem::step`] applies
 //! that factor.
 
 use super::factor::{Factor, FactorKind};
@@ -61,7 +61,7 @@ pub use force_field::{parallel_energy, parallel_gradient, ForceField, HessianSin
 pub use newton::{NewtonOptions, SolveReport, SolverTimings};
 
 /// Nodes, constraints and force fields, with a reusable sparse pattern.
-pub struct System<'f> {
+pub struct TissueSystem<'f> {
     fields: Vec<Box<dyn ForceField + 'f>>,
     n_nodes: usize,
     /// First free dof of each node, `None` for prescribed nodes.
@@ -89,7 +89,7 @@ struct StepBuffers {
     previous: Vec<V3>,
     target: Vec<V3>,
     /// `x − x̃` of the last converged step, and the step length it was made
-    /// with: the next step's warm start repeats it (see [`System::step`]).
+    /// with: the next step's warm start repeats it (see [`TissueSystem::step`]).
     correction: Vec<V3>,
     correction_h: Option<f64>,
 }
@@ -101,7 +101,7 @@ struct Work {
     grad: Vec<V3>,
     x0: Vec<V3>,
     diag: Vec<f64>,
-    /// The time step the factor in [`System::factor`] was made for (`None`
+    /// The time step the factor in [`TissueSystem::factor`] was made for (`None`
     /// inside = static); `None` when there is no usable factor.
     cached: Option<Option<f64>>,
     refactorisations: usize,
@@ -121,7 +121,7 @@ struct Inertia<'a> {
     previous: &'a [V3],
 }
 
-impl<'f> System<'f> {
+impl<'f> TissueSystem<'f> {
     /// `fixed[n]` marks prescribed nodes.
     pub fn new(fixed: &[bool], fields: Vec<Box<dyn ForceField + 'f>>) -> Result<Self, EngineError> {
         let n_nodes = fixed.len();
@@ -341,7 +341,7 @@ impl<'f> System<'f> {
     }
 
     /// Factorises `H + shift·I` (lower triangle in `values`) into
-    /// [`System::factor`]; `false` if it is not positive definite.
+    /// [`TissueSystem::factor`]; `false` if it is not positive definite.
     fn factorise(&mut self, values: &[f64], shifted: &mut [f64], shift: f64) -> Result<bool, EngineError> {
         shifted.copy_from_slice(values);
         for &s in &self.diag_slots {

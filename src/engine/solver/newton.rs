@@ -28,7 +28,7 @@ pub struct SolveReport {
 }
 
 /// Where a system's solves spent their time (wall clock, summed over all
-/// solves since [`System::new`] or [`System::reset_timings`]): for the
+/// solves since [`TissueSystem::new`] or [`TissueSystem::reset_timings`]): for the
 /// benchmarks' breakdown of a step.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SolverTimings {
@@ -47,7 +47,7 @@ pub struct SolverTimings {
     pub solves: usize,
 }
 
-impl<'f> System<'f> {
+impl<'f> TissueSystem<'f> {
     /// Quasi-static equilibrium: moves the free nodes of `x` to a minimum of
     /// the elastic energy. `x` must be a reasonable start (a flat membrane has
     /// no out-of-plane stiffness at all).
@@ -311,8 +311,8 @@ impl<'f> System<'f> {
         }
     }
 
-    /// Where the solves since [`System::new`] (or the last
-    /// [`System::reset_timings`]) spent their time.
+    /// Where the solves since [`TissueSystem::new`] (or the last
+    /// [`TissueSystem::reset_timings`]) spent their time.
     pub fn timings(&self) -> SolverTimings {
         self.work.timings
     }

@@ -6,7 +6,7 @@ use crate::mechanics::material::FungDemiray;
 #[test]
 fn free_fall_is_exact_backward_euler() {
     // One free node tied by nothing: x1 = x0 + h v0 + h² g, v1 = v0 + h g.
-    let mut sys = System::new(&[false], vec![]).unwrap();
+    let mut sys = TissueSystem::new(&[false], vec![]).unwrap();
     let (mut x, mut v) = (vec![[0.0, 0.0, 10.0]], vec![[1.0, 0.0, 0.0]]);
     let g = [0.0, 0.0, -9810.0];
     let h = 0.002;
@@ -19,7 +19,7 @@ fn free_fall_is_exact_backward_euler() {
 fn anchored_node_settles_to_static_sag() {
     // A node on a spring under gravity settles at m g / k below its anchor.
     let anchors = Anchors { nodes: vec![0], points: vec![[0.0; 3]], stiffness: 0.05 };
-    let mut sys = System::new(&[false], vec![Box::new(anchors)]).unwrap();
+    let mut sys = TissueSystem::new(&[false], vec![Box::new(anchors)]).unwrap();
     let (mut x, mut v) = (vec![[0.0; 3]], vec![[0.0; 3]]);
     let m = 2e-3;
     for _ in 0..2000 {
@@ -48,12 +48,12 @@ fn damped_dynamics_reaches_the_static_equilibrium_at_any_step() {
             [p[0], p[1], if r == 0 { d } else { d * (22.35 / rr).ln() / (22.35f64 / 2.25).ln() }]
         })
         .collect();
-    let mut statics = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+    let mut statics = TissueSystem::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
     let mut xs = start.clone();
     statics.equilibrate(&mut xs, NewtonOptions { force_tol: 1e-9, max_iterations: 80 }).unwrap();
     let mass = vec![1e-4; mesh.vertices.len()];
     for h in [0.001, 0.016, 0.1] {
-        let mut sys = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+        let mut sys = TissueSystem::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
         let (mut x, mut v) = (start.clone(), vec![[0.0; 3]; start.len()]);
         let mut last = None;
         for _ in 0..(2.0 / h) as usize {
@@ -78,7 +78,7 @@ fn factorisation_reuse_gives_the_same_trajectory() {
     let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last).collect();
     let mass = vec![1e-4; mesh.vertices.len()];
     let run = |reuse: bool| {
-        let mut sys = System::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
+        let mut sys = TissueSystem::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap())]).unwrap();
         sys.set_reuse_factorisation(reuse);
         let mut x = mesh.vertices.clone();
         // Start slightly bulged so the membrane has out-of-plane stiffness.

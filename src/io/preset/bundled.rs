@@ -85,7 +85,7 @@ pub fn load(path: &Path) -> Result<Preset, PresetsError> {
 /// One editable tissue parameter of the preset panel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Parameter {
-    /// Capsule modulus μ (N/mm).
+    /// CapsuleParams modulus μ (N/mm).
     CapsuleMu,
     /// The capsule law's shape parameter: γ (Fung–Demiray) or β
     /// (Mooney–Rivlin); the neo-Hookean law has none.

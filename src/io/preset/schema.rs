@@ -47,7 +47,7 @@ pub const MU_RANGE: (f64, f64) = (1e-6, 100.0);
 pub const GAMMA_RANGE: (f64, f64) = (0.0, 50.0);
 pub const BETA_RANGE: (f64, f64) = (0.0, 10.0);
 pub const OFFSET_RANGE_N: (f64, f64) = (-100.0, 100.0);
-/// Capsule damage tension (N/mm): the derived values of the bundled presets
+/// CapsuleParams damage tension (N/mm): the derived values of the bundled presets
 /// are 0.06–0.87 N/mm; the range leaves room either side.
 pub const DAMAGE_TENSION_RANGE: (f64, f64) = (1e-4, 10.0);
 /// Interior shear modulus (N/mm² = MPa): 10 Pa to 1 MPa covers soft tissue.
@@ -85,7 +85,7 @@ pub struct Preset {
     pub name: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub created: Option<String>,
-    pub capsule: Capsule,
+    pub capsule: CapsuleParams,
     /// Interior tissue (3-D Demiray law); absent means the documented
     /// defaults of [`crate::engine::interior::Demiray3d::spleen_default`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -148,7 +148,7 @@ pub struct InteriorParams {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Capsule {
+pub struct CapsuleParams {
     pub law: LawKind,
     #[serde(rename = "mu_N_per_mm")]
     pub mu: f64,
@@ -204,7 +204,7 @@ impl Preset {
             version: VERSION,
             name: name.into(),
             created: Some(humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()),
-            capsule: Capsule {
+            capsule: CapsuleParams {
                 law,
                 mu: params[0],
                 gamma: if law == LawKind::FungDemiray { shape } else { None },

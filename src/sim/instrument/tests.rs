@@ -158,11 +158,9 @@ fn contact_gradient_matches_finite_differences_and_reaction() {
     let x = vec![[0.4, 0.3, -0.5], [5.0, 0.0, 0.0]];
     let mut g = vec![[0.0; 3]; 2];
     c.accumulate(&x, &mut g, None).unwrap();
-    for i in 0..3 {
-        let h = 1e-7;
-        let (xp, xm) = crate::testing::nudged(&x, 0, i, h);
-        let fd = (c.energy(&xp).unwrap() - c.energy(&xm).unwrap()) / (2.0 * h);
-        assert!((fd - g[0][i]).abs() < 1e-5, "{i}: {fd} vs {}", g[0][i]);
+    let fd = crate::testing::central_gradient(&x, 1e-7, |y| c.energy(y).unwrap());
+    for (i, (fd, an)) in fd[0].iter().zip(g[0]).enumerate() {
+        assert!((fd - an).abs() < 1e-5, "{i}: {fd} vs {an}");
     }
     assert_eq!(g[1], [0.0; 3]);
     let r = c.reactions(&x);
@@ -179,7 +177,7 @@ fn contact_gradient_matches_finite_differences_and_reaction() {
 /// gradients against differences of the energies.
 #[test]
 fn triangle_points_spread_contact_and_friction_over_their_nodes() {
-    use crate::engine::solver::System;
+    use crate::engine::solver::TissueSystem;
     let pose = vertical_port;
     let probe = |x: f64| Instrument { shape: TipShape::FlatProbe { radius: 20.0 }, pose: pose(x) };
     let set = instrument_set(vec![probe(0.0)]);
@@ -213,7 +211,7 @@ fn triangle_points_spread_contact_and_friction_over_their_nodes() {
         };
         let g = grad(&x);
         assert!(g.iter().flatten().any(|v| v.abs() > 1e-3), "{which} acts: {g:?}");
-        let k = System::new(&[false; 3], vec![boxed()]).unwrap().dense_hessian(&x).unwrap();
+        let k = TissueSystem::new(&[false; 3], vec![boxed()]).unwrap().dense_hessian(&x).unwrap();
         for (n, i) in (0..3).flat_map(|n| (0..3).map(move |i| (n, i))) {
             let (xp, xm) = crate::testing::nudged(&x, n, i, h);
             let fd = (field.energy(&xp).unwrap() - field.energy(&xm).unwrap()) / (2.0 * h);

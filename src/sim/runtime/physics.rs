@@ -13,7 +13,7 @@ use crate::mechanics::material::LawKind;
 use crate::sim::controls::{Controls, Handle};
 use crate::sim::instrument::{Grasper, Instrument, InstrumentRole, PerInstrument, TrocarPose};
 use crate::sim::metrics::{Exercise, Sample, Thresholds};
-use crate::sim::spleen::{Organ, Simulation, StepReport};
+use crate::sim::spleen::{OrganBody, Simulation, StepReport};
 use glam::DVec3;
 use std::time::{Duration, Instant};
 
@@ -29,7 +29,7 @@ pub const DEFAULT_STANDOFF: f64 = 15.0;
 pub struct Physics<'l> {
     law: &'l LiveLaw,
     pub(super) sim: Simulation<'l>,
-    template: Organ,
+    template: OrganBody,
     config: SceneConfig,
     preset: Preset,
     surface: SurfaceMesh,
@@ -71,8 +71,8 @@ pub struct Physics<'l> {
     step_ms: f64,
 }
 
-fn copy_organ(o: &Organ) -> Organ {
-    Organ {
+fn copy_organ(o: &OrganBody) -> OrganBody {
+    OrganBody {
         tets: o.tets.clone(),
         mass: o.mass.clone(),
         attached: o.attached.clone(),
@@ -82,13 +82,13 @@ fn copy_organ(o: &Organ) -> Organ {
 }
 
 /// The default instrument poses: [`Controls::around`] the organ's top.
-pub fn default_poses(organ: &Organ) -> PerInstrument<TrocarPose> {
+pub fn default_poses(organ: &OrganBody) -> PerInstrument<TrocarPose> {
     let c = Controls::around(top_of(organ), DEFAULT_STANDOFF);
     c.handles.each_ref().map(Handle::pose)
 }
 
 /// The highest capsule node's rest position.
-pub fn top_of(organ: &Organ) -> DVec3 {
+pub fn top_of(organ: &OrganBody) -> DVec3 {
     let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap_or(0);
     DVec3::from_array(organ.tets.vertices[top])
 }
@@ -110,7 +110,7 @@ impl<'l> Physics<'l> {
                 config.dt, config.damping
             )));
         }
-        let organ = Organ::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
+        let organ = OrganBody::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
             .with_contact_sampling(config.contact_sampling);
         let template = copy_organ(&organ);
         let initial = config.poses.unwrap_or_else(|| default_poses(&organ));
@@ -172,7 +172,7 @@ impl<'l> Physics<'l> {
 
     fn simulation(
         law: &'l LiveLaw,
-        organ: Organ,
+        organ: OrganBody,
         interior: Demiray3d,
         config: &SceneConfig,
         poses: PerInstrument<TrocarPose>,

@@ -4,7 +4,7 @@
 use crate::engine::solver::V3;
 use crate::math::{dot, sub};
 use crate::mechanics::material::MembraneLaw;
-use crate::sim::spleen::Organ;
+use crate::sim::spleen::OrganBody;
 
 /// The capsule as the renderer sees it: its vertices (a subset of the
 /// organ's nodes, in render order) and triangles indexing them.
@@ -20,7 +20,7 @@ pub struct SurfaceMesh {
 }
 
 impl SurfaceMesh {
-    pub(super) fn new(organ: &Organ) -> Self {
+    pub(super) fn new(organ: &OrganBody) -> Self {
         let mut nodes: Vec<usize> = organ.tets.boundary.iter().flatten().copied().collect();
         nodes.sort_unstable();
         nodes.dedup();

@@ -10,7 +10,7 @@ use keyhole::mechanics::material::LawKind;
 
 pub fn run(a: CompressArgs) -> Result<()> {
     use keyhole::mechanics::membrane::compression::{
-        modulus_for_young, Capsule, CompressionOptions, CompressionSolver,
+        modulus_for_young, CompressionOptions, CompressionSolver, RestCapsule,
     };
     check_writable(&a.plot, a.force)?;
     check_writable(&a.out, a.force)?;
@@ -26,7 +26,7 @@ pub fn run(a: CompressArgs) -> Result<()> {
         bail!("approaches must satisfy 0 < --min-approach <= --max-approach < 1 and --step > 0");
     }
     let r0 = a.radius_um * 1e-6;
-    let capsule = Capsule::new(r0, a.prestretch)?;
+    let capsule = RestCapsule::new(r0, a.prestretch)?;
     let solver = CompressionSolver::new(&law, capsule, CompressionOptions::default())?;
     let n = ((a.max_approach - a.min_approach) / a.step + 1e-9).floor() as usize;
     let mut alphas: Vec<f64> = (0..=n).map(|i| a.min_approach + i as f64 * a.step).collect();

@@ -110,7 +110,7 @@ pub fn run(a: FitArgs) -> Result<()> {
 /// model of seed 001 ([`keyhole::mechanics::membrane::compression::CompressionModel`]).
 fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
     use keyhole::mechanics::membrane::compression::{
-        young_thickness_per_modulus, Capsule, CompressionModel, CompressionOptions,
+        young_thickness_per_modulus, CompressionModel, CompressionOptions, RestCapsule,
     };
     let Rig::Compression { capsule_radius_mm, prestretch } = rec.rig else { unreachable!("compression recording") };
     if a.paper_subset.is_some() {
@@ -143,7 +143,7 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
     }
     let x: Vec<f64> = used.iter().map(|&i| alpha[i]).collect();
     let y: Vec<f64> = used.iter().map(|&i| rec.force_n[i]).collect();
-    let capsule = Capsule::new(capsule_radius_mm * 1e-3, prestretch)?;
+    let capsule = RestCapsule::new(capsule_radius_mm * 1e-3, prestretch)?;
     let mut model = CompressionModel::new(a.law, capsule, CompressionOptions::with_rtol(a.rtol.clamp(1e-13, 1e-12)));
     if let Some(shape) = &fixed {
         model = model.fix_shape(shape);

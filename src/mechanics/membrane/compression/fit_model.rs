@@ -2,7 +2,7 @@
 //! ([`crate::identify::fit`]), and the conversion between a law's modulus
 //! and the small-strain `Eh` of the capsule wall.
 
-use super::{Capsule, CompressionError, CompressionOptions, CompressionSolver};
+use super::{CompressionError, CompressionOptions, CompressionSolver, RestCapsule};
 use crate::identify::fit::{CurveCache, FitError, ForwardModel};
 use crate::math::linear_fit;
 use crate::mechanics::material::{LawKind, MaterialError, MembraneLaw};
@@ -42,8 +42,8 @@ pub fn modulus_for_young(kind: LawKind, shape: &[f64], young_pa: f64, thickness_
 /// shape-grid value.
 pub struct CompressionModel {
     pub law: LawKind,
-    /// Capsule with its radius in metres.
-    pub capsule: Capsule,
+    /// RestCapsule with its radius in metres.
+    pub capsule: RestCapsule,
     pub options: CompressionOptions,
     fixed_shape: Option<Vec<f64>>,
     with_offset: bool,
@@ -52,7 +52,7 @@ pub struct CompressionModel {
 }
 
 impl CompressionModel {
-    pub fn new(law: LawKind, capsule: Capsule, options: CompressionOptions) -> Self {
+    pub fn new(law: LawKind, capsule: RestCapsule, options: CompressionOptions) -> Self {
         Self { law, capsule, options, fixed_shape: None, with_offset: true, cache: CurveCache::default() }
     }
 

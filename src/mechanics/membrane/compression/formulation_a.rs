@@ -5,7 +5,7 @@
 
 use super::super::shooting::{self, finite, integrate, DampedNewton, NewtonFailure, Point, ShotError};
 use super::geometry::{one_m_cos, tens, Failure, FailureCell, Tens};
-use super::{Capsule, CompressionError, CompressionOptions, CompressionSolution, ProfilePoint};
+use super::{CompressionError, CompressionOptions, CompressionProfilePoint, CompressionSolution, RestCapsule};
 use crate::mechanics::material::{MaterialError, MembraneLaw};
 use nalgebra::{Matrix3, Vector3};
 use ode_solvers::dop_shared::System;
@@ -164,12 +164,12 @@ impl Point<3> for Shot {
 /// The parallel-plate compression solver for one law and capsule.
 pub struct CompressionSolver<'a, L: MembraneLaw + ?Sized> {
     pub(super) law: &'a L,
-    pub(super) capsule: Capsule,
+    pub(super) capsule: RestCapsule,
     pub(super) options: CompressionOptions,
 }
 
 impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
-    pub fn new(law: &'a L, capsule: Capsule, options: CompressionOptions) -> Result<Self, CompressionError> {
+    pub fn new(law: &'a L, capsule: RestCapsule, options: CompressionOptions) -> Result<Self, CompressionError> {
         capsule.validate()?;
         if !(options.rtol >= 1e-13 && options.rtol <= 1e-3) {
             return Err(CompressionError::InvalidTolerance { rtol: options.rtol });
@@ -177,7 +177,7 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
         Ok(Self { law, capsule, options })
     }
 
-    pub fn capsule(&self) -> Capsule {
+    pub fn capsule(&self) -> RestCapsule {
         self.capsule
     }
 
@@ -347,7 +347,7 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
     }
 
     pub(super) fn with_prestretch(&self, prestretch: f64) -> CompressionSolver<'a, L> {
-        CompressionSolver { law: self.law, capsule: Capsule { prestretch, ..self.capsule }, options: self.options }
+        CompressionSolver { law: self.law, capsule: RestCapsule { prestretch, ..self.capsule }, options: self.options }
     }
 
     pub(super) fn homotopy_bootstrap(&self) -> Result<Shot, CompressionError> {
@@ -554,7 +554,7 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
         sol: &CompressionSolution,
         n_contact: usize,
         n_free: usize,
-    ) -> Result<Vec<ProfilePoint>, CompressionError> {
+    ) -> Result<Vec<CompressionProfilePoint>, CompressionError> {
         let alpha = sol.alpha;
         let err = |e: ShotError| self.shot_error(alpha, Some(e.into()));
         let material = |source| CompressionError::Material { alpha, source };
@@ -570,10 +570,10 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
                      phi: f64,
                      l1: f64,
                      in_contact: bool|
-         -> Result<ProfilePoint, CompressionError> {
+         -> Result<CompressionProfilePoint, CompressionError> {
             let l2 = if psi > 0.0 { rho / psi.sin() } else { l1 };
             let r = self.law.tensions(l1, l2).map_err(material)?;
-            Ok(ProfilePoint {
+            Ok(CompressionProfilePoint {
                 psi,
                 rho,
                 eta,

@@ -9,7 +9,7 @@ use std::cell::RefCell;
 
 /// The undeformed capsule.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Capsule {
+pub struct RestCapsule {
     /// Radius `r0` of the stress-free sphere (any length unit; dimensional
     /// helpers take metres).
     pub radius: f64,
@@ -18,12 +18,12 @@ pub struct Capsule {
     pub prestretch: f64,
 }
 
-impl Capsule {
+impl RestCapsule {
     /// The paper's microcapsule: `r0 = 32.5 µm` (65 µm diameter), `λs = 1`.
-    pub const LIU_1996: Capsule = Capsule { radius: 32.5e-6, prestretch: 1.0 };
+    pub const LIU_1996: RestCapsule = RestCapsule { radius: 32.5e-6, prestretch: 1.0 };
 
     pub fn new(radius: f64, prestretch: f64) -> Result<Self, CompressionError> {
-        let c = Capsule { radius, prestretch };
+        let c = RestCapsule { radius, prestretch };
         c.validate()?;
         Ok(c)
     }

@@ -79,7 +79,7 @@ mod tests;
 
 pub use fit_model::{modulus_for_young, young_thickness_per_modulus, CompressionModel};
 pub use formulation_a::CompressionSolver;
-pub use geometry::Capsule;
+pub use geometry::RestCapsule;
 
 use crate::mechanics::material::MaterialError;
 
@@ -182,7 +182,7 @@ impl CompressionSolution {
 /// One point of the deformed meridian (dimensionless: lengths over `r0`,
 /// tensions over `μ`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ProfilePoint {
+pub struct CompressionProfilePoint {
     /// Polar angle on the undeformed sphere.
     pub psi: f64,
     /// `ρ/r0`.

@@ -13,7 +13,7 @@ fn mr() -> MooneyRivlin {
 }
 
 fn solver<L: MembraneLaw + ?Sized>(law: &L, ls: f64) -> CompressionSolver<'_, L> {
-    CompressionSolver::new(law, Capsule::new(1.0, ls).unwrap(), CompressionOptions::default()).unwrap()
+    CompressionSolver::new(law, RestCapsule::new(1.0, ls).unwrap(), CompressionOptions::default()).unwrap()
 }
 
 /// Seed 001 Table I (Mooney–Rivlin, β = 0.1, λs = 1). Our 40 % value is
@@ -85,8 +85,8 @@ fn converges_under_tolerance() {
     let reference = solver(&law, 1.0).solve(0.45).unwrap();
     let mut prev = f64::INFINITY;
     for &rtol in &[1e-9, 1e-10, 1e-11] {
-        let s =
-            CompressionSolver::new(&law, Capsule::new(1.0, 1.0).unwrap(), CompressionOptions::with_rtol(rtol)).unwrap();
+        let s = CompressionSolver::new(&law, RestCapsule::new(1.0, 1.0).unwrap(), CompressionOptions::with_rtol(rtol))
+            .unwrap();
         let sol = s.solve(0.45).unwrap();
         let err = ((sol.force - reference.force) / reference.force)
             .abs()
@@ -139,7 +139,7 @@ fn force_is_the_derivative_of_the_stored_energy() {
     let energy = |sol: &CompressionSolution| {
         let pts = s.profile(sol, 600, 2400).unwrap();
         let mut e = 0.0;
-        let f = |p: &ProfilePoint| law.energy(p.lambda1, p.lambda2).unwrap() * p.psi.sin();
+        let f = |p: &CompressionProfilePoint| law.energy(p.lambda1, p.lambda2).unwrap() * p.psi.sin();
         for w in pts.windows(2) {
             e += 0.5 * (f(&w[0]) + f(&w[1])) * (w[1].psi - w[0].psi);
         }
@@ -191,7 +191,7 @@ fn volume_is_conserved() {
         assert!((sol.volume_ratio - 1.0).abs() < 1e-9);
         // Independent quadrature of the profile: V/2 = ∫ π ρ² |dη|.
         let pts = s.profile(&sol, 3, 4000).unwrap();
-        let free: Vec<&ProfilePoint> = pts.iter().filter(|p| !p.in_contact).collect();
+        let free: Vec<&CompressionProfilePoint> = pts.iter().filter(|p| !p.in_contact).collect();
         let mut v = 0.0;
         for w in free.windows(2) {
             v += PI * 0.5 * (w[0].rho.powi(2) + w[1].rho.powi(2)) * (w[0].eta - w[1].eta);
@@ -217,7 +217,7 @@ fn paper_capsule_at_burst() {
     let law = mr();
     let s = solver(&law, 1.0);
     let sol = s.solve(0.58).unwrap();
-    let r0 = Capsule::LIU_1996.radius;
+    let r0 = RestCapsule::LIU_1996.radius;
     let h = 2e-6;
     let mu_fit = 2.0 * 16.08e6 * h;
     let mu_e = modulus_for_young(LawKind::MooneyRivlin, &[0.1], 2.69e6, h).unwrap();
@@ -277,10 +277,10 @@ fn bad_input_gives_named_errors() {
     for a in [0.0, -0.1, 1.0, 1.5, f64::NAN] {
         assert!(matches!(s.solve(a), Err(CompressionError::InvalidApproach { .. })), "{a}");
     }
-    assert!(matches!(Capsule::new(-1.0, 1.0), Err(CompressionError::InvalidCapsule { .. })));
-    assert!(matches!(Capsule::new(1.0, 0.9), Err(CompressionError::InvalidCapsule { .. })));
+    assert!(matches!(RestCapsule::new(-1.0, 1.0), Err(CompressionError::InvalidCapsule { .. })));
+    assert!(matches!(RestCapsule::new(1.0, 0.9), Err(CompressionError::InvalidCapsule { .. })));
     assert!(matches!(
-        CompressionSolver::new(&law, Capsule::LIU_1996, CompressionOptions::with_rtol(0.5)),
+        CompressionSolver::new(&law, RestCapsule::LIU_1996, CompressionOptions::with_rtol(0.5)),
         Err(CompressionError::InvalidTolerance { .. })
     ));
     // Fung–Demiray at a large γ overflows at extreme approach: a named error.
@@ -294,7 +294,7 @@ fn bad_input_gives_named_errors() {
 
 #[test]
 fn fits_the_modulus_from_a_force_curve() {
-    let capsule = Capsule::LIU_1996;
+    let capsule = RestCapsule::LIU_1996;
     let mu = modulus_for_young(LawKind::NeoHookean, &[], 2.69e6, 2e-6).unwrap();
     let x: Vec<f64> = (0..9).map(|i| 0.26 + 0.04 * i as f64).collect();
     let model = CompressionModel::new(LawKind::NeoHookean, capsule, CompressionOptions::default());
@@ -313,7 +313,7 @@ fn fits_the_modulus_from_a_force_curve() {
 fn failed_solve_reports_a_finite_residual() {
     let law = mr();
     let opts = CompressionOptions { max_newton: 0, ..CompressionOptions::default() };
-    let s = CompressionSolver::new(&law, Capsule::new(1.0, 1.2).unwrap(), opts).unwrap();
+    let s = CompressionSolver::new(&law, RestCapsule::new(1.0, 1.2).unwrap(), opts).unwrap();
     let err = s.solve(0.3).unwrap_err();
     let CompressionError::NoConvergence { residual, .. } = err else { panic!("{err}") };
     assert!(residual.is_finite() && residual > 0.0, "{residual}");

@@ -47,11 +47,11 @@ mod tests {
     use super::*;
     use crate::render::scene::STANDOFF;
     use crate::sim::instrument::InstrumentRole;
-    use crate::sim::spleen::{Attachment, Organ};
+    use crate::sim::spleen::{Attachment, OrganBody};
 
     #[test]
     fn the_script_presses_grasps_and_lets_go() {
-        let organ = Organ::bundled_spleen(4, 10.0, Attachment::default()).unwrap();
+        let organ = OrganBody::bundled_spleen(4, 10.0, Attachment::default()).unwrap();
         let layout = Layout::around(&organ);
         let depth = |s: f64| layout.probe_depth(&at(&layout, s)[InstrumentRole::Probe]);
         assert!((depth(0.0) + 3.0).abs() < 1e-9);

@@ -63,6 +63,12 @@ pub fn tet_volume(a: V3, b: V3, c: V3, d: V3) -> f64 {
     dot(sub(b, a), cross(sub(c, a), sub(d, a))) / 6.0
 }
 
+/// [`tet_volume`] of the tetrahedron `t` (four node indices into `x`).
+#[inline]
+pub fn tet_volume_of(x: &[V3], t: [usize; 4]) -> f64 {
+    tet_volume(x[t[0]], x[t[1]], x[t[2]], x[t[3]])
+}
+
 /// glam's vector of the same point.
 #[inline]
 pub fn to_dvec(a: V3) -> glam::DVec3 {
@@ -119,6 +125,7 @@ mod tests {
         let (x, y, z) = ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
         assert!((tet_volume(o, x, y, z) - 1.0 / 6.0).abs() < 1e-15);
         assert!((tet_volume(o, y, x, z) + 1.0 / 6.0).abs() < 1e-15);
+        assert_eq!(tet_volume_of(&[x, o, z, y], [1, 0, 3, 2]), tet_volume(o, x, y, z));
     }
 
     #[test]

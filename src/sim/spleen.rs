@@ -9,7 +9,7 @@ use crate::engine::organ::{
     generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
 };
 use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, TissueSystem, V3};
-use crate::math::tet_volume;
+use crate::math::tet_volume_of;
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{
     instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
@@ -111,7 +111,7 @@ impl OrganBody {
     pub fn from_tets(tets: TetMesh, attachment: Attachment) -> Self {
         let mut mass = vec![0.0; tets.vertices.len()];
         for t in &tets.tets {
-            let v = tet_volume(tets.vertices[t[0]], tets.vertices[t[1]], tets.vertices[t[2]], tets.vertices[t[3]]);
+            let v = tet_volume_of(&tets.vertices, *t);
             for &n in t {
                 mass[n] += DENSITY * v / 4.0;
             }

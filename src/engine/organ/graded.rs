@@ -3,11 +3,11 @@
 
 use std::collections::HashMap;
 
-use crate::math::{add, norm, scale, sub, V3};
+use crate::math::{add, norm, scale, sub, tet_volume_of, V3};
 
 use super::check::bounding_box;
 use super::shape::{icosahedron, spleen_point};
-use super::tet_mesh::{boundary_faces, tet_volume_in, TetMesh};
+use super::tet_mesh::{boundary_faces, TetMesh};
 use super::OrganError;
 
 /// Common denominator of the geodesic-grid weights: every grid frequency
@@ -79,7 +79,7 @@ fn grid_triangles(f: usize) -> Vec<[(usize, usize); 3]> {
 /// Positively oriented copy of `t` (two nodes swapped if needed); `None`
 /// when it is flat.
 fn oriented(t: [usize; 4], x: &[V3]) -> Option<[usize; 4]> {
-    let v = tet_volume_in(x, t);
+    let v = tet_volume_of(x, t);
     if v > 0.0 {
         Some(t)
     } else if v < 0.0 {
@@ -184,7 +184,7 @@ pub fn spleen_tets(frequency: usize, longest_extent_mm: f64) -> Result<TetMesh, 
     let tets = tets
         .into_iter()
         .map(|t| {
-            oriented(t, ball).filter(|&t| tet_volume_in(&x, t) > 0.0).ok_or(OrganError::FlatTetrahedron { tet: t })
+            oriented(t, ball).filter(|&t| tet_volume_of(&x, t) > 0.0).ok_or(OrganError::FlatTetrahedron { tet: t })
         })
         .collect::<Result<Vec<_>, _>>()?;
     let boundary = boundary_faces(&tets);

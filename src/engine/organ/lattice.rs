@@ -5,12 +5,12 @@
 use std::collections::{HashMap, HashSet};
 
 use crate::engine::mesh::TriMesh;
-use crate::math::{add, cross, dot, scale, V3};
+use crate::math::{add, cross, dot, scale, tet_volume_of, V3};
 
 use super::check::{boundary_defects, bounding_box, check_surface, count_link_cycles};
 use super::fit::{fit_boundary, incident_tets, FIT_TOLERANCE, MIN_VOLUME_FRACTION};
 use super::inside::{winding_beyond, Crossing, RayCaster, SurfaceGrid};
-use super::tet_mesh::{boundary_faces, drop_unreferenced, outward_faces, sorted_faces, tet_volume_in, TetMesh};
+use super::tet_mesh::{boundary_faces, drop_unreferenced, outward_faces, sorted_faces, TetMesh};
 use super::OrganError;
 
 /// Largest lattice accepted (cells of the bounding box), so that a spacing
@@ -172,7 +172,7 @@ fn blocking_groups(
         let blocking: Vec<usize> = incident[v]
             .iter()
             .copied()
-            .filter(|&t| on_surface(t) && tet_volume_in(&mesh.vertices, mesh.tets[t]) <= flat)
+            .filter(|&t| on_surface(t) && tet_volume_of(&mesh.vertices, mesh.tets[t]) <= flat)
             .collect();
         let free: Vec<usize> = blocking.iter().copied().filter(|&t| !refused.tets.contains(&mesh.tets[t])).collect();
         if !free.is_empty() {
@@ -236,7 +236,7 @@ fn remove_keeping_manifold(mesh: &mut TetMesh, groups: Vec<Vec<[usize; 4]>>, ref
                     set.alive[t]
                         && mesh.tets[t].iter().all(|&w| set.on_boundary(w))
                         && set.has_boundary_face(t)
-                        && tet_volume_in(&mesh.vertices, mesh.tets[t]) <= flat
+                        && tet_volume_of(&mesh.vertices, mesh.tets[t]) <= flat
                 })
                 .collect();
             more.sort_unstable();

@@ -3,10 +3,10 @@ use super::fit::MIN_VOLUME_FRACTION;
 use super::inside::{closest_on_triangle, RayCaster, SurfaceGrid};
 use super::lattice::{corner_offset, KUHN};
 use super::load::decode_base64;
-use super::tet_mesh::{outward_faces, tet_volume_in};
+use super::tet_mesh::outward_faces;
 use super::*;
 use crate::engine::mesh::TriMesh;
-use crate::math::{add, norm, sub, tet_volume, V3};
+use crate::math::{add, norm, sub, tet_volume, tet_volume_of, V3};
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
@@ -20,7 +20,7 @@ use std::time::Instant;
 fn graded_spleen_mesh_is_a_conforming_fill_of_the_capsule() {
     for f in [4, 10] {
         let m = spleen_tets(f, 110.0).unwrap();
-        assert!(m.tets.iter().all(|&t| tet_volume_in(&m.vertices, t) > 0.0));
+        assert!(m.tets.iter().all(|&t| tet_volume_of(&m.vertices, t) > 0.0));
         let surface = TriMesh { vertices: m.vertices.clone(), triangles: m.boundary.clone() };
         let report = check_surface(&surface).unwrap();
         assert_eq!(report.triangles, 20 * f * f);
@@ -399,7 +399,7 @@ fn check_tets(name: &str, surface: &TriMesh, spacing: f64) -> (TetMesh, f64) {
     let t = tetrahedralize(surface, spacing).unwrap();
     let elapsed = start.elapsed();
     let rest = spacing.powi(3) / 6.0;
-    let min = t.tets.iter().map(|&k| tet_volume_in(&t.vertices, k)).fold(f64::INFINITY, f64::min);
+    let min = t.tets.iter().map(|&k| tet_volume_of(&t.vertices, k)).fold(f64::INFINITY, f64::min);
     assert!(min >= MIN_VOLUME_FRACTION * rest * (1.0 - 1e-9), "{name}: tet volume {min} of {rest}");
     let mut used = vec![false; t.vertices.len()];
     t.tets.iter().flatten().for_each(|&v| used[v] = true);

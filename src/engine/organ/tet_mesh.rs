@@ -1,6 +1,6 @@
 //! The tetrahedral mesh of an organ's interior and its face topology.
 
-use crate::math::{tet_volume, V3};
+use crate::math::tet_volume_of;
 
 /// A tetrahedral mesh of an organ's interior (units of the surface).
 #[derive(Debug, Clone, PartialEq)]
@@ -16,11 +16,7 @@ pub struct TetMesh {
 
 /// Total (signed) volume of the tetrahedra.
 pub fn volume_of(tets: &TetMesh) -> f64 {
-    tets.tets.iter().map(|t| tet_volume_in(&tets.vertices, *t)).sum()
-}
-
-pub(super) fn tet_volume_in(vertices: &[V3], t: [usize; 4]) -> f64 {
-    tet_volume(vertices[t[0]], vertices[t[1]], vertices[t[2]], vertices[t[3]])
+    tets.tets.iter().map(|t| tet_volume_of(&tets.vertices, *t)).sum()
 }
 
 /// The faces of a positive tetrahedron `[a, b, c, d]`, wound outwards.

@@ -18,7 +18,8 @@
 //!
 //! Nothing but [`render`] and [`ui`] depends on a window or a GPU; without
 //! the `gui` feature the library builds with no GPU stack at all. The
-//! command-line binary (`src/main.rs`) is a thin layer over these rooms.
+//! command-line binary (`src/bin/keyhole/`, feature `cli`) is a thin layer
+//! over these rooms.
 //!
 //! The types most programs start from are re-exported here.
 

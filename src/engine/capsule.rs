@@ -275,10 +275,7 @@ mod tests {
             let step = 1e-6;
             for n in 0..3 {
                 for i in 0..3 {
-                    let mut xp = x.clone();
-                    let mut xm = x.clone();
-                    xp[n][i] += step;
-                    xm[n][i] -= step;
+                    let (xp, xm) = crate::testing::nudged(&x, n, i, step);
                     let fd =
                         (e.energy(law.as_ref(), &xp).unwrap() - e.energy(law.as_ref(), &xm).unwrap()) / (2.0 * step);
                     assert!(

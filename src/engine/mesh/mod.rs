@@ -5,5 +5,6 @@
 mod shapes;
 mod tri_mesh;
 
+pub(crate) use shapes::refine_on_unit_sphere;
 pub use shapes::{annulus, disc, icosphere};
 pub use tri_mesh::TriMesh;

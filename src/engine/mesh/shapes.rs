@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 
 use super::TriMesh;
-use crate::math::V3;
+use crate::math::{add, norm, scale, V3};
 
 /// A flat annulus `a ≤ R ≤ A` in the plane `z = 0`, meshed on rings equally
 /// spaced in `ln R` with `n_theta` nodes each, so that every triangle is close
@@ -117,29 +117,36 @@ pub fn icosphere(radius: f64, subdivisions: usize) -> TriMesh {
         triangles.push([u1, l0, l1]);
         triangles.push([11, l1, l0]);
     }
-    for _ in 0..subdivisions {
-        let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
-        let mut next = Vec::with_capacity(4 * triangles.len());
-        let mut midpoint = |a: usize, b: usize, v: &mut Vec<V3>| -> usize {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                let m = [0.5 * (v[a][0] + v[b][0]), 0.5 * (v[a][1] + v[b][1]), 0.5 * (v[a][2] + v[b][2])];
-                let n = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
-                v.push([m[0] / n, m[1] / n, m[2] / n]);
-                v.len() - 1
-            })
-        };
-        for t in &triangles {
-            let ab = midpoint(t[0], t[1], &mut vertices);
-            let bc = midpoint(t[1], t[2], &mut vertices);
-            let ca = midpoint(t[2], t[0], &mut vertices);
-            next.extend([[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]]);
-        }
-        triangles = next;
-    }
+    refine_on_unit_sphere(&mut vertices, &mut triangles, subdivisions);
     for v in &mut vertices {
         v.iter_mut().for_each(|c| *c *= radius);
     }
     TriMesh { vertices, triangles }
+}
+
+/// Refines a triangulation of the unit sphere `levels` times: each triangle
+/// splits into four at its edge midpoints, each new vertex pushed out onto
+/// the sphere. Vertex order is deterministic (the midpoints of a triangle's
+/// edges `ab`, `bc`, `ca` in triangle order) and winding is kept, so meshes
+/// built on it (the capsules' [`icosphere`] and the bundled spleen) are
+/// reproducible node for node.
+pub(crate) fn refine_on_unit_sphere(vertices: &mut Vec<V3>, triangles: &mut Vec<[usize; 3]>, levels: usize) {
+    for _ in 0..levels {
+        let mut midpoints: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut mid = |a: usize, b: usize, vertices: &mut Vec<V3>| -> usize {
+            *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let m = add(vertices[a], vertices[b]);
+                vertices.push(scale(m, 1.0 / norm(m)));
+                vertices.len() - 1
+            })
+        };
+        let mut next = Vec::with_capacity(4 * triangles.len());
+        for &[a, b, c] in triangles.iter() {
+            let (ab, bc, ca) = (mid(a, b, vertices), mid(b, c, vertices), mid(c, a, vertices));
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        *triangles = next;
+    }
 }
 
 #[cfg(test)]

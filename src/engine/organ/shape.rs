@@ -1,10 +1,8 @@
 //! The bundled spleen: a procedural shape (the unit sphere under a smooth
 //! bijection of space), so that the project ships no third-party anatomy.
 
-use std::collections::HashMap;
-
-use crate::engine::mesh::TriMesh;
-use crate::math::{add, norm, scale, V3};
+use crate::engine::mesh::{refine_on_unit_sphere, TriMesh};
+use crate::math::{norm, scale, V3};
 
 use super::check::normalise;
 
@@ -122,26 +120,11 @@ pub(super) fn icosahedron() -> (Vec<V3>, Vec<[usize; 3]>) {
 /// Unit icosphere: the icosahedron with each triangle split into four
 /// `level` times, new vertices pushed onto the sphere. Wound outwards.
 ///
-/// Not [`crate::engine::mesh::icosphere`] (the capsules' sphere, standing on
-/// a vertex): this one refines [`icosahedron`], whose corners the graded
-/// mesh's grid keys name, and the bundled spleen's nodes follow its order.
+/// The refinement is the capsules' ([`crate::engine::mesh::icosphere`]);
+/// the base differs: the capsules' icosahedron stands on a vertex, this one
+/// is [`icosahedron`], whose corners the graded mesh's grid keys name.
 fn icosphere(level: usize) -> TriMesh {
     let (mut vertices, mut triangles) = icosahedron();
-    for _ in 0..level {
-        let mut midpoints: HashMap<(usize, usize), usize> = HashMap::new();
-        let mut mid = |a: usize, b: usize, vertices: &mut Vec<V3>| -> usize {
-            *midpoints.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                let m = add(vertices[a], vertices[b]);
-                vertices.push(scale(m, 1.0 / norm(m)));
-                vertices.len() - 1
-            })
-        };
-        let mut next = Vec::with_capacity(4 * triangles.len());
-        for &[a, b, c] in &triangles {
-            let (ab, bc, ca) = (mid(a, b, &mut vertices), mid(b, c, &mut vertices), mid(c, a, &mut vertices));
-            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        triangles = next;
-    }
+    refine_on_unit_sphere(&mut vertices, &mut triangles, level);
     TriMesh { vertices, triangles }
 }

@@ -13,46 +13,10 @@
 //! `x3` along the vorticity (`v1 = G x2`); `φ` is the polar angle from `x3`
 //! and `θ` the azimuth from `x1`, so the shear plane is `φ = π/2`.
 //!
-//! # What is re-derived and what is read from the OCR text
-//! * `E = 3(Φ + Ψ)` and `Ψ' = Ψ/(Φ + Ψ)` with `Φ = 2∂W/∂I1`, `Ψ = 2∂W/∂I2` at
-//!   rest (§4, (3.11)); `Ψ' = 0` is neo-Hookean, `Ψ' = 1` a Mooney material with
-//!   `C1 = 0`; for Mooney–Rivlin `Ψ' = β/(1 + β)` and `E = 6(C1 + C2)`.
-//! * First order (5.3)–(5.5): `u = (J − K):xx x + K·x` with `J12 = 25/4` and
-//!   `K12 = 15/4` (the OCR's "17"). Re-derived here from the linear membrane
-//!   response of a sphere (`E = 1`, `ν = 1/2`) to the load on a freely rotating
-//!   rigid sphere (`5e·n`): an `l = 2` load `q_n Y n + q_t ∇Y` gives the
-//!   displacement `w = (11q_n + 18q_t)/8 · Y`, tangential potential
-//!   `(3q_n + 6q_t)/8 · Y`, hence `25/4` and `15/8 = K12/2`.
-//! * The `Eulerian` correction of (6.19), `19.92(1 − cos⁴φ + sin⁴φ cos 4θ)`, is
-//!   `(J12K12 − K12²/4)(…) = 1275/64 = 19.921875` exactly (re-derived from
-//!   (6.16)–(6.18)).
-//! * The `λ`-dependent term of (6.14)/(6.20), `(209λ + 276) sin²φ cos 2θ`: its
-//!   prefactor is garbled. Re-derived: the only `O(ε²)` terms odd in the
-//!   vorticity come from the `O(ε)` Stokes flows (inside, viscosity `λ`;
-//!   outside, 1) driven by the membrane velocity correction of (5.6), which on
-//!   `r = 1` is `(25/4)Q x̂ + (15/8)∇_sQ`, `Q = x2² − x1²`. Lamb's solution gives
-//!   the load `q_n = −(5/4)(19λ + 21)`, `q_t = −25/8` (the seed's `19λ + 21` in
-//!   (6.6)), and the membrane response `w = −(5/32)(209λ + 276) Q` and tangential
-//!   potential `−(15/32)(19λ + 26) Q` — the seed's `209λ + 276` and `19λ + 26`.
-//!   So the term is `(25/4)·(209λ + 276)/40 · sin²φ cos 2θ`.
-//! * The `Ψ'` terms: re-derived from the second-order expansion of the
-//!   Green–Adkins law (3.9)–(3.12) (`τ^{(2)} ∋ Ψ'(4/3)[tr e (tr e I − e) + det e I]`),
-//!   whose tension must be self-equilibrated on the sphere, so the strain it
-//!   induces is local; integrating it gives
-//!   `(25/4)Ψ'[2cos²φ + (3/4)cos⁴φ − (3/4)sin⁴φ cos 4θ − 49/60]` (the constant
-//!   from volume conservation). This matches the legible `2Ψ'` of the `cos²φ`
-//!   term and reads the OCR's "3Ψ'"/"21"/"19"" as `¾Ψ'`.
-//! * The `λ`- and `Ψ'`-free numbers `14.27` (`cos²φ`) and `2.67` (`cos⁴φ`,
-//!   `sin⁴φ cos 4θ`) are legible in both (6.14) and (6.20) and are taken as
-//!   printed (not re-derived); the constant (printed `−4.41`) is recomputed from
-//!   the `O(ε²)` volume condition below (6.19), which gives `−4.4073`.
-//!
-//! Consequences: `D = 25ε/4 + O(ε³)` (the `O(ε²)` shape changes `L` and `B`
-//! equally), independent of `λ` and `Ψ'` to this order — the seed's remark
-//! that elasticity has little influence on `D`; the orientation is
-//! `θ = π/4 − ε(209λ + 276)/80 + O(ε²)`: viscous capsules tilt towards the
-//! flow. Valid for `25ε ≲ 1` and bounded `ελ` (the seed: concavity, the end of
-//! validity, appears near `ε ≈ 0.05`).
+//! What is re-derived and what is read from the OCR text, and the
+//! consequences (`D = 25ε/4 + O(ε³)`, the orientation, the range of
+//! validity), are in `docs/models/shear.md` (§ What is re-derived and what
+//! is read from the OCR text, § Consequences).
 
 use crate::mechanics::material::{Law, MaterialError, MembraneLaw};
 use std::f64::consts::{FRAC_PI_4, PI};

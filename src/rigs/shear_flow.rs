@@ -6,68 +6,10 @@
 //!
 //! This module owns the load and the shape measurement.
 //!
-//! # The load (re-derived from seed 002, §4–§5)
-//! At first order in `ε = μGd/(Eh)` the membrane meets the flow as if it
-//! were the undeformed sphere, and the seed's regular expansion starts from
-//! the flow past a *rigid sphere that rotates freely* with the vorticity:
-//! the undisturbed shear flow `v1 = G x2` splits into the rotation
-//! `ω = −(G/2) e3`, which the freely rotating sphere follows and which then
-//! exerts no traction, and the pure strain `e` (`e12 = e21 = G/2`). Stokes
-//! flow past a rigid sphere of radius `d` in the pure strain `e` has the
-//! surface traction `σ·n = −p∞ n + 5μ e·n` (Lamb's solution; the seed's load
-//! `5e·n` of §5). The isotropic part `−p∞ n` is taken up by the internal
-//! pressure, so the membrane carries `q = 5μG ê·n` with `ê12 = ê21 = 1/2`,
-//! i.e. `q = 5 ε (Eh/d) ê·n` in terms of `ε`. On the engine it is the
-//! spatial field `f_a = 5 ε (Eh/d) a_a ê·x_a/d` on each node (`a_a` its lumped
-//! reference area, a third of its triangles'), which equals `q` on the
-//! reference sphere (`x/d = n`; first order, the same) and is conservative,
-//! `f = −∂E/∂x` with `E = −(5εEh/2d²) Σ a_a x_aᵀ ê x_a`. A load fixed to the
-//! material points instead (a dead load) would make the free capsule's
-//! equilibrium a saddle for rigid rotations — it would turn to align the
-//! loaded points with the stretching axis — while the spatial field is
-//! stationary under the rigid rotation of the sphere, like the flow. It has
-//! no net force or torque on the sphere (`ê` symmetric and traceless).
-//!
-//! # The law
-//! The seed's membrane constants are `E = 3(Φ + Ψ)` (§4): for the crate's
-//! laws that is the small-strain `Eh = (3/4) ∂t1/∂λ1` at rest
-//! ([`crate::mechanics::shear::law_constants`]; `Eh = 3μ` for neo-Hookean). The scene
-//! builds the load from that `Eh`, so any law is matched at small strain.
-//!
-//! # Free rigid motions
-//! The load is self-equilibrated, so the rigid motions are free. The first-
-//! order displacement `u = (J − K):xx x + K·x` (seed 002, (5.3)) vanishes on
-//! the vorticity axis (`x = ±d e3`: `x·ê·x = 0`, `ê·e3 = 0`), so the two pole
-//! nodes are held fixed: that removes the translations and the rotations
-//! about `x1` and `x2` at no cost to the solution. The rotation about `x3`
-//! is held by weak zero-length springs to the reference positions on every
-//! node (`10⁻⁶ Eh` per node; at the `O(ε d)` displacements here they carry a
-//! fraction ~10⁻⁴ of the load).
-//!
-//! # Prestress
-//! The unstressed capsule's first-order equilibrium carries compressive
-//! tensions over part of the membrane (the `l = 2` tension field of the load
-//! has both signs; Lac et al. 2004 found such capsules buckle at small
-//! capillary numbers). A membrane without bending stiffness is then at a
-//! saddle of its energy, which the engine's minimiser cannot reach: on the
-//! level-3 icosphere Newton stalls at ε = 0.005 (it converges on the coarser
-//! level 2, whose facets act as bending stiffness). So the capsule is solved
-//! slightly pre-inflated, `λs = 1.01, 1.02, 1.03` (the pressure of Laplace's
-//! law, `a = λs d` as radius), where every tension is positive, and the
-//! unstressed result is extrapolated: the stiffness `1/D` of the `l = 2` mode
-//! is nearly linear in the prestress tension (the prestress adds to the
-//! elastic stiffness), so a quadratic extrapolation of `1/D` in `λs − 1`
-//! gives `λs = 1`. Measured (level 3, neo-Hookean, ε = 0.005):
-//! `D/(25ε/4)` = 0.9516, 0.9084, 0.8364, 0.7785 at `λs − 1` = 0.005, 0.01,
-//! 0.02, 0.03; the extrapolation from the last three gives 1.0002 (that of
-//! `D` itself 0.995); level 4 agrees with level 3 to 1e-3.
-//!
-//! # Measurement
-//! The deformed surface is described by the radius of each node about the
-//! centroid as a function of its direction `n`, fitted by least squares with
-//! the constant and the five `l = 2` harmonics. In the shear plane that gives
-//! `r(θ) = R + A cos 2(θ − θ_max)`, so `L = R + A`, `B = R − A`,
-//! `D = (L − B)/(L + B) = A/R` and the orientation `θ_max`.
+//! The load, the law's constants, the handling of the free rigid motions,
+//! the prestress extrapolation and the shape measurement are derived in
+//! `docs/models/shear-flow-engine.md` (§ The load, § The law, § Free rigid
+//! motions, § Prestress, § Measurement).
 
 use crate::engine::capsule::Capsule;
 use crate::engine::mesh::icosphere;
@@ -268,7 +210,7 @@ pub fn deform_prestressed<L: MembraneLaw + ?Sized>(
     })
 }
 
-/// The unstressed capsule's shape, from prestressed ones (module doc):
+/// The unstressed capsule's shape, from prestressed ones (`docs/models/shear-flow-engine.md` § Prestress):
 /// `deformation` and `orientation` extrapolated to `λs → 1`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShearFlowResult {
@@ -293,7 +235,7 @@ fn extrapolate_to_zero(f: [f64; 3]) -> f64 {
 
 /// The engine's capsule in shear at capillary number `epsilon`, unstressed:
 /// solved at the pre-inflations [`PRESTRETCHES`] and extrapolated to
-/// `λs = 1` (module doc, "Prestress").
+/// `λs = 1` (`docs/models/shear-flow-engine.md` § Prestress).
 pub fn deform_in_shear<L: MembraneLaw + ?Sized>(
     law: &L,
     d: f64,

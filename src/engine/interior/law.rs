@@ -22,8 +22,8 @@ fn non_negative(name: &'static str, value: f64) -> Result<f64, MaterialError> {
 }
 
 /// Nearly incompressible Demiray law for interior tissue: seed 000 eq. (3.1)
-/// on the isochoric part of `F` plus a `(κ/2)(ln J)²` volume penalty (see the
-/// [module documentation](super)). `μ` and `κ` in N/mm², `γ` dimensionless.
+/// on the isochoric part of `F` plus a `(κ/2)(ln J)²` volume penalty (see
+/// `docs/models/interior.md` § The law). `μ` and `κ` in N/mm², `γ` dimensionless.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Demiray3d {
     mu: f64,

@@ -5,37 +5,10 @@
 //! outputs (force, the constant `Λ`, shooting parameters, deformed profile).
 //! It is law-agnostic: anything implementing [`MembraneLaw`] works.
 //!
-//! # The problem (seed 000, eqs. (4.1)–(4.12))
-//! A flat membrane, stress-free, clamped at radius `A`, is pushed to depth `d`
-//! by a flat probe of radius `a` to which it sticks. The material point at
-//! reference radius `R` moves to `(r(R) cos θ, r(R) sin θ, z(R))` (4.1) with
-//! `r(a) = a, z(a) = d` (4.2) and `r(A) = A, z(A) = 0` (4.3). The stretches are
-//! `λ1 = sqrt(r'² + z'²)`, `λ2 = r/R` (4.4); `r' = λ1 cos η`, `z' = λ1 sin η`
-//! (4.5)–(4.6); equilibrium is `(R t1 cos η)' = t2` (4.9) and
-//! `R t1 sin η = Λ` (4.10), a constant, and the probe force is `f = 2π|Λ|`
-//! (4.12; `Λ < 0` with `z` falling from `d` to 0, hence the modulus).
-//!
-//! # How it is solved (and why not as in the paper)
-//! The paper integrates (4.11) with forward Euler and solves `t1(λ1) = Λ/(R sin η)`
-//! for `λ1` at every node; Euler is first order (`−1.38/N` relative force error)
-//! which is why the authors discarded data below 6 mm. Here, instead:
-//! * `H = R t1 cos η` and `λ1` are carried as states, so no inner root solve is
-//!   needed. Differentiating `t1 = sqrt(H² + Λ²)/R` along `R` with (4.9) gives
-//!   `dt1/dR = (t2 cos η − t1)/R`, hence
-//!   `λ1' = [(t2 cos η − t1) − ∂t1/∂λ2 (λ1 cos η − λ2)] / (R ∂t1/∂λ1)`.
-//!   Using the law's own `t1(λ1, λ2)` in that bracket makes any drift of the
-//!   invariant `t1 = sqrt(H² + Λ²)/R` decay like `1/R` instead of accumulating.
-//! * The independent variable is `s = ln R` (the solution is close to
-//!   logarithmic near the probe), lengths are scaled by `A` and tensions by the
-//!   law's modulus, and `u = r − R`, `e1 = λ1 − 1` are carried instead of `r`,
-//!   `λ1` so that small depths lose no precision.
-//! * Integration is adaptive 8th-order Dormand–Prince (DOP853, `ode_solvers`).
-//! * The shooting unknowns `(η*, λ1*)` at `R = a` (paper Section 4.2, step 1) are
-//!   scaled as `q = (η*/δ, (λ1* − 1)/δ²)`, `δ = d/A`, which tend to constants as
-//!   `d → 0` (the Föppl regime, `f ∝ d³`). The far-end conditions are solved by
-//!   Newton's method with a finite-difference Jacobian, Broyden-updated and
-//!   reused along a continuation in `d` with a secant predictor, so a whole
-//!   force–displacement curve costs about two shots per depth.
+//! The problem (seed 000, eqs. (4.1)–(4.12)) and how it is solved (states,
+//! scaling, DOP853, the shooting unknowns and the continuation), with why
+//! not as in the paper, are in `docs/models/indentation.md` (§ The problem,
+//! § How it is solved).
 
 use super::shooting::{
     self, backtrack, fd_jacobian, max_norm, solve2, tracking_residual, NewtonFailure, Point, ShotError,

@@ -1,4 +1,4 @@
-//! Formulation A, the solver (module doc of [`super`]): `ψ` in the contact
+//! Formulation A, the solver (`docs/models/compression.md` § Two formulations): `ψ` in the contact
 //! region, `τ = ψ + φ` in the free region, unknowns `(λ0, Γ, P)` by damped
 //! Newton and continuation in `α`, with the multiple-shooting fallback of
 //! [`super::multiple_shooting`] near the slack limit.

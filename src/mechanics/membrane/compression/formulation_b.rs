@@ -1,4 +1,4 @@
-//! Formulation B, the cross-check (module doc of [`super`]): Feng & Yang's
+//! Formulation B, the cross-check (`docs/models/compression.md` § Two formulations): Feng & Yang's
 //! prescribed contact angle, the first integral `H = sin ψ t1` with an inner
 //! solve for `λ1`, Newton on `(λ0, P)` and a secant iteration on `Γ`.
 
@@ -182,7 +182,7 @@ impl<L: MembraneLaw + ?Sized> CompressionSolver<'_, L> {
         Ok(out)
     }
 
-    /// The same state by formulation B (see the module doc): Feng & Yang's
+    /// The same state by formulation B (`docs/models/compression.md` § Two formulations): Feng & Yang's
     /// prescribed contact angle, the first integral `H = sin ψ t1` with an inner
     /// solve for `λ1`, `ψ` as independent variable throughout, Newton on
     /// `(λ0, P)` and a secant iteration on `Γ` until `α` matches. It is started

@@ -8,66 +8,19 @@
 //! lets the fitter identify a membrane law from a force–approach recording.
 //! It is law-agnostic: anything implementing [`MembraneLaw`](crate::mechanics::material::MembraneLaw) works.
 //!
-//! # The model
-//! Written out in `docs/models/compression.md`: the problem (§ The problem:
-//! a sphere of radius `r0`, pre-inflated by `λs`, squeezed between rigid
-//! frictionless plates at the approach `α = 1 − η̄/(r0 λs)`, Section II and
-//! Fig. 4), the contact region (§ Contact region, the paper's (9)–(10),
-//! started from a regular series at the pole, their (19)), the free region
-//! (§ Free region, their (11)–(13), (17)–(18), re-derived from the membrane
-//! equilibrium because the OCR of (13) is garbled), the conditions
-//! (§ Conditions, their (20)–(23) and the constant volume) and the outputs
-//! (§ Outputs: `F = P π ρc²`, checked against the global equilibrium of the
-//! upper half). Tensions: the crate's laws give `t_α` per unit reference
-//! length, Liu's `T1 = t1/λ2`, `T2 = t2/λ1` (eqs. (7)–(8)) are per unit
-//! deformed length.
+//! The model — a sphere of radius `r0`, pre-inflated by `λs`, squeezed
+//! between rigid frictionless plates at the approach `α = 1 − η̄/(r0 λs)` —
+//! is written out in `docs/models/compression.md` (§ The problem, § Contact
+//! region, § Free region, § Conditions, § Outputs), with the free-region
+//! equations re-derived where the OCR of (13) is garbled.
 //!
-//! # Two formulations
-//! * **A** (the solver): independent variable `ψ` in contact with states
-//!   `(δ, λ1)`, and `τ = ψ + φ` in the free region with states
-//!   `(δ, η/r0, λ1, volume, ψ, φ)` (see the `FreeState` doc for why), the derivative
-//!   of the tangential equilibrium for `λ1'`; unknowns `(λ0, Γ, P)` by Newton
-//!   with a finite-difference Jacobian and continuation in `α`.
-//! * **B** (the cross-check, [`CompressionSolver::solve_alternative`]): Feng &
-//!   Yang's parameterisation — the contact angle `Γ` is prescribed and `α` is an
-//!   output — the first integral `H = sin ψ t1` carried as a state with `λ1`
-//!   recovered from `t1(λ1, λ2) = H/sin ψ` by an inner Newton solve (the
-//!   paper's route), `ψ` as the independent variable in the free region too
-//!   with the equator condition `φ(π/2) = π/2`. Unknowns `(λ0, P)` for each
-//!   `Γ`, and an outer secant iteration on `Γ` to hit the prescribed `α`.
-//!   The two agree to ~1e-12 (test `second_formulation_agrees`).
-//!
-//! # Limits found
-//! * For a stress-free capsule (`λs = 1`) the centre of the contact disc is in
-//!   compression (`λ0 < 1`, `T1, T2 < 0` there) for moderate approaches, and
-//!   the meridional tension at the contact edge falls to zero as `α`
-//!   decreases: the independent reference solver
-//!   (`shared/data/reference-compression`) puts that limit at `α* = 0.2061`
-//!   (Mooney–Rivlin β = 0.1) and 0.2069 (neo-Hookean). Below `α*` the
-//!   wrinkle-free membrane equations of the paper have no solution, and the
-//!   solver returns [`CompressionError::NoConvergence`]. Near `α*` the
-//!   single shot stalls (from `α ≈ 0.237` MR / 0.243 NH down, where
-//!   `T1(Γ)/μ ≈ 0.002` and the meridian turns sharply at the contact edge:
-//!   the growing mode amplifies the integration error); there Newton falls
-//!   back on multiple shooting (the free region split into
-//!   three segments in `τ`, each with its own start state, 12
-//!   extra unknowns matched at the break points), which reaches the
-//!   reference's lowest row `α = 0.21` for both laws and agrees with all its
-//!   rows to 1.2e-8 (tests/compression.rs). A slight pre-inflation
-//!   (`λs ≳ 1.02`) removes the limit.
-//! * **Table I.** With `λs = 1` the paper's 20 % row has no state and at
-//!   40 % we get `ρ̄/r0 = 1.1295` against its 1.150; a capsule pre-inflated
-//!   by `λs = 1.1` reproduces the table to 0.11 % (hypotheses tested and
-//!   figures: `docs/models/compression.md` § Table I; test
-//!   `table_one_is_a_capsule_pre_inflated_by_ten_percent`).
-//! * The free-region shooting has an exponentially growing mode (gain ~10⁴
-//!   across the meridian for `λs = 1`), hence the tight default tolerance.
-//!
-//! Both integrate with adaptive DOP853 (`ode_solvers`), each right-hand side
-//! written autonomously (the independent variable carried as a state) for the
-//! reason documented on the indentation solver's state type
-//! (`ode_solvers` 0.6 evaluates non-autonomous right-hand sides at wrong
-//! stage abscissae).
+//! Two formulations solve it: **A**, the solver (`ψ` in contact, `τ = ψ + φ`
+//! in the free region, Newton on `(λ0, Γ, P)` with continuation in `α` and a
+//! multiple-shooting fallback), and **B**, the cross-check
+//! ([`CompressionSolver::solve_alternative`], Feng & Yang's parameterisation
+//! with `Γ` prescribed); they agree to ~1e-12. Both are written out, with the
+//! limits found (the wrinkle-free limit `α*`, Table I, the growing mode), in
+//! `docs/models/compression.md` (§ Two formulations, § Limits found).
 
 mod fit_model;
 mod formulation_a;

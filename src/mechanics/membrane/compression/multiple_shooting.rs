@@ -1,5 +1,5 @@
 //! Multiple shooting of formulation A, its fallback where the single shot's
-//! growing mode stalls Newton near the slack limit (module doc of [`super`]).
+//! growing mode stalls Newton near the slack limit (`docs/models/compression.md` § Limits found).
 
 use super::super::shooting::{finite, integrate, NewtonFailure, ShotError};
 use super::formulation_a::{CompressionSolver, FreeState, Shot, ShotEnd};

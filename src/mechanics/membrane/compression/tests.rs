@@ -22,7 +22,7 @@ fn solver<L: MembraneLaw + ?Sized>(law: &L, ls: f64) -> CompressionSolver<'_, L>
 /// falls to zero at α = 0.2061 (reference solver; ours reaches 0.21 and
 /// has no state at 0.20). The reference solver agrees with our values, and
 /// tests/compression.rs finds that Table I is a capsule pre-inflated by
-/// λs = 1.1 (module doc). The assertions pin our λs = 1 values.
+/// λs = 1.1 (`docs/models/compression.md` § Table I). The assertions pin our λs = 1 values.
 #[test]
 fn table_one_lateral_extension() {
     let law = mr();

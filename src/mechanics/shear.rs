@@ -369,24 +369,74 @@ mod tests {
         assert!(((g(1.0, 0.0) - g(0.0, 0.0)) / (e * e) - 6.25 * (-49.0 / 60.0 - 0.75)).abs() < 1e-9);
     }
 
+    /// The `n`-point Gauss–Legendre rule on `[−1, 1]` (nodes, weights), exact
+    /// for polynomials of degree `2n − 1`: Newton on `P_n` from the Chebyshev
+    /// guesses, `P_n` and `P_n'` by the three-term recurrence.
+    fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|i| {
+                let mut x = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+                loop {
+                    let (mut p0, mut p1) = (1.0, x);
+                    for k in 2..=n {
+                        let k = k as f64;
+                        (p0, p1) = (p1, ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k);
+                    }
+                    let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                    let dx = p1 / dp;
+                    x -= dx;
+                    if dx.abs() < 1e-15 {
+                        return (x, 2.0 / ((1.0 - x * x) * dp * dp));
+                    }
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn gauss_legendre_is_exact_to_degree_2n_minus_1() {
+        let rule = gauss_legendre(8);
+        for d in 0..16 {
+            let q: f64 = rule.iter().map(|&(x, w)| w * x.powi(d)).sum();
+            let exact = if d % 2 == 0 { 2.0 / (d as f64 + 1.0) } else { 0.0 };
+            assert!((q - exact).abs() < 1e-14, "degree {d}: {q} vs {exact}");
+        }
+    }
+
+    /// Relative volume error `V/(4π/3) − 1` of the second-order surface.
+    /// `r³ sin φ dφ` is a polynomial of degree 12 in `u = cos φ` times `du`
+    /// (every term of (6.19)–(6.20) is even in `sin φ`, `cos φ`) and a
+    /// trigonometric polynomial of order 12 in `θ`: 8 Gauss–Legendre points in
+    /// `u` and 32 equal steps in `θ` integrate it exactly, so what remains is
+    /// the shape's own error, not the rule's.
+    fn volume_error(c: &ShearCapsule) -> f64 {
+        let nt = 32;
+        let mut v = 0.0;
+        for (u, w) in gauss_legendre(8) {
+            let phi = u.acos();
+            for j in 0..nt {
+                let th = 2.0 * PI * j as f64 / nt as f64;
+                v += w * c.radius(phi, th).powi(3) / 3.0;
+            }
+        }
+        v * (2.0 * PI / nt as f64) / (4.0 * PI / 3.0) - 1.0
+    }
+
+    /// With `r = 1 + εf₁ + ε²f₂`, `⟨r³⟩ = 1 + 3ε⟨f₁⟩ + ε²⟨3f₂ + 3f₁²⟩ +
+    /// ε³⟨6f₁f₂ + f₁³⟩ + …`. `⟨f₁⟩ = 0` and the constant of `w3` makes the
+    /// `ε²` term vanish (the `O(ε²)` volume condition); `f₁ ∝ sin 2θ` is odd in
+    /// `θ` and `f₂` even, so the `ε³` and `ε⁵` averages vanish too and the
+    /// error is exactly `aε⁴ + bε⁶`: doubling `ε` multiplies it by 16. Without
+    /// the volume condition it would be `O(ε²)` (ratio 4).
     #[test]
     fn second_order_shape_conserves_volume() {
         for &(lam, pp) in &[(0.0, 0.0), (2.0, 0.5), (10.0, 1.0)] {
-            for &e in &[2e-3, 4e-3] {
-                let c = ShearCapsule::new(e, lam, pp);
-                let (nf, nt) = (200, 400);
-                let mut v = 0.0;
-                for i in 0..nf {
-                    let phi = PI * (i as f64 + 0.5) / nf as f64;
-                    for j in 0..nt {
-                        let th = 2.0 * PI * j as f64 / nt as f64;
-                        v += c.radius(phi, th).powi(3) / 3.0 * phi.sin();
-                    }
-                }
-                v *= (PI / nf as f64) * (2.0 * PI / nt as f64);
-                let dv = v / (4.0 * PI / 3.0) - 1.0;
-                // O(ε³) remainder (the O(ε²) volume condition fixed the constant).
-                assert!(dv.abs() < 2e4 * e.powi(3), "λ {lam} Ψ' {pp} ε {e}: {dv:e}");
+            let dv = |e: f64| volume_error(&ShearCapsule::new(e, lam, pp));
+            for &e in &[2e-3, 4e-3, 8e-3] {
+                let ratio = dv(2.0 * e) / dv(e);
+                eprintln!("λ {lam} Ψ' {pp} ε {e}: ΔV/V {:e}, ratio on doubling ε {ratio:.4}", dv(e));
+                // 16(1 + O(ε²)): 15.89 at the largest ε here.
+                assert!((ratio - 16.0).abs() < 0.5, "λ {lam} Ψ' {pp} ε {e}: ratio {ratio} (ε² gives 4, ε³ 8, ε⁴ 16)");
             }
         }
     }

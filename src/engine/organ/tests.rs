@@ -461,9 +461,15 @@ fn tetrahedralize_refuses_bad_input() {
     assert_eq!(t.tets.len(), 6 * 4 * 4 * 4);
 }
 
+/// A reference spleen from `../shared/assets/spleen`, or `None` (the test
+/// skips) when it is missing, unless `KEYHOLE_REQUIRE_ASSETS=1` or `CI=true`
+/// (`.ci/run` sets the first and checks the files) makes that a failure.
 fn reference_spleen(file: &str) -> Option<TriMesh> {
     let path = Path::new("../shared/assets/spleen").join(file);
     if !path.exists() {
+        let var = |k: &str, v: &str| std::env::var(k).is_ok_and(|x| x == v);
+        let required = var("KEYHOLE_REQUIRE_ASSETS", "1") || var("CI", "true");
+        assert!(!required, "KEYHOLE_REQUIRE_ASSETS=1 or CI=true but {} is missing", path.display());
         eprintln!("skipping: {} is missing", path.display());
         return None;
     }

@@ -135,17 +135,17 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     assert!(m["metrics"]["elapsed_s"].as_f64().unwrap() > 0.0);
     // The script's grasper closes on the capsule with the probe withdrawn
     // and lifts a fold: it takes hold and feels the tissue's pull (9 points
-    // and about 5 N here). Like the live-input test, the grasp is checked
-    // only when the physics kept a fair pace: starved of CPU, it lags the
-    // script's targets and the jaws may close before they reach the tissue.
-    let rtf = m["real_time_factor"].as_f64().unwrap();
-    if rtf >= 0.15 {
-        assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the scripted grasper never took hold: {m}");
-        let grasper = &m["metrics"]["instruments"][1];
-        assert!(grasper["max_force_n"].as_f64().unwrap() > 0.5, "the scripted grasper lifted nothing: {m}");
-    } else {
-        eprintln!("note: the grasp is not checked: the physics ran at {rtf:.2}x real time (the machine is loaded)");
-    }
+    // and about 2-5 N here). However loaded the machine, the physics steps
+    // each frame's targets at least `MIN_STEPS_PER_FRAME` times before the
+    // next (`ui::exercise::Pacer`), so the jaws close where the script puts
+    // them and the grasp is checked on every run.
+    assert!(
+        m["physics_steps"].as_u64().unwrap() >= 59 * keyhole::ui::exercise::MIN_STEPS_PER_FRAME,
+        "the frames did not wait for the physics: {m}"
+    );
+    assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the scripted grasper never took hold: {m}");
+    let grasper = &m["metrics"]["instruments"][1];
+    assert!(grasper["max_force_n"].as_f64().unwrap() > 0.5, "the scripted grasper lifted nothing: {m}");
     // A second run refuses to overwrite the metrics without --force.
     let again = simulator_on(&x).args(["--frames", "2", "--metrics-out"]).arg(&metrics).output().unwrap();
     assert!(!again.status.success());

@@ -234,8 +234,8 @@ struct Running {
     first_step: Option<(f64, Instant)>,
     /// When the first frame started (a run of `seconds` counts from it).
     first_frame: Option<Instant>,
-    /// Frames of the scripted exercise, if this is a scripted run.
-    scripted: Option<u64>,
+    /// The scripted exercise's pacer, if this is a scripted run.
+    scripted: Option<exercise::Pacer>,
     /// The run ends after a number of frames or seconds (no vsync; an engine
     /// failure ends it with an error).
     bounded: bool,
@@ -452,7 +452,7 @@ impl Running {
             intervals: vec![],
             behind_frames: 0,
             first_step: None,
-            scripted: opts.frames.filter(|_| !opts.live_input),
+            scripted: opts.frames.filter(|_| !opts.live_input).map(exercise::Pacer::new),
             bounded,
             grasper_held_max: 0,
             first_frame: None,
@@ -495,9 +495,8 @@ impl Running {
             mouse_middle: input.mouse_middle,
             ..InputState::default()
         };
-        if let Some(n) = self.scripted {
-            let s = self.frames as f64 / n.max(1) as f64;
-            self.send(Command::SetPoses(exercise::at(&self.layout, s)))?;
+        if let Some(pacer) = &mut self.scripted {
+            pacer.send(&self.runtime, &self.layout, self.frames).map_err(AppError::Physics)?;
             return Ok(View::from(&self.controls.camera));
         }
         let f = self.controls.update(&input, dt);

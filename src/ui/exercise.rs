@@ -5,10 +5,15 @@
 //! grasper descends with open jaws onto the same spot, closes them (the
 //! physics thread grasps on closure), lifts a fold and opens again. (Both
 //! instruments aim at the organ's top, so the grasper must not close while
-//! the probe pushes the tissue away from its jaws.)
+//! the probe pushes the tissue away from its jaws.) [`Pacer`] holds each
+//! frame's targets until the physics has stepped on them a fixed number of
+//! times, so the exercise the physics sees does not depend on how fast the
+//! machine runs it.
 
 use crate::render::scene::{Layout, JAW_OPEN};
 use crate::sim::instrument::{PerInstrument, TrocarPose};
+use crate::sim::runtime::{Command, Runtime};
+use std::time::{Duration, Instant};
 
 /// Deepest scripted probe press (mm past the organ's top).
 pub const PROBE_PRESS: f64 = 6.0;
@@ -42,12 +47,93 @@ pub fn at(layout: &Layout, s: f64) -> PerInstrument<TrocarPose> {
     [probe, grasper]
 }
 
+/// Physics steps each scripted frame's targets get at the least. The
+/// grasper descends `STANDOFF + GRASP_DEPTH` (17 mm) in 15 % of the frames
+/// and its tip follows at [`MAX_TIP_SPEED`](crate::sim::runtime::MAX_TIP_SPEED)
+/// (0.5 mm a 2 ms step): 10 steps a frame (5 mm) keep the tip within a frame
+/// of the script for runs of 23 frames or more, so the jaws close where the
+/// script put them, however slowly the physics runs.
+pub const MIN_STEPS_PER_FRAME: u64 = 10;
+
+/// How long a frame waits for those steps before the run fails (the physics
+/// has stalled: 10 steps take well under a second even unoptimised).
+pub const STEP_WAIT: Duration = Duration::from_secs(60);
+
+/// Sends the scripted targets frame by frame, each once the physics has
+/// stepped [`MIN_STEPS_PER_FRAME`] times on the previous ones. On a fast
+/// machine the physics (paced by the wall clock) is ahead and nothing
+/// waits; on a loaded one the frames wait for it, and the run is slower but
+/// the same exercise.
+#[derive(Debug, Clone, Copy)]
+pub struct Pacer {
+    frames: u64,
+    /// Physics step count when the last targets were sent.
+    sent_at: Option<u64>,
+    wait: Duration,
+}
+
+impl Pacer {
+    /// A pacer for an exercise of `frames` frames.
+    pub fn new(frames: u64) -> Self {
+        Self { frames, sent_at: None, wait: STEP_WAIT }
+    }
+
+    /// Waits (at most [`STEP_WAIT`]) until the physics has stepped on the
+    /// last targets, then sends frame `frame`'s. An engine error ends the
+    /// wait at once: the caller reads it from the snapshot.
+    pub fn send(&mut self, runtime: &Runtime, layout: &Layout, frame: u64) -> Result<(), String> {
+        if let Some(sent) = self.sent_at {
+            let started = Instant::now();
+            loop {
+                let snap = runtime.snapshot();
+                if snap.step >= sent + MIN_STEPS_PER_FRAME || snap.error.is_some() {
+                    break;
+                }
+                if started.elapsed() > self.wait {
+                    return Err(format!(
+                        "the physics took {} of {MIN_STEPS_PER_FRAME} steps of scripted frame {frame} in {:.1} s",
+                        snap.step - sent,
+                        self.wait.as_secs_f64()
+                    ));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        self.sent_at = Some(runtime.snapshot().step);
+        let s = frame as f64 / self.frames.max(1) as f64;
+        runtime.send(Command::SetPoses(at(layout, s))).map_err(|e| e.to_string())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::render::scene::STANDOFF;
     use crate::sim::instrument::InstrumentRole;
+    use crate::sim::runtime::{Pacing, SceneConfig};
     use crate::sim::spleen::{Attachment, OrganBody};
+
+    /// With the physics stepped only by hand, the pacer sends the first
+    /// frame at once, holds the next until the previous targets had their
+    /// steps, and says so by name when they never come.
+    #[test]
+    fn the_pacer_holds_each_frame_for_its_steps() {
+        let runtime = Runtime::start(SceneConfig { pacing: Pacing::Manual, ..SceneConfig::default() }).unwrap();
+        let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+        let layout = Layout::around(&organ);
+        let mut pacer = Pacer { wait: Duration::from_millis(300), ..Pacer::new(40) };
+        pacer.send(&runtime, &layout, 0).unwrap();
+        let err = pacer.send(&runtime, &layout, 1).unwrap_err();
+        assert!(err.contains("took 0 of 10 steps of scripted frame 1"), "{err}");
+        // Steps short of the count still wait; the full count lets it go.
+        runtime.send(Command::Step(MIN_STEPS_PER_FRAME as usize - 1)).unwrap();
+        assert!(pacer.send(&runtime, &layout, 1).unwrap_err().contains("took 9 of 10"));
+        runtime.send(Command::Step(1)).unwrap();
+        pacer.send(&runtime, &layout, 1).unwrap();
+        assert_eq!(pacer.sent_at, Some(MIN_STEPS_PER_FRAME));
+        let snap = runtime.snapshot();
+        assert!(snap.error.is_none(), "{:?}", snap.error);
+    }
 
     #[test]
     fn the_script_presses_grasps_and_lets_go() {

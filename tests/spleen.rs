@@ -1,10 +1,17 @@
 //! The spleen scene: the bundled organ probed at several sites.
 
+mod common;
+
+use common::{ball_probe, cap1_law, cap2_law, coarse_spleen, stepped};
 use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
-use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Instrument, TipShape, TrocarPose};
 use keyhole::sim::spleen::{probe_static, Attachment, OrganBody};
+
+/// The largest coordinate offset of `x` from `rest` (mm).
+fn max_offset(x: &[[f64; 3]], rest: &[[f64; 3]]) -> f64 {
+    x.iter().zip(rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max)
+}
 
 #[test]
 fn probing_the_bundled_spleen_is_monotone_and_elastic() {
@@ -18,7 +25,7 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
         organ.attached.len()
     );
     assert!(!organ.attached.is_empty());
-    let capsule = FungDemiray::new(0.174839, 2.68764).unwrap();
+    let capsule = cap1_law();
     let interior = Demiray3d::spleen_default();
     let rest = organ.tets.vertices.clone();
     for site_x in [-30.0, 0.0, 30.0] {
@@ -28,7 +35,7 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
         let mut x = rest.clone();
         let mut last_force = 0.0;
         for depth in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0] {
-            let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(p, depth) };
+            let probe = ball_probe(TrocarPose::above(p, depth));
             let (report, reactions) =
                 probe_static(&organ, &capsule, interior, Attachment::default(), vec![probe], &mut x).unwrap();
             assert!(x.iter().flatten().all(|v| v.is_finite()));
@@ -43,7 +50,7 @@ fn probing_the_bundled_spleen_is_monotone_and_elastic() {
         // Release: the organ returns to rest.
         let (_, reactions) = probe_static(&organ, &capsule, interior, Attachment::default(), vec![], &mut x).unwrap();
         assert!(reactions.is_empty());
-        let back = x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+        let back = max_offset(&x, &rest);
         assert!(back < 1e-3, "did not return to rest: {back} mm");
     }
     eprintln!("took {:.1} s", started.elapsed().as_secs_f64());
@@ -62,7 +69,7 @@ fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
     let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default())
         .unwrap()
         .with_contact_sampling(ContactSampling::Triangles);
-    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let capsule = cap2_law();
     let interior = Demiray3d::spleen_default();
     let top = DVec3::from_array(organ.tets.vertices[organ.top_node_near(0.0, 0.0, 8.0).unwrap()]);
     for tilt_deg in [0.0f64, 30.0] {
@@ -74,7 +81,7 @@ fn a_ball_pressed_past_the_seed_depth_stays_outside_the_lattice_capsule() {
             ..TrocarPose::above(top, 0.0)
         };
         let pose = |depth: f64| TrocarPose { direction, ..pose(depth) };
-        let tools = |depth: f64| vec![Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(depth) }];
+        let tools = |depth: f64| vec![ball_probe(pose(depth))];
         let mut x = organ.tets.vertices.clone();
         let mut last = 0.0;
         for depth in 1..=16 {
@@ -104,12 +111,10 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     use keyhole::sim::spleen::{contact_stiffness, grasp_stiffness, system};
     use std::sync::{Arc, RwLock};
 
-    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
-    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let (organ, top, p) = coarse_spleen();
+    let capsule = cap2_law();
     let interior = Demiray3d::spleen_default();
     let rest = organ.tets.vertices.clone();
-    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
-    let p = DVec3::from_array(rest[top]);
     let pose_at = |lift: f64| TrocarPose::above(p, -lift);
     let mut grasper = Grasper::laparoscopic(pose_at(0.0));
     grasper.reach = 5.0;
@@ -165,7 +170,7 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
     }
     assert_eq!(slipped_at, Some(8.0));
     sys.equilibrate(&mut x, opts).unwrap();
-    let back = x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+    let back = max_offset(&x, &rest);
     assert!(back < 1e-3, "did not return to rest after slipping: {back} mm");
 }
 
@@ -175,18 +180,12 @@ fn grasper_lifts_a_fold_and_slips_beyond_its_holding_limit() {
 #[test]
 fn stepped_simulation_reports_forces_and_recovers() {
     use keyhole::sim::instrument::Grasper;
-    use keyhole::sim::spleen::Simulation;
 
-    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let (organ, _, p) = coarse_spleen();
     let rest = organ.tets.vertices.clone();
-    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
-    let p = DVec3::from_array(rest[top]);
     let pose = |depth: f64| TrocarPose::above(p, depth);
-    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
-    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
-    let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
-            .unwrap();
+    let capsule = cap2_law();
+    let mut sim = stepped(organ, &capsule, vec![ball_probe(pose(-1.0))], false);
     sim.damping = 50.0;
     // Push 4 mm in over 0.4 s, hold, withdraw.
     let mut peak = 0.0f64;
@@ -233,7 +232,7 @@ fn stepped_simulation_reports_forces_and_recovers() {
     for _ in 0..1500 {
         sim.step().unwrap();
     }
-    let back = sim.x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
+    let back = max_offset(&sim.x, &rest);
     assert!(back < 0.05, "not back at rest after release: {back} mm");
 }
 
@@ -242,10 +241,9 @@ fn stepped_simulation_reports_forces_and_recovers() {
 /// body follows its port pose.
 #[test]
 fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
-    use keyhole::sim::spleen::Simulation;
-    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
+    let (organ, _, _) = coarse_spleen();
     let rest = organ.tets.vertices.clone();
-    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let capsule = cap2_law();
     let pose = TrocarPose {
         pivot: DVec3::new(0.0, 0.0, 150.0),
         direction: DVec3::NEG_Z,
@@ -254,9 +252,7 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
         jaw: 0.0,
     };
     let probe = Instrument { shape: TipShape::BallProbe { radius: 5.0 }, pose };
-    let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], true)
-            .unwrap();
+    let mut sim = stepped(organ, &capsule, vec![probe], true);
     sim.damping = 50.0;
     let surroundings = sim.world.surroundings(sim.organ.surface_nodes.clone(), 1.0);
     use keyhole::engine::solver::ForceField;
@@ -280,17 +276,10 @@ fn organ_rests_against_the_cavity_and_instruments_ride_rapier_bodies() {
 /// sub-stepped and the capsule ends up pushed ahead of the ball.
 #[test]
 fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
-    use keyhole::sim::spleen::Simulation;
-    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
-    let rest = organ.tets.vertices.clone();
-    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
-    let p = DVec3::from_array(rest[top]);
+    let (organ, top, p) = coarse_spleen();
     let pose = |depth: f64| TrocarPose::above(p, depth);
-    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-1.0) };
-    let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
-    let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
-            .unwrap();
+    let capsule = cap2_law();
+    let mut sim = stepped(organ, &capsule, vec![ball_probe(pose(-1.0))], false);
     sim.step().unwrap();
     sim.set_instrument_pose(0, pose(15.0));
     let r = sim.step().unwrap();
@@ -312,18 +301,11 @@ fn a_fast_plunge_does_not_tunnel_through_the_capsule() {
 /// Parallel element loops sum in fixed chunks: two runs are bit-for-bit equal.
 #[test]
 fn stepping_is_reproducible_bit_for_bit() {
-    use keyhole::sim::spleen::Simulation;
     let run = || {
-        let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
-        let rest = organ.tets.vertices.clone();
-        let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).unwrap();
-        let p = DVec3::from_array(rest[top]);
+        let (organ, _, p) = coarse_spleen();
         let pose = |depth: f64| TrocarPose::above(p, depth);
-        let capsule = FungDemiray::new(0.041384, 0.91093).unwrap();
-        let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(0.0) };
-        let mut sim =
-            Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
-                .unwrap();
+        let capsule = cap2_law();
+        let mut sim = stepped(organ, &capsule, vec![ball_probe(pose(0.0))], false);
         for s in 0..60 {
             sim.set_instrument_pose(0, pose(0.05 * s as f64));
             sim.step().unwrap();
@@ -342,7 +324,6 @@ fn stepping_is_reproducible_bit_for_bit() {
 #[test]
 fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
     use keyhole::sim::instrument::TISSUE_FRICTION;
-    use keyhole::sim::spleen::Simulation;
 
     let organ = OrganBody::default_spleen(Attachment::default()).unwrap();
     assert!(organ.surface_nodes.len() >= 1000, "{} capsule nodes", organ.surface_nodes.len());
@@ -351,15 +332,13 @@ fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
     let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
     let p = DVec3::from_array(rest[top]);
     let pose = |depth: f64, shift: f64| TrocarPose::above(p + DVec3::X * shift, depth);
-    let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(-0.5, 0.0) };
-    let capsule = FungDemiray::new(0.174839, 2.68764).unwrap();
-    let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe], false)
-            .unwrap();
+    let capsule = cap1_law();
+    let mut sim = stepped(organ, &capsule, vec![ball_probe(pose(-0.5, 0.0))], false);
     sim.damping = 20.0;
     // Press 3 mm in over 0.1 s, then drag 4 mm along +x over 0.2 s.
     let mut worst_ratio = 0.0f64;
     let mut drag = 0.0f64;
+    let mut end_drag_ratio = 0.0;
     for s in 1..=150 {
         let t = s as f64 * sim.dt;
         let depth = (-0.5 + 3.5 * t / 0.1).min(3.0);
@@ -374,10 +353,26 @@ fn default_spleen_is_graded_and_a_dragged_probe_feels_friction() {
             assert!(sim.friction_engaged() > 0, "no node stuck to the probe at t = {t}");
             let tangential = f.x.hypot(f.y);
             worst_ratio = worst_ratio.max(tangential / f.z.abs().max(1e-12));
+            end_drag_ratio = -f.x / f.z.abs().max(1e-12);
         }
     }
-    eprintln!("drag {drag:.4} N, worst tangential/normal {worst_ratio:.3}, {} engaged", sim.friction_engaged());
+    eprintln!(
+        "drag {drag:.4} N, worst tangential/normal {worst_ratio:.3}, at the end of the drag −fx/fz {end_drag_ratio:.3}, \
+         {} engaged",
+        sim.friction_engaged()
+    );
     assert!(drag < -1e-3, "no friction drag: {drag} N");
+    // From below: at the end of the 4 mm drag (far past the slip radius
+    // μ f_n / k_t) the engaged points slide, each pulling back with its
+    // Coulomb limit μ f_n along the ball's surface. 3 mm deep on a 10 mm
+    // ball the contact lies within acos(0.7) = 46° of the pole, so the
+    // backward part of the friction is at least 0.7 μ of the normal force
+    // (the tissue heaped ahead of the ball pushes it back too). 1.24 μ here.
+    assert!(
+        end_drag_ratio > 0.7 * TISSUE_FRICTION,
+        "the drag at the end is {end_drag_ratio} of the normal force, under 0.7 μ = {}",
+        0.7 * TISSUE_FRICTION
+    );
     // The ball's normal is not vertical at the rim of the contact patch, so
     // the ratio of x to z forces may exceed μ slightly; not by much.
     assert!(worst_ratio < 1.5 * TISSUE_FRICTION, "tangential/normal {worst_ratio}");

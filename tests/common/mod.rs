@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests: access to the shared reference data.
+//! Helpers shared by the integration tests: access to the shared reference
+//! data, the seed's laws, the spleen scene's set-up and running the binary.
 #![allow(dead_code)]
 
 use std::path::PathBuf;
@@ -19,6 +20,44 @@ pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
 pub fn cap1_law() -> keyhole::mechanics::material::FungDemiray {
     let (_, mu, gamma, _) = SAMPLES[0];
     keyhole::mechanics::material::FungDemiray::new(mu, gamma).expect("cap1 is a valid law")
+}
+
+/// cap2's capsule law (seed 000's softest membrane), the stepped scenes' tissue.
+pub fn cap2_law() -> keyhole::mechanics::material::FungDemiray {
+    let (_, mu, gamma, _) = SAMPLES[1];
+    keyhole::mechanics::material::FungDemiray::new(mu, gamma).expect("cap2 is a valid law")
+}
+
+/// The simulator's coarse spleen (resolution 4, 8 mm lattice, default
+/// attachment) with its highest capsule node near the axis: (organ, node,
+/// the node's rest position).
+pub fn coarse_spleen() -> (keyhole::sim::spleen::OrganBody, usize, glam::DVec3) {
+    use keyhole::sim::spleen::{Attachment, OrganBody};
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).expect("the bundled spleen builds");
+    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).expect("the spleen has a top node");
+    let p = glam::DVec3::from_array(organ.tets.vertices[top]);
+    (organ, top, p)
+}
+
+/// The 10 mm ball probe at `pose`.
+pub fn ball_probe(pose: keyhole::sim::instrument::TrocarPose) -> keyhole::sim::instrument::Instrument {
+    use keyhole::sim::instrument::{Instrument, TipShape};
+    Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose }
+}
+
+/// The stepped scene of `organ` with capsule law `capsule`, the default
+/// interior and attachment and the instruments `tools`, in the abdominal
+/// cavity or not.
+pub fn stepped<'l>(
+    organ: keyhole::sim::spleen::OrganBody,
+    capsule: &'l keyhole::mechanics::material::FungDemiray,
+    tools: Vec<keyhole::sim::instrument::Instrument>,
+    cavity: bool,
+) -> keyhole::sim::spleen::Simulation<'l> {
+    use keyhole::engine::interior::Demiray3d;
+    use keyhole::sim::spleen::{Attachment, Simulation};
+    Simulation::new(organ, capsule, Demiray3d::spleen_default(), Attachment::default(), tools, cavity)
+        .expect("the stepped scene builds")
 }
 
 /// Reads a `# key: value` + CSV file into (metadata, header, rows).

@@ -57,10 +57,16 @@ fn thread_steps_in_real_time_reports_its_rate_and_joins() {
         "after {wall:.2} s wall: {} steps, sim time {:.3} s, real-time factor {:.2}, behind {}, last step {:.2} ms",
         s.step, s.time, s.real_time_factor, s.behind_real_time, s.step_ms
     );
-    assert!(s.step > 10, "the physics thread barely stepped: {}", s.step);
+    // Correctness, not speed (a loaded machine steps less, never wrongly):
+    // it stepped, simulated time is the steps counted times dt, and it never
+    // runs ahead of the wall clock (whose owed steps it may catch up by at
+    // most `max_catch_up` at once).
+    let config = SceneConfig::default();
+    assert!(s.step > 0, "the physics thread never stepped");
+    assert!((s.time - s.step as f64 * config.dt).abs() < 1e-9 * s.step as f64, "{} s after {} steps", s.time, s.step);
     assert!(s.time <= wall + 0.05, "simulated time ran ahead of the wall clock: {} s in {wall} s", s.time);
-    assert!(s.real_time_factor > 0.0 && s.real_time_factor.is_finite());
-    // A factor well below 1 must be flagged.
+    assert!(s.real_time_factor.is_finite() && s.real_time_factor <= 1.1, "real-time factor {}", s.real_time_factor);
+    // A factor well below 1 must be flagged (both ways: `behind_real_time_is_reported_both_ways`).
     if s.real_time_factor < 0.8 {
         assert!(s.behind_real_time);
     }
@@ -83,6 +89,38 @@ fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     assert!(a.paused && b.step == a.step, "stepped while paused: {} → {}", a.step, b.step);
     let exercise = rt.shutdown().unwrap();
     assert!(exercise.report().elapsed_s > 0.0);
+}
+
+/// The snapshot after `seconds` of a thread stepping the scene with time
+/// step `dt` against the wall clock.
+fn paced_for(dt: f64, seconds: f64) -> Arc<Snapshot> {
+    let rt = Runtime::start(SceneConfig { dt, cavity: false, ..Default::default() }).unwrap();
+    std::thread::sleep(Duration::from_secs_f64(seconds));
+    let s = rt.snapshot();
+    eprintln!(
+        "dt {dt} s after {seconds} s: {} steps, sim {:.4} s, real-time factor {:.3}, behind {}, step {:.2} ms",
+        s.step, s.time, s.real_time_factor, s.behind_real_time, s.step_ms
+    );
+    assert!(s.error.is_none(), "{:?}", s.error);
+    rt.shutdown().unwrap();
+    s
+}
+
+/// `behind_real_time` says whether the physics keeps up, either way, on any
+/// machine: with a 10 µs step (100 000 steps a second, far beyond any
+/// machine) it is behind; with a 100 ms step (10 steps a second; a step
+/// takes milliseconds, and it would need 100 ms to fall behind) it keeps up
+/// and its factor is 1.
+#[test]
+fn behind_real_time_is_reported_both_ways() {
+    let fast = paced_for(1e-5, 0.7);
+    assert!(fast.step > 0);
+    assert!(fast.behind_real_time, "a 10 µs step kept up with the wall clock? factor {}", fast.real_time_factor);
+    assert!(fast.real_time_factor < 0.95, "factor {}", fast.real_time_factor);
+    let slow = paced_for(0.1, 1.5);
+    assert!(slow.step >= 5, "{} steps of 100 ms in 1.5 s", slow.step);
+    assert!(!slow.behind_real_time, "a 100 ms step said to fall behind: factor {}", slow.real_time_factor);
+    assert!((slow.real_time_factor - 1.0).abs() < 0.1, "factor {}", slow.real_time_factor);
 }
 
 #[test]

@@ -188,11 +188,15 @@ fn bad_input_gives_named_errors_not_panics() {
     // An absurdly stiffening law overflows: a clear error, not inf or NaN.
     let wild = fd(0.1, 3000.0);
     let solver = IndentationSolver::new(&wild, Geometry::SEED_RIG, SolverOptions::default()).unwrap();
+    // The named error: the law's overflow, or the shooting giving up, at a
+    // depth on the way to 16 mm (here: no convergence near 13 mm).
     match solver.solve(16.0) {
-        Err(e) => {
+        Err(e @ (SolveError::NoConvergence { depth, .. } | SolveError::Material { depth, .. })) => {
             let msg = e.to_string();
+            assert!(depth > 0.0 && depth <= 16.0, "{msg}");
             assert!(msg.contains("depth") && (msg.contains("overflows") || msg.contains("converge")), "{msg}");
         }
-        Ok(s) => assert!(s.force.is_finite()),
+        Err(e) => panic!("γ = 3000 at 16 mm: the wrong error: {e:?}"),
+        Ok(s) => panic!("γ = 3000 at 16 mm solved to force {} N instead of naming the overflow", s.force),
     }
 }

@@ -455,21 +455,51 @@ mod tests {
         assert!(e.contains("run.csv") && e.contains("/nonexistent/run.csv"), "{e}");
     }
 
+    /// The `# key: value` metadata and the first row of a reference profile.
+    fn reference_profile(name: &str) -> (Vec<(String, f64)>, Vec<f64>) {
+        let text = std::fs::read_to_string(Path::new(REFERENCE).join(name)).unwrap();
+        let meta = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# ")?.split_once(": "))
+            .filter_map(|(k, v)| Some((k.to_string(), v.trim().parse().ok()?)))
+            .collect();
+        let first = text.lines().filter(|l| !l.starts_with('#')).nth(1).unwrap();
+        (meta, first.split(',').map(|v| v.parse().unwrap()).collect())
+    }
+
     #[test]
     fn damage_tension_is_the_seed_test_peak_and_scales_with_mu() {
-        // cap2 at d = 14 mm (reference profile): t1 at the probe edge is
-        // sqrt(H² + Λ²)/a ≥ |Λ|/a; at 16 mm the peak is larger still.
         let cap2 = bundled("cap2").unwrap();
         let t = damage_tension(&cap2).unwrap();
-        let lambda_14 = 0.179688272859;
-        assert!(t > lambda_14 / 2.25, "{t}");
-        assert!(t.is_finite() && t < 1.0, "{t}");
+        let law = cap2.law().unwrap();
+        let a = Geometry::SEED_RIG.probe_radius;
+        // The method against the independent reference solver at 14 mm
+        // (its profile file): the same λ1* at the probe edge, and there
+        // t1(λ1*, 1) is the profile's first-row t1.
+        let (meta, edge) = reference_profile("cap2-profile-d14.csv");
+        let get = |k: &str| meta.iter().find(|(m, _)| m == k).unwrap().1;
+        let solver = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::with_rtol(1e-8)).unwrap();
+        let l14 = solver.solve(14.0).unwrap().lambda1_probe;
+        assert!((l14 / get("lambda1_at_probe") - 1.0).abs() < 1e-6, "λ1* {l14} vs {}", get("lambda1_at_probe"));
+        let t14 = law.tensions(l14, 1.0).unwrap().t1;
+        assert!((t14 / edge[5] - 1.0).abs() < 1e-5, "t1 at 14 mm {t14} vs reference {}", edge[5]);
+        // The number at 16 mm, bounded by the reference recording alone: at
+        // the probe edge R t1 sin η = Λ, so t1 = |Λ|/(a |sin η|) with
+        // |Λ| = (force − offset)/2π at 16 mm; |sin η| ≤ 1, and |η| grows with
+        // depth (0.53, 0.81, 1.01 rad at 6, 10, 14 mm in the profiles), so
+        // |sin η(16)| > |sin η(14)|. An 18 % window from independent data.
+        let rec = Recording::read(&Path::new(REFERENCE).join("cap2.csv")).unwrap();
+        let i16 = rec.displacement_mm.iter().position(|&d| d == SEED_MAX_DEPTH_MM).unwrap();
+        let offset: f64 = rec.meta("offset_N").unwrap().trim().parse().unwrap();
+        let lambda_16 = (rec.force_n[i16] - offset) / (2.0 * std::f64::consts::PI);
+        let (low, high) = (lambda_16 / a, lambda_16 / (a * get("eta_at_probe_rad").sin().abs()));
+        eprintln!("cap2 damage tension {t:.6} N/mm, reference bounds [{low:.6}, {high:.6}]");
+        assert!(t > low && t < high, "damage tension {t} outside [{low}, {high}]");
         // W scales linearly with μ, so does the tension at a fixed deformation.
         let stiffer = with_parameter(&cap2, Parameter::CapsuleMu, 2.0 * cap2.capsule.mu).unwrap();
         let t2 = damage_tension(&stiffer).unwrap();
         assert!((t2 / t - 2.0).abs() < 1e-6, "{t2} vs {t}");
         // The probe edge carries the largest tension of the whole profile.
-        let law = cap2.law().unwrap();
         let solver = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::default()).unwrap();
         let sol = solver.solve(SEED_MAX_DEPTH_MM).unwrap();
         let profile = solver.profile(&sol, &solver.uniform_radii(100)).unwrap();

@@ -8,27 +8,11 @@ fn indent_prints_table_and_writes_recording_and_plot() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("curve.csv");
     let png = dir.path().join("curve.png");
-    let o = keyhole(&[
-        "indent",
-        "--mu",
-        "0.174839",
-        "--gamma",
-        "2.68764",
-        "--offset",
-        "-0.137631",
-        "--probe-radius",
-        "2.25",
-        "--clamp-radius",
-        "22.35",
-        "--max-depth",
-        "16",
-        "--step",
-        "0.5",
-        "--out",
-        csv.to_str().unwrap(),
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
+    let o = keyhole_line(
+        "indent --mu 0.174839 --gamma 2.68764 --offset -0.137631 --probe-radius 2.25 --clamp-radius 22.35 \
+         --max-depth 16 --step 0.5 --out {} --plot {}",
+        &[&csv, &png],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let table = stdout(&o);
     let row10 = table.lines().find(|l| l.trim_start().starts_with("10.0000")).expect("row at 10 mm");
@@ -53,19 +37,7 @@ fn indent_prints_table_and_writes_recording_and_plot() {
 
 #[test]
 fn indent_other_laws_and_bad_flags() {
-    let o = keyhole(&[
-        "indent",
-        "--law",
-        "mooney-rivlin",
-        "--mu",
-        "0.04",
-        "--beta",
-        "0.2",
-        "--max-depth",
-        "14",
-        "--step",
-        "2",
-    ]);
+    let o = keyhole_line("indent --law mooney-rivlin --mu 0.04 --beta 0.2 --max-depth 14 --step 2", &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let row = stdout(&o).lines().find(|l| l.trim_start().starts_with("14.0000")).unwrap().to_string();
     let f: f64 = row.split_whitespace().nth(2).unwrap().parse().unwrap();
@@ -85,15 +57,7 @@ fn fit_json_plot_and_preset_on_reference_recordings() {
         let png = dir.path().join(format!("{name}.png"));
         let toml = dir.path().join(format!("{name}.toml"));
         let path = reference(&format!("{name}.csv"));
-        let o = keyhole(&[
-            "fit",
-            path.to_str().unwrap(),
-            "--json",
-            "--plot",
-            png.to_str().unwrap(),
-            "--preset-out",
-            toml.to_str().unwrap(),
-        ]);
+        let o = keyhole_line("fit {} --json --plot {} --preset-out {}", &[&path, &png, &toml]);
         assert!(o.status.success(), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON on stdout");
         assert_eq!(v["law"], "fung-demiray");
@@ -148,23 +112,10 @@ fn mesh_engine_recording_fits_back_to_the_preset() {
     let csv = dir.path().join("mesh.csv");
     let o = keyhole(&["fit", reference("cap2.csv").to_str().unwrap(), "--preset-out", toml.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let o = keyhole(&[
-        "indent",
-        "--engine",
-        "mesh",
-        "--preset",
-        toml.to_str().unwrap(),
-        "--contact",
-        "stuck",
-        "--resolution",
-        "64",
-        "--max-depth",
-        "16",
-        "--step",
-        "0.5",
-        "--out",
-        csv.to_str().unwrap(),
-    ]);
+    let o = keyhole_line(
+        "indent --engine mesh --preset {} --contact stuck --resolution 64 --max-depth 16 --step 0.5 --out {}",
+        &[&toml, &csv],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stdout(&o).contains("mesh engine"));
     let o = keyhole(&["fit", csv.to_str().unwrap(), "--json"]);
@@ -174,19 +125,7 @@ fn mesh_engine_recording_fits_back_to_the_preset() {
     assert!(((mu - 0.041384) / 0.041384).abs() < 0.05, "mu {mu}");
     assert!(((gamma - 0.91093) / 0.91093).abs() < 0.05, "gamma {gamma}");
     // A contact model the engine does not have is refused by name.
-    let o = keyhole(&[
-        "indent",
-        "--engine",
-        "mesh",
-        "--mu",
-        "0.1",
-        "--gamma",
-        "1",
-        "--contact",
-        "glued",
-        "--max-depth",
-        "3",
-    ]);
+    let o = keyhole_line("indent --engine mesh --mu 0.1 --gamma 1 --contact glued --max-depth 3", &[]);
     assert!(!o.status.success() && stderr(&o).contains("possible values"));
 }
 
@@ -194,21 +133,10 @@ fn mesh_engine_recording_fits_back_to_the_preset() {
 fn compress_and_shear_commands() {
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("c.png");
-    let o = keyhole(&[
-        "compress",
-        "--min-approach",
-        "0.25",
-        "--max-approach",
-        "0.4",
-        "--step",
-        "0.05",
-        "--thickness-um",
-        "2",
-        "--young-mpa",
-        "2.69",
-        "--plot",
-        png.to_str().unwrap(),
-    ]);
+    let o = keyhole_line(
+        "compress --min-approach 0.25 --max-approach 0.4 --step 0.05 --thickness-um 2 --young-mpa 2.69 --plot {}",
+        &[&png],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     let row = out.lines().find(|l| l.trim_start().starts_with("0.400")).expect("row at 40 %");

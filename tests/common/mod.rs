@@ -92,6 +92,21 @@ pub fn keyhole(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
 }
 
+/// Runs the `keyhole` binary with the whitespace-separated words of `line`,
+/// each `{}` replaced by the next of `paths` (whole, spaces and all).
+pub fn keyhole_line(line: &str, paths: &[&std::path::Path]) -> std::process::Output {
+    let mut paths = paths.iter();
+    let args: Vec<std::ffi::OsString> = line
+        .split_whitespace()
+        .map(|w| match w {
+            "{}" => paths.next().expect("a path for every {}").as_os_str().to_owned(),
+            w => w.into(),
+        })
+        .collect();
+    assert!(paths.next().is_none(), "more paths than {{}} in `{line}`");
+    std::process::Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
+}
+
 /// A command's standard output as text.
 pub fn stdout(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

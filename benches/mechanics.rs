@@ -8,16 +8,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use keyhole::identify::fit::{self, Subset};
 use keyhole::mechanics::material::{FungDemiray, LawKind};
 use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
 use std::hint::black_box;
 use std::time::Duration;
 
-const SAMPLES: [(&str, f64, f64, f64); 3] = [
-    ("cap1", 0.174839, 2.68764, -0.137631),
-    ("cap2", 0.041384, 0.91093, -0.128896),
-    ("cap3", 0.019192, 1.05071, -0.051323),
-];
+/// The integration tests' helpers: the seed's samples and the noisy curve.
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::SAMPLES;
 
 /// The tolerance used for the "1e-6 relative accuracy" target: chosen so the
 /// measured worst error over the curve is below 1e-6 (printed below).
@@ -49,20 +46,7 @@ fn fit_150(c: &mut Criterion) {
     let mut group = c.benchmark_group("fit_150_point_recording");
     group.sample_size(10).measurement_time(Duration::from_secs(8));
     for (k, (name, mu, gamma, offset)) in SAMPLES.into_iter().enumerate() {
-        let d: Vec<f64> = (1..=150).map(|i| 16.0 * i as f64 / 150.0).collect();
-        let clean = fit::indentation_curve(
-            LawKind::FungDemiray,
-            &[mu, gamma],
-            offset,
-            Geometry::SEED_RIG,
-            &d,
-            SolverOptions::with_rtol(1e-12),
-        )
-        .unwrap();
-        let fmax = clean.iter().copied().fold(0.0, f64::max);
-        let mut rng = rand::rngs::StdRng::seed_from_u64(k as u64 + 7);
-        let noise = Normal::new(0.0, 0.005 * fmax).unwrap();
-        let f: Vec<f64> = clean.iter().map(|v| v + noise.sample(&mut rng)).collect();
+        let (d, f) = common::noisy_curve(mu, gamma, offset, 150, 0.005, k as u64 + 7);
         let run = || {
             fit::fit_indentation(
                 LawKind::FungDemiray,

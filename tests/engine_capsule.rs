@@ -7,9 +7,48 @@
 mod common;
 
 use keyhole::mechanics::material::{MooneyRivlin, NeoHookean};
-use keyhole::mechanics::membrane::compression::{CompressionOptions, CompressionSolver, RestCapsule};
-use keyhole::rigs::plates::{PlateOptions, PlateScene};
+use keyhole::mechanics::membrane::compression::{
+    CompressionOptions, CompressionSolution, CompressionSolver, RestCapsule,
+};
+use keyhole::rigs::plates::{PlateOptions, PlatePoint, PlateScene};
 use keyhole::rigs::shear_flow::{deform_in_shear, ShearFlowOptions};
+
+/// The engine's squeezed capsule (prestretch `prestretch` when made) against
+/// the axisymmetric solution at the same approaches: force and lateral
+/// extension within 3 %, pressure within 5 %, the plates balanced, the
+/// volume held and no plate penetrated.
+fn check_against_axi(prestretch: f64, points: &[PlatePoint], reference: &[CompressionSolution]) {
+    assert_eq!(points.len(), reference.len());
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    for (p, r) in points.iter().zip(reference) {
+        eprintln!(
+            "λs {prestretch}, α {:.2}: F {:.5} (axi {:.5}, {:+.2} %), lower plate {:.5}; ρ̄/r0 {:.5} (axi {:.5}, {:+.2} %; \
+             ρ̄/(r0 λs) {:.4}); P {:.5} (axi {:.5}, {:+.2} %); {} contact nodes, penetration {:.1e}, {} pressure iterations",
+            p.alpha,
+            p.force,
+            r.force,
+            100.0 * (p.force / r.force - 1.0),
+            p.force_lower,
+            p.lateral_extension,
+            r.lateral_extension,
+            100.0 * (p.lateral_extension / r.lateral_extension - 1.0),
+            p.lateral_extension / prestretch,
+            p.pressure,
+            r.pressure,
+            100.0 * (p.pressure / r.pressure - 1.0),
+            p.contact_nodes,
+            p.penetration,
+            p.pressure_iterations,
+        );
+        assert!((p.alpha - r.alpha).abs() < 1e-12);
+        assert!(rel(p.force, r.force) < 0.03, "force at α {}", r.alpha);
+        assert!(rel(p.lateral_extension, r.lateral_extension) < 0.03, "ρ̄ at α {}", r.alpha);
+        assert!(rel(p.pressure, r.pressure) < 0.05, "pressure at α {}", r.alpha);
+        assert!(rel(p.force_lower, p.force) < 1e-6, "the two plates balance");
+        assert!(p.volume_error < 1e-7);
+        assert!(p.penetration < 1e-3);
+    }
+}
 
 /// Force and lateral extension within 3 % at α = 0.25 and 0.40 (λs = 1,
 /// Mooney–Rivlin β = 0.1, the paper's law). α = 0.25 stands for the issue's
@@ -36,32 +75,7 @@ fn squeezed_capsule_matches_the_axisymmetric_solution() {
     let first = scene.set_prestretch(1.0, 2).unwrap();
     assert!((first.alpha - 0.25).abs() < 1e-12);
     let second = scene.squeeze_to(0.40).unwrap();
-    for (p, r) in [first, second].iter().zip(&reference) {
-        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-        eprintln!(
-            "α {:.2}: F {:.5} (axi {:.5}, {:+.2} %), lower plate {:.5}; ρ̄ {:.5} (axi {:.5}, {:+.2} %); P {:.5} (axi {:.5}, {:+.2} %); {} contact nodes, penetration {:.1e}, {} pressure iterations",
-            p.alpha,
-            p.force,
-            r.force,
-            100.0 * (p.force / r.force - 1.0),
-            p.force_lower,
-            p.lateral_extension,
-            r.lateral_extension,
-            100.0 * (p.lateral_extension / r.lateral_extension - 1.0),
-            p.pressure,
-            r.pressure,
-            100.0 * (p.pressure / r.pressure - 1.0),
-            p.contact_nodes,
-            p.penetration,
-            p.pressure_iterations,
-        );
-        assert!(rel(p.force, r.force) < 0.03, "force at α {}", r.alpha);
-        assert!(rel(p.lateral_extension, r.lateral_extension) < 0.03, "ρ̄ at α {}", r.alpha);
-        assert!(rel(p.pressure, r.pressure) < 0.05, "pressure at α {}", r.alpha);
-        assert!(rel(p.force_lower, p.force) < 1e-6, "the two plates balance");
-        assert!(p.volume_error < 1e-7);
-        assert!(p.penetration < 1e-3);
-    }
+    check_against_axi(1.0, &[first, second], &reference);
     eprintln!("{:.1} s", t.elapsed().as_secs_f64());
 }
 
@@ -83,32 +97,7 @@ fn table_one_capsule_matches_the_axisymmetric_solution_at_20_and_40_percent() {
     let mut scene = PlateScene::new(&law, 1.0, inflated, options).unwrap();
     let first = scene.squeeze_to(0.20).unwrap();
     let second = scene.squeeze_to(0.40).unwrap();
-    for (p, r) in [first, second].iter().zip(&reference) {
-        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-        eprintln!(
-            "λs 1.1, α {:.2}: F {:.5} (axi {:.5}, {:+.2} %); ρ̄/r0 {:.5} (axi {:.5}, {:+.2} %; ρ̄/(r0 λs) {:.4}); P {:.5} (axi {:.5}, {:+.2} %); {} contact nodes, penetration {:.1e}",
-            p.alpha,
-            p.force,
-            r.force,
-            100.0 * (p.force / r.force - 1.0),
-            p.lateral_extension,
-            r.lateral_extension,
-            100.0 * (p.lateral_extension / r.lateral_extension - 1.0),
-            p.lateral_extension / inflated,
-            p.pressure,
-            r.pressure,
-            100.0 * (p.pressure / r.pressure - 1.0),
-            p.contact_nodes,
-            p.penetration,
-        );
-        assert!((p.alpha - r.alpha).abs() < 1e-12);
-        assert!(rel(p.force, r.force) < 0.03, "force at α {}", r.alpha);
-        assert!(rel(p.lateral_extension, r.lateral_extension) < 0.03, "ρ̄ at α {}", r.alpha);
-        assert!(rel(p.pressure, r.pressure) < 0.05, "pressure at α {}", r.alpha);
-        assert!(rel(p.force_lower, p.force) < 1e-6, "the two plates balance");
-        assert!(p.volume_error < 1e-7);
-        assert!(p.penetration < 1e-3);
-    }
+    check_against_axi(inflated, &[first, second], &reference);
     eprintln!("{:.1} s", t.elapsed().as_secs_f64());
 }
 
@@ -164,28 +153,17 @@ fn spleen_capsule_holds_its_volume_under_a_probe() {
     use keyhole::engine::interior::Demiray3d;
     use keyhole::engine::solver::{ForceField, NewtonOptions};
     use keyhole::engine::volume::{equilibrate_at_volume, EnclosedVolume};
-    use keyhole::sim::instrument::{instrument_set, Instrument, TipShape, TrocarPose};
+    use keyhole::sim::instrument::{instrument_set, TrocarPose};
     use keyhole::sim::spleen::{contact_stiffness, system, Attachment, OrganBody};
     let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let volume = EnclosedVolume::new(&organ.capsule_mesh()).unwrap();
-    let tets: f64 = organ
-        .tets
-        .tets
-        .iter()
-        .map(|t| {
-            let [a, b, c, d] = t.map(|n| DVec3::from_array(organ.tets.vertices[n]));
-            (b - a).dot((c - a).cross(d - a)) / 6.0
-        })
-        .sum();
+    let tets: f64 = organ.tets.tets.iter().map(|&t| keyhole::math::tet_volume_of(&organ.tets.vertices, t)).sum();
     eprintln!("spleen: capsule encloses {:.1} mm³, tetrahedra {:.1} mm³", volume.target(), tets);
     assert!((volume.target() / tets - 1.0).abs() < 1e-9);
     let capsule = common::cap1_law();
     let rest = organ.tets.vertices.clone();
     let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
-    let probe = Instrument {
-        shape: TipShape::BallProbe { radius: 10.0 },
-        pose: TrocarPose::above(DVec3::from_array(rest[top]), 4.0),
-    };
+    let probe = common::ball_probe(TrocarPose::above(DVec3::from_array(rest[top]), 4.0));
     let k = contact_stiffness(&capsule);
     let extra: Vec<Box<dyn ForceField>> = vec![Box::new(volume.clone())];
     let mut sys = system(

@@ -7,28 +7,6 @@ use keyhole::identify::fit::{self, Subset};
 use keyhole::io::recording::Recording;
 use keyhole::mechanics::material::LawKind;
 use keyhole::mechanics::membrane::{Geometry, SolverOptions};
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
-
-/// A noisy loading curve of `n` points on 0–16 mm, generated at a much
-/// tighter tolerance (1e-12) than the fitter's (1e-8), with Gaussian noise of
-/// standard deviation `noise` × the largest force.
-fn synthetic(mu: f64, gamma: f64, offset: f64, n: usize, noise: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
-    let d: Vec<f64> = (1..=n).map(|i| 16.0 * i as f64 / n as f64).collect();
-    let f = fit::indentation_curve(
-        LawKind::FungDemiray,
-        &[mu, gamma],
-        offset,
-        Geometry::SEED_RIG,
-        &d,
-        SolverOptions::with_rtol(1e-12),
-    )
-    .unwrap();
-    let fmax = f.iter().copied().fold(0.0, f64::max);
-    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-    let normal = Normal::new(0.0, noise * fmax).unwrap();
-    (d, f.iter().map(|v| v + normal.sample(&mut rng)).collect())
-}
 
 fn fit_all(d: &[f64], f: &[f64], subset: Subset) -> fit::FitResult {
     fit::fit_indentation(LawKind::FungDemiray, Geometry::SEED_RIG, d, f, subset, SolverOptions::with_rtol(1e-8), None)
@@ -47,7 +25,7 @@ fn recovers_parameters_from_noisy_synthetic_recordings() {
         (0.03, 4.0, -0.05),
     ];
     for (seed, (mu, gamma, offset)) in cases.into_iter().enumerate() {
-        let (d, f) = synthetic(mu, gamma, offset, 150, 0.005, seed as u64 + 1);
+        let (d, f) = noisy_curve(mu, gamma, offset, 150, 0.005, seed as u64 + 1);
         let r = fit_all(&d, &f, Subset::All);
         let (m, g) = (r.value("mu").unwrap(), r.value("gamma").unwrap());
         eprintln!(
@@ -85,7 +63,7 @@ fn paper_subsets_give_nearly_the_same_parameters() {
     // paper's table the largest changes across M are 6% in μ (cap3:
     // 0.018397–0.019563) and 10% in γ (cap2: 0.87328–0.97231).
     let (mu, gamma, offset) = (0.041384, 0.91093, -0.128896);
-    let (d, f) = synthetic(mu, gamma, offset, 150, 0.005, 42);
+    let (d, f) = noisy_curve(mu, gamma, offset, 150, 0.005, 42);
     let mut fitted = vec![];
     for m in [5, 10, 20, 40] {
         let (r, used) = fit::fit_indentation(
@@ -129,28 +107,15 @@ fn other_laws_fit_too() {
         SolverOptions::with_rtol(1e-12),
     )
     .unwrap();
-    let (r, _) = fit::fit_indentation(
-        LawKind::NeoHookean,
-        Geometry::SEED_RIG,
-        &d,
-        &f,
-        Subset::All,
-        SolverOptions::with_rtol(1e-9),
-        None,
-    )
-    .unwrap();
+    let fit_with = |law| {
+        fit::fit_indentation(law, Geometry::SEED_RIG, &d, &f, Subset::All, SolverOptions::with_rtol(1e-9), None)
+            .unwrap()
+            .0
+    };
+    let r = fit_with(LawKind::NeoHookean);
     assert_eq!(r.names, ["mu", "offset_N"]);
     assert!((r.values[0] - 0.05).abs() < 1e-6 && (r.values[1] - 0.01).abs() < 1e-6);
-    let (r, _) = fit::fit_indentation(
-        LawKind::MooneyRivlin,
-        Geometry::SEED_RIG,
-        &d,
-        &f,
-        Subset::All,
-        SolverOptions::with_rtol(1e-9),
-        None,
-    )
-    .unwrap();
+    let r = fit_with(LawKind::MooneyRivlin);
     assert_eq!(r.names, ["mu", "beta", "offset_N"]);
     assert!((r.values[0] - 0.05).abs() < 1e-4 && r.values[1] < 1e-3, "{:?}", r.values);
 }

@@ -16,6 +16,26 @@ pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
     ("cap3", 0.019192, 1.05071, -0.051323),
 ];
 
+/// A noisy Fung–Demiray loading curve `(depths, forces)` of `n` points on
+/// 0–16 mm (the seed's rig), generated at a much tighter tolerance (1e-12)
+/// than the fitter's (1e-8), with Gaussian noise of standard deviation
+/// `noise` × the largest force (seeded: the same curve every run).
+pub fn noisy_curve(mu: f64, gamma: f64, offset: f64, n: usize, noise: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    use keyhole::identify::fit;
+    use keyhole::mechanics::material::LawKind;
+    use keyhole::mechanics::membrane::{Geometry, SolverOptions};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let d: Vec<f64> = (1..=n).map(|i| 16.0 * i as f64 / n as f64).collect();
+    let rtol = SolverOptions::with_rtol(1e-12);
+    let f = fit::indentation_curve(LawKind::FungDemiray, &[mu, gamma], offset, Geometry::SEED_RIG, &d, rtol)
+        .expect("the seed's laws solve on 0-16 mm");
+    let fmax = f.iter().copied().fold(0.0, f64::max);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let normal = Normal::new(0.0, noise * fmax).expect("a finite noise level");
+    (d, f.iter().map(|v| v + normal.sample(&mut rng)).collect())
+}
+
 /// cap1's capsule law (seed 000's stiffest sample), the tests' usual tissue.
 pub fn cap1_law() -> keyhole::mechanics::material::FungDemiray {
     let (_, mu, gamma, _) = SAMPLES[0];

@@ -1,4 +1,5 @@
-//! Helpers shared by the integration tests: access to the shared reference data.
+//! Helpers shared by the integration tests: access to the shared reference
+//! data, the seed's laws, the spleen scene's set-up and running the binary.
 #![allow(dead_code)]
 
 use std::path::PathBuf;
@@ -15,10 +16,68 @@ pub const SAMPLES: [(&str, f64, f64, f64); 3] = [
     ("cap3", 0.019192, 1.05071, -0.051323),
 ];
 
+/// A noisy Fung–Demiray loading curve `(depths, forces)` of `n` points on
+/// 0–16 mm (the seed's rig), generated at a much tighter tolerance (1e-12)
+/// than the fitter's (1e-8), with Gaussian noise of standard deviation
+/// `noise` × the largest force (seeded: the same curve every run).
+pub fn noisy_curve(mu: f64, gamma: f64, offset: f64, n: usize, noise: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    use keyhole::identify::fit;
+    use keyhole::mechanics::material::LawKind;
+    use keyhole::mechanics::membrane::{Geometry, SolverOptions};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let d: Vec<f64> = (1..=n).map(|i| 16.0 * i as f64 / n as f64).collect();
+    let rtol = SolverOptions::with_rtol(1e-12);
+    let f = fit::indentation_curve(LawKind::FungDemiray, &[mu, gamma], offset, Geometry::SEED_RIG, &d, rtol)
+        .expect("the seed's laws solve on 0-16 mm");
+    let fmax = f.iter().copied().fold(0.0, f64::max);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let normal = Normal::new(0.0, noise * fmax).expect("a finite noise level");
+    (d, f.iter().map(|v| v + normal.sample(&mut rng)).collect())
+}
+
 /// cap1's capsule law (seed 000's stiffest sample), the tests' usual tissue.
 pub fn cap1_law() -> keyhole::mechanics::material::FungDemiray {
     let (_, mu, gamma, _) = SAMPLES[0];
     keyhole::mechanics::material::FungDemiray::new(mu, gamma).expect("cap1 is a valid law")
+}
+
+/// cap2's capsule law (seed 000's softest membrane), the stepped scenes' tissue.
+pub fn cap2_law() -> keyhole::mechanics::material::FungDemiray {
+    let (_, mu, gamma, _) = SAMPLES[1];
+    keyhole::mechanics::material::FungDemiray::new(mu, gamma).expect("cap2 is a valid law")
+}
+
+/// The simulator's coarse spleen (resolution 4, 8 mm lattice, default
+/// attachment) with its highest capsule node near the axis: (organ, node,
+/// the node's rest position).
+pub fn coarse_spleen() -> (keyhole::sim::spleen::OrganBody, usize, glam::DVec3) {
+    use keyhole::sim::spleen::{Attachment, OrganBody};
+    let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).expect("the bundled spleen builds");
+    let top = organ.top_node_near(0.0, 0.0, f64::INFINITY).expect("the spleen has a top node");
+    let p = glam::DVec3::from_array(organ.tets.vertices[top]);
+    (organ, top, p)
+}
+
+/// The 10 mm ball probe at `pose`.
+pub fn ball_probe(pose: keyhole::sim::instrument::TrocarPose) -> keyhole::sim::instrument::Instrument {
+    use keyhole::sim::instrument::{Instrument, TipShape};
+    Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose }
+}
+
+/// The stepped scene of `organ` with capsule law `capsule`, the default
+/// interior and attachment and the instruments `tools`, in the abdominal
+/// cavity or not.
+pub fn stepped<'l>(
+    organ: keyhole::sim::spleen::OrganBody,
+    capsule: &'l keyhole::mechanics::material::FungDemiray,
+    tools: Vec<keyhole::sim::instrument::Instrument>,
+    cavity: bool,
+) -> keyhole::sim::spleen::Simulation<'l> {
+    use keyhole::engine::interior::Demiray3d;
+    use keyhole::sim::spleen::{Attachment, Simulation};
+    Simulation::new(organ, capsule, Demiray3d::spleen_default(), Attachment::default(), tools, cavity)
+        .expect("the stepped scene builds")
 }
 
 /// Reads a `# key: value` + CSV file into (metadata, header, rows).
@@ -50,6 +109,21 @@ pub fn meta_f64(meta: &[(String, String)], key: &str) -> f64 {
 
 /// Runs the `keyhole` binary of this build with `args`.
 pub fn keyhole(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
+}
+
+/// Runs the `keyhole` binary with the whitespace-separated words of `line`,
+/// each `{}` replaced by the next of `paths` (whole, spaces and all).
+pub fn keyhole_line(line: &str, paths: &[&std::path::Path]) -> std::process::Output {
+    let mut paths = paths.iter();
+    let args: Vec<std::ffi::OsString> = line
+        .split_whitespace()
+        .map(|w| match w {
+            "{}" => paths.next().expect("a path for every {}").as_os_str().to_owned(),
+            w => w.into(),
+        })
+        .collect();
+    assert!(paths.next().is_none(), "more paths than {{}} in `{line}`");
     std::process::Command::new(env!("CARGO_BIN_EXE_keyhole")).args(args).output().expect("run keyhole")
 }
 

@@ -6,6 +6,7 @@
 //!
 //! | room | owns |
 //! |---|---|
+//! | [`bounds`] | input bounds: the one range error ([`bounds::BoundsError`]), its checks, the stated limits on sizes and step counts |
 //! | [`math`] | the small-vector vocabulary (`[f64; 3]`), tetrahedron volume, the straight-line fit |
 //! | [`mechanics`] | membrane laws, the axisymmetric membrane problems (indentation, plates), shear-flow theory |
 //! | [`identify`] | fitting laws to recordings, mismatch diagnosis, the blind generator |
@@ -22,6 +23,7 @@
 //!
 //! The types most programs start from are re-exported here.
 
+pub mod bounds;
 pub mod engine;
 pub mod identify;
 pub mod io;

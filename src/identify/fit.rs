@@ -30,7 +30,23 @@ pub enum FitError {
     EmptySubset { min_depth: f64 },
     #[error("least squares did not converge: {0}")]
     NoConvergence(String),
+    #[error("the data have {distinct} distinct displacement value(s), which cannot determine {p} parameters: the displacement must take more distinct values than there are parameters")]
+    TooFewDistinct { distinct: usize, p: usize },
+    #[error(transparent)]
+    Bounds(#[from] crate::bounds::BoundsError),
 }
+
+/// Most distinct abscissae at which a forward model is solved directly;
+/// beyond it [`IndentationModel`] solves at [`MODEL_NODES`] nodes and
+/// interpolates (a long recording costs what a short one does).
+pub const MAX_DIRECT_DEPTHS: usize = 1000;
+/// Nodes of the interpolated forward model (uniform in depth, local cubic
+/// interpolation: relative error below 1e-6 of the force, checked by the
+/// unit test `interpolated_model_matches_direct_solves`).
+pub const MODEL_NODES: usize = 1000;
+/// Iterations (residual evaluations) one Levenberg–Marquardt run may take
+/// per parameter before it reports "did not converge".
+pub const LM_PATIENCE: usize = 60;
 
 /// A model whose parameters a recording can determine.
 pub trait ForwardModel {
@@ -44,6 +60,19 @@ pub trait ForwardModel {
     fn starts(&self, x: &[f64], y: &[f64]) -> Result<Vec<Vec<f64>>, FitError>;
     /// Projects θ onto the admissible set (e.g. γ ≥ 0).
     fn project(&self, theta: &mut [f64]);
+    /// How the model is evaluated at `x` when not directly at every point
+    /// (e.g. "solved at 1000 depths, interpolated to 10⁶ rows"), for the report.
+    fn evaluation_note(&self, _x: &[f64]) -> Option<String> {
+        None
+    }
+}
+
+/// The distinct values of `x`, ascending (NaN-free input).
+fn distinct_sorted(x: &[f64]) -> Vec<f64> {
+    let mut d = x.to_vec();
+    d.sort_by(f64::total_cmp);
+    d.dedup();
+    d
 }
 
 /// The last solved unit-modulus curve of a forward model, keyed by its shape
@@ -89,21 +118,49 @@ pub struct IndentationModel {
     pub geometry: Geometry,
     pub options: SolverOptions,
     cache: CurveCache,
+    /// The last abscissae and their distinct values (sorting 10⁶ depths at
+    /// every evaluation would cost more than the interpolated model).
+    distinct: RefCell<Option<(Vec<f64>, std::rc::Rc<Vec<f64>>)>>,
 }
 
 impl IndentationModel {
     pub fn new(law: LawKind, geometry: Geometry, options: SolverOptions) -> Self {
-        Self { law, geometry, options, cache: CurveCache::default() }
+        Self { law, geometry, options, cache: CurveCache::default(), distinct: RefCell::new(None) }
     }
 
-    /// Membrane force per unit modulus, `F(d; shape) = 2π|Λ|/μ`.
+    /// The distinct values of `x`, ascending, remembered for the last `x`.
+    fn distinct_of(&self, x: &[f64]) -> std::rc::Rc<Vec<f64>> {
+        if let Some((xs, d)) = self.distinct.borrow().as_ref() {
+            if xs == x {
+                return d.clone();
+            }
+        }
+        let d = std::rc::Rc::new(distinct_sorted(x));
+        *self.distinct.borrow_mut() = Some((x.to_vec(), d.clone()));
+        d
+    }
+
+    /// Membrane force per unit modulus, `F(d; shape) = 2π|Λ|/μ`: solved once
+    /// per distinct depth, or with more than [`MAX_DIRECT_DEPTHS`] distinct
+    /// depths, at [`MODEL_NODES`] uniform nodes and interpolated (local cubic).
     pub fn unit_curve(&self, shape: &[f64], x: &[f64]) -> Result<Vec<f64>, FitError> {
         self.cache.get_or_solve(shape, x, || {
             let mut p = vec![1.0];
             p.extend_from_slice(shape);
             let law = self.law.build(&p)?;
             let solver = IndentationSolver::new(&law, self.geometry, self.options)?;
-            Ok(solver.solve_curve(x)?.iter().map(|s| s.force / law.modulus()).collect())
+            let distinct = self.distinct_of(x);
+            if distinct.len() <= MAX_DIRECT_DEPTHS {
+                let f: Vec<f64> = solver.solve_curve(&distinct)?.iter().map(|s| s.force / law.modulus()).collect();
+                return Ok(x
+                    .iter()
+                    .map(|v| f[distinct.binary_search_by(|d| d.total_cmp(v)).expect("every x is in distinct")])
+                    .collect());
+            }
+            let (lo, hi) = (distinct[0].max(0.0), distinct[distinct.len() - 1]);
+            let nodes: Vec<f64> = (0..MODEL_NODES).map(|i| lo + (hi - lo) * i as f64 / (MODEL_NODES - 1) as f64).collect();
+            let f: Vec<f64> = solver.solve_curve(&nodes)?.iter().map(|s| s.force / law.modulus()).collect();
+            Ok(x.iter().map(|&v| if v <= 0.0 { 0.0 } else { cubic_at(&nodes, &f, v) }).collect())
         })
     }
 
@@ -125,7 +182,37 @@ impl IndentationModel {
     }
 }
 
+/// Local cubic (four-point Lagrange) interpolation of `f` on the uniform
+/// ascending `nodes` at `v` (clamped to the nodes' span).
+fn cubic_at(nodes: &[f64], f: &[f64], v: f64) -> f64 {
+    let n = nodes.len();
+    let h = (nodes[n - 1] - nodes[0]) / (n - 1) as f64;
+    let t = ((v - nodes[0]) / h).clamp(0.0, (n - 1) as f64);
+    let i0 = (t.floor() as usize).saturating_sub(1).min(n - 4);
+    let mut sum = 0.0;
+    for j in 0..4 {
+        let mut w = 1.0;
+        for k in 0..4 {
+            if k != j {
+                w *= (t - (i0 + k) as f64) / (j as f64 - k as f64);
+            }
+        }
+        sum += w * f[i0 + j];
+    }
+    sum
+}
+
 impl ForwardModel for IndentationModel {
+    fn evaluation_note(&self, x: &[f64]) -> Option<String> {
+        let distinct = self.distinct_of(x).len();
+        (distinct > MAX_DIRECT_DEPTHS).then(|| {
+            format!(
+                "the model was solved at {MODEL_NODES} uniform depths and interpolated (local cubic, relative error < 1e-6) to the {} rows ({distinct} distinct depths); residuals and statistics are over every row",
+                x.len()
+            )
+        })
+    }
+
     fn param_names(&self) -> Vec<String> {
         let mut v: Vec<String> = self.law.param_names().iter().map(|s| s.to_string()).collect();
         v.push("offset_N".into());
@@ -206,6 +293,8 @@ impl ForwardModel for IndentationModel {
 /// `M − 1` equal intervals and take, for each node `d_min + (k−1)(d_max −
 /// d_min)/(M−1)`, the data point closest to it. Returns sorted, distinct indices.
 pub fn paper_subset(displacement: &[f64], m: usize, min_depth: f64) -> Result<Vec<usize>, FitError> {
+    crate::bounds::count_in_range("subset size M", m, (1, crate::bounds::MAX_CURVE_POINTS))?;
+    crate::bounds::finite("subset minimum depth (mm)", min_depth)?;
     let eligible: Vec<usize> = (0..displacement.len()).filter(|&i| displacement[i] >= min_depth).collect();
     if eligible.is_empty() {
         return Err(FitError::EmptySubset { min_depth });
@@ -241,6 +330,12 @@ pub struct FitResult {
     pub rms: f64,
     pub n_points: usize,
     pub evaluations: usize,
+    /// Parameters the data cannot determine (their standard error, interval
+    /// and correlations are NaN, reported as null, never 0).
+    pub undetermined: Vec<String>,
+    /// What the report should say about how the fit was done (undetermined
+    /// parameters, an interpolated model).
+    pub notes: Vec<String>,
 }
 
 impl FitResult {
@@ -258,6 +353,15 @@ struct Problem<'m, M: ForwardModel> {
     y: &'m [f64],
     theta: DVector<f64>,
     progress: Option<&'m dyn Progress>,
+    /// Why the model last failed to evaluate (reported instead of the
+    /// crate's bare `User("residuals")`).
+    failure: RefCell<Option<String>>,
+}
+
+impl<M: ForwardModel> Problem<'_, M> {
+    fn keep<T>(&self, r: Result<T, FitError>) -> Option<T> {
+        r.map_err(|e| *self.failure.borrow_mut() = Some(e.to_string())).ok()
+    }
 }
 
 impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
@@ -277,11 +381,11 @@ impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
         if let Some(p) = self.progress {
             p.advance(1);
         }
-        let pred = self.model.predict(self.theta.as_slice(), self.x).ok()?;
+        let pred = self.keep(self.model.predict(self.theta.as_slice(), self.x))?;
         Some(DVector::from_iterator(self.x.len(), pred.iter().zip(self.y).map(|(p, y)| p - y)))
     }
     fn jacobian(&self) -> Option<DMatrix<f64>> {
-        self.model.jacobian(self.theta.as_slice(), self.x).ok()
+        self.keep(self.model.jacobian(self.theta.as_slice(), self.x))
     }
 }
 
@@ -296,19 +400,33 @@ pub fn fit_model<M: ForwardModel>(
     if x.len() <= p {
         return Err(FitError::TooFewPoints { n: x.len(), p });
     }
+    if x.len() != y.len() {
+        return Err(FitError::NoConvergence(format!("{} abscissae but {} forces", x.len(), y.len())));
+    }
+    if let Some(i) = (0..x.len()).find(|&i| !(x[i].is_finite() && y[i].is_finite())) {
+        crate::bounds::finite(&format!("abscissa of point {i}"), x[i])?;
+        crate::bounds::finite(&format!("force of point {i} (N)"), y[i])?;
+    }
+    let distinct = distinct_sorted(x).len();
+    if distinct <= p {
+        return Err(FitError::TooFewDistinct { distinct, p });
+    }
+    let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    crate::bounds::in_range("largest |force| of the data (N)", scale, crate::bounds::FORCE_SCALE_RANGE_N)?;
     let starts = model.starts(x, y)?;
-    let lm = LevenbergMarquardt::new().with_patience(60).with_tol(1e-12);
+    let lm = LevenbergMarquardt::new().with_patience(LM_PATIENCE).with_tol(1e-12);
     let mut best: Option<(f64, DVector<f64>, usize)> = None;
     let mut last_reason = String::new();
     // The best grid start nearly always wins; the runner-up guards against a
     // start in the wrong valley of a multi-modal objective.
     for start in starts.iter().take(2) {
-        let problem = Problem { model, x, y, theta: DVector::from_vec(start.clone()), progress };
+        let problem =
+            Problem { model, x, y, theta: DVector::from_vec(start.clone()), progress, failure: RefCell::new(None) };
         let (problem, report) = lm.minimize(problem);
         if !report.termination.was_successful()
             && !matches!(report.termination, levenberg_marquardt::TerminationReason::LostPatience)
         {
-            last_reason = format!("{:?}", report.termination);
+            last_reason = termination_words(&report.termination, problem.failure.borrow().as_deref());
             continue;
         }
         let ssr = 2.0 * report.objective_function;
@@ -321,10 +439,22 @@ pub fn fit_model<M: ForwardModel>(
     let pred = model.predict(&theta, x)?;
     let residuals: Vec<f64> = pred.iter().zip(y).map(|(p, y)| p - y).collect();
     let jac = model.jacobian(&theta, x)?;
-    let (stderr, correlation) = covariance(&jac, ssr, x.len());
+    let Covariance { stderr, correlation, undetermined } = covariance(&jac, ssr, x.len());
     let t = student_t_975(x.len() - p);
     let ci95 = theta.iter().zip(&stderr).map(|(v, s)| (v - t * s, v + t * s)).collect();
+    let names = model.param_names();
+    let undetermined: Vec<String> = undetermined.iter().map(|&k| names[k].clone()).collect();
+    let mut notes = vec![];
+    if !undetermined.is_empty() {
+        notes.push(format!(
+            "the data do not determine {}: no standard error, interval or correlation is given for it (the Jacobian is rank-deficient there)",
+            undetermined.join(", ")
+        ));
+    }
+    notes.extend(model.evaluation_note(x));
     Ok(FitResult {
+        undetermined,
+        notes,
         names: model.param_names(),
         values: theta,
         stderr,
@@ -337,22 +467,82 @@ pub fn fit_model<M: ForwardModel>(
     })
 }
 
-/// Standard errors and correlation matrix from `cov = s²(JᵀJ)⁻¹`. A singular
-/// `JᵀJ` (unidentifiable parameters) gives infinite errors, not a panic.
-fn covariance(j: &DMatrix<f64>, ssr: f64, n: usize) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// Standard errors, correlations and the undetermined parameters of a fit.
+struct Covariance {
+    stderr: Vec<f64>,
+    correlation: Vec<Vec<f64>>,
+    undetermined: Vec<usize>,
+}
+
+/// Relative singular value of the column-scaled Jacobian below which a
+/// direction of parameter space counts as undetermined by the data.
+const RANK_TOLERANCE: f64 = 1e-9;
+
+/// Standard errors and correlation matrix from `cov = s²(JᵀJ)⁺`, by the SVD
+/// of the column-scaled Jacobian `J D⁻¹` (so units do not matter). A
+/// parameter with a share above 1e-6 in a direction whose singular value is
+/// below [`RANK_TOLERANCE`] of the largest (or in a zero column) is
+/// undetermined: NaN error and correlations, listed, never 0.
+fn covariance(j: &DMatrix<f64>, ssr: f64, n: usize) -> Covariance {
     let p = j.ncols();
     let s2 = ssr / (n - p) as f64;
-    let jtj = j.transpose() * j;
-    match jtj.clone().try_inverse() {
-        Some(inv) => {
-            let cov = inv * s2;
-            let se: Vec<f64> = (0..p).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
-            let corr = (0..p)
-                .map(|a| (0..p).map(|b| cov[(a, b)] / (se[a] * se[b]).max(f64::MIN_POSITIVE)).collect())
-                .collect();
-            (se, corr)
+    let norms: Vec<f64> = (0..p).map(|c| j.column(c).norm()).collect();
+    let mut scaled = j.clone();
+    for (c, &nc) in norms.iter().enumerate() {
+        if nc > 0.0 && nc.is_finite() {
+            scaled.column_mut(c).scale_mut(1.0 / nc);
         }
-        None => (vec![f64::INFINITY; p], vec![vec![f64::NAN; p]; p]),
+    }
+    let svd = scaled.svd(false, true);
+    let (sv, vt) = (svd.singular_values, svd.v_t.expect("v_t requested"));
+    let smax = sv.iter().fold(0.0f64, |m, v| m.max(*v));
+    let mut undetermined: Vec<usize> = (0..p).filter(|&c| !(norms[c] > 0.0 && norms[c].is_finite())).collect();
+    let mut pinv = DMatrix::<f64>::zeros(p, p);
+    for (i, &si) in sv.iter().enumerate() {
+        let v = vt.row(i).transpose();
+        if si.is_finite() && si > RANK_TOLERANCE * smax {
+            pinv += &v * v.transpose() / (si * si);
+        } else {
+            undetermined.extend((0..p).filter(|&c| v[c] * v[c] > 1e-6));
+        }
+    }
+    undetermined.sort_unstable();
+    undetermined.dedup();
+    let bad = |c: usize| undetermined.contains(&c);
+    let se: Vec<f64> = (0..p)
+        .map(|c| if bad(c) { f64::NAN } else { (s2 * pinv[(c, c)]).max(0.0).sqrt() / norms[c] })
+        .collect();
+    let correlation = (0..p)
+        .map(|a| {
+            (0..p)
+                .map(|b| {
+                    let d = (pinv[(a, a)] * pinv[(b, b)]).sqrt();
+                    if bad(a) || bad(b) || !(d > 0.0) {
+                        f64::NAN
+                    } else {
+                        (pinv[(a, b)] / d).clamp(-1.0, 1.0)
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    Covariance { stderr: se, correlation, undetermined }
+}
+
+/// Why Levenberg–Marquardt stopped, in words (not the crate's debug names).
+fn termination_words(t: &levenberg_marquardt::TerminationReason, failure: Option<&str>) -> String {
+    use levenberg_marquardt::TerminationReason as T;
+    match t {
+        T::User(what) => format!(
+            "the forward model failed to evaluate the {what} at a trial step: {}",
+            failure.unwrap_or("no reason given")
+        ),
+        T::NoImprovementPossible(what) => format!("no further improvement possible ({what} tolerance too small)"),
+        T::Numerical(what) => format!("a non-finite number appeared in the {what}"),
+        T::NoParameters | T::NoResiduals => "the problem has no parameters or no residuals".into(),
+        T::WrongDimensions(what) => format!("the {what} has the wrong dimensions"),
+        T::LostPatience => format!("did not converge in {LM_PATIENCE} evaluations per parameter"),
+        other => format!("{other:?}"),
     }
 }
 
@@ -426,6 +616,87 @@ mod tests {
         assert!(paper_subset(&d, 5, 20.0).is_err());
         // More nodes than points: distinct indices only.
         assert_eq!(paper_subset(&[6.0, 7.0, 8.0], 40, 6.0).unwrap(), vec![0, 1, 2]);
+    }
+
+    /// `y = (a + b) x + c x²` with `fail_above`: a, b are not separately
+    /// determined; the model fails for `c > fail_above`.
+    struct Toy {
+        fail_above: f64,
+    }
+
+    impl ForwardModel for Toy {
+        fn param_names(&self) -> Vec<String> {
+            vec!["a".into(), "b".into(), "c".into()]
+        }
+        fn predict(&self, t: &[f64], x: &[f64]) -> Result<Vec<f64>, FitError> {
+            if t[2] > self.fail_above {
+                return Err(FitError::NoConvergence(format!("toy model refuses c = {}", t[2])));
+            }
+            Ok(x.iter().map(|v| (t[0] + t[1]) * v + t[2] * v * v).collect())
+        }
+        fn jacobian(&self, t: &[f64], x: &[f64]) -> Result<DMatrix<f64>, FitError> {
+            self.predict(t, x)?;
+            Ok(DMatrix::from_fn(x.len(), 3, |i, k| [x[i], x[i], x[i] * x[i]][k]))
+        }
+        fn starts(&self, _: &[f64], _: &[f64]) -> Result<Vec<Vec<f64>>, FitError> {
+            Ok(vec![vec![0.5, 0.5, 0.5]])
+        }
+        fn project(&self, _: &mut [f64]) {}
+    }
+
+    fn toy_data() -> (Vec<f64>, Vec<f64>) {
+        let x: Vec<f64> = (1..=20).map(|i| i as f64 * 0.1).collect();
+        let y = x.iter().enumerate().map(|(i, v)| 2.0 * v + 0.3 * v * v + 1e-3 * ((i * 7 % 5) as f64 - 2.0)).collect();
+        (x, y)
+    }
+
+    #[test]
+    fn an_undetermined_parameter_has_no_error_never_zero() {
+        let (x, y) = toy_data();
+        let r = fit_model(&Toy { fail_above: f64::INFINITY }, &x, &y, None).unwrap();
+        assert_eq!(r.undetermined, vec!["a".to_string(), "b".to_string()], "{r:?}");
+        assert!(r.stderr[0].is_nan() && r.stderr[1].is_nan(), "{:?}", r.stderr);
+        assert!(r.stderr[2].is_finite() && r.stderr[2] > 0.0);
+        assert!(r.correlation[0][2].is_nan() && (r.correlation[2][2] - 1.0).abs() < 1e-12);
+        assert!(r.notes.iter().any(|n| n.contains("do not determine a, b")), "{:?}", r.notes);
+    }
+
+    #[test]
+    fn a_failing_model_is_reported_in_words() {
+        let (x, y) = toy_data();
+        let e = fit_model(&Toy { fail_above: 0.0 }, &x, &y, None).unwrap_err().to_string();
+        assert!(e.contains("toy model refuses c = 0.5") && !e.contains("User("), "{e}");
+    }
+
+    #[test]
+    fn depth_that_never_changes_and_absurd_forces_are_refused() {
+        let model = IndentationModel::new(LawKind::FungDemiray, Geometry::SEED_RIG, SolverOptions::default());
+        let e = fit_model(&model, &[5.0; 5], &[0.1, 0.11, 0.1, 0.09, 0.1], None).unwrap_err();
+        assert!(matches!(e, FitError::TooFewDistinct { distinct: 1, p: 3 }), "{e}");
+        let d: Vec<f64> = (1..=10).map(|i| i as f64).collect();
+        let f = indentation_curve(LawKind::FungDemiray, &[0.2, 2.0], 0.0, Geometry::SEED_RIG, &d, SolverOptions::default())
+            .unwrap();
+        for k in [1e300, 1e-300] {
+            let y: Vec<f64> = f.iter().map(|v| v * k).collect();
+            let e = fit_model(&model, &d, &y, None).unwrap_err().to_string();
+            assert!(e.contains("largest |force|") && e.contains("allowed range"), "{e}");
+        }
+    }
+
+    #[test]
+    fn interpolated_model_matches_direct_solves() {
+        let model = IndentationModel::new(LawKind::FungDemiray, Geometry::SEED_RIG, SolverOptions::default());
+        // More distinct depths than MAX_DIRECT_DEPTHS: interpolated.
+        let many: Vec<f64> = (0..=3 * MAX_DIRECT_DEPTHS).map(|i| 0.5 + 19.5 * (i as f64 * 0.618).fract()).collect();
+        assert!(model.evaluation_note(&many).is_some());
+        let interp = model.unit_curve(&[2.5], &many).unwrap();
+        let probe: Vec<f64> = many.iter().step_by(97).copied().collect();
+        assert!(model.evaluation_note(&probe).is_none());
+        let direct = model.unit_curve(&[2.5], &probe).unwrap();
+        for (k, (d, f)) in probe.iter().zip(&direct).enumerate() {
+            let i = interp[k * 97];
+            assert!((i - f).abs() <= 1e-6 * f.abs() + 1e-12, "d = {d}: interpolated {i}, direct {f}");
+        }
     }
 
     #[test]

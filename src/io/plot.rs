@@ -20,8 +20,9 @@ pub enum PlotError {
     NotPng { path: PathBuf },
     #[error("{path}: cannot draw the plot: {message}")]
     Draw { path: PathBuf, message: String },
-    #[error("{path}: cannot write: {source}")]
-    Write { path: PathBuf, source: std::io::Error },
+    // The OS error is in the message, not also a `source` (printed twice).
+    #[error("{path}: cannot write: {error}")]
+    Write { path: PathBuf, error: std::io::Error },
 }
 
 /// One deformed profile: `(r, z)` points (mm) at probe depth `depth`.
@@ -100,7 +101,7 @@ fn draw_png(
     }
     let written = |e: WriteError| match e {
         WriteError::Exists => PlotError::WouldOverwrite { path: path.into() },
-        WriteError::Io(source) => PlotError::Write { path: path.into(), source },
+        WriteError::Io(error) => PlotError::Write { path: path.into(), error },
     };
     atomic::refuse_existing(path, overwrite).map_err(written)?;
     let fail = |message: String| PlotError::Draw { path: path.into(), message };

@@ -125,6 +125,14 @@ pub struct ShearResult {
     pub tank_treading_rate: f64,
 }
 
+/// Viscosity ratios the small-deformation theory is used for: its
+/// corrections grow as `ε(209λ + 276)`, so a huge λ leaves the theory.
+pub const VISCOSITY_RATIO_RANGE: (f64, f64) = (0.0, 1e3);
+/// `Ψ′` of the membrane laws in use is of order one (neo-Hookean −1/4,
+/// Mooney–Rivlin and Skalak laws within ±2); far outside, the second-order
+/// terms dominate the first.
+pub const PSI_PRIME_RANGE: (f64, f64) = (-100.0, 100.0);
+
 /// A capsule in simple shear: `ε`, viscosity ratio `λ` and `Ψ'`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShearCapsule {
@@ -136,6 +144,18 @@ pub struct ShearCapsule {
 impl ShearCapsule {
     pub fn new(epsilon: f64, viscosity_ratio: f64, psi_prime: f64) -> Self {
         Self { epsilon, viscosity_ratio, psi_prime }
+    }
+
+    /// [`ShearCapsule::new`] with its inputs checked: `ε` in the small-deformation
+    /// range `[0, 0.1)`, `λ` in [`VISCOSITY_RATIO_RANGE`], `Ψ′` in
+    /// [`PSI_PRIME_RANGE`] (the expansion in ε assumes both are of order one).
+    pub fn checked(epsilon: f64, viscosity_ratio: f64, psi_prime: f64) -> Result<Self, crate::bounds::BoundsError> {
+        if !(0.0..0.1).contains(&epsilon) {
+            return Err(crate::bounds::BoundsError::new("capillary number ε", epsilon, "[0, 0.1)"));
+        }
+        crate::bounds::in_range("viscosity ratio λ", viscosity_ratio, VISCOSITY_RATIO_RANGE)?;
+        crate::bounds::in_range("Ψ′", psi_prime, PSI_PRIME_RANGE)?;
+        Ok(Self::new(epsilon, viscosity_ratio, psi_prime))
     }
 
     /// First-order radius from `r² = 1 + 25ε x1x2` (5.5), to `O(ε)`.

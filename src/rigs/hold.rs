@@ -59,11 +59,14 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
 ) -> Result<HoldRun, EngineError> {
     let HoldProtocol { depth, ramp_s, hold_s, dt } = protocol;
     let valid = depth > 0.0 && ramp_s > 0.0 && hold_s >= 0.0 && dt > 0.0;
-    if !(valid && depth.is_finite() && ramp_s.is_finite() && hold_s.is_finite()) {
+    if !(valid && depth.is_finite() && ramp_s.is_finite() && hold_s.is_finite() && dt.is_finite()) {
         return Err(EngineError::Invalid(format!(
             "hold protocol needs depth > 0, ramp > 0, hold ≥ 0, dt > 0 (got {protocol:?})"
         )));
     }
+    super::patch::check_resolution(resolution)?;
+    crate::bounds::steps_at_most("hold protocol (ramp + hold) / dt", ramp_s + hold_s, dt, crate::bounds::MAX_TIME_STEPS)
+        .map_err(|e| EngineError::Invalid(e.to_string()))?;
     let n_ramp = (ramp_s / dt).round().max(1.0) as usize;
     let n_hold = (hold_s / dt).round() as usize;
     let (dt_ramp, dt_hold) = (ramp_s / n_ramp as f64, if n_hold > 0 { hold_s / n_hold as f64 } else { dt });

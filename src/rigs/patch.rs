@@ -16,6 +16,14 @@ use glam::DVec3;
 /// Default mesh resolution: nodes around each ring (64 → 25 rings, 1,600 nodes).
 pub const DEFAULT_RESOLUTION: usize = 64;
 
+/// Refuses a resolution outside [`crate::bounds::PATCH_RESOLUTION_RANGE`]
+/// (the mesh grows as its square), before any mesh is built.
+pub(crate) fn check_resolution(resolution: usize) -> Result<(), EngineError> {
+    crate::bounds::count_in_range("patch resolution", resolution, crate::bounds::PATCH_RESOLUTION_RANGE)
+        .map(|_| ())
+        .map_err(|e| EngineError::Invalid(e.to_string()))
+}
+
 /// One quasi-static state of the patch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PatchPoint {
@@ -72,6 +80,7 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     depths: &[f64],
     profile_depths: &[f64],
 ) -> Result<PatchRun, EngineError> {
+    check_resolution(resolution)?;
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
     let (mesh, ring) = annulus(a, big_a, resolution);
     let last_ring = *ring.iter().max().unwrap_or(&0);
@@ -116,6 +125,7 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
     resolution: usize,
     depths: &[f64],
 ) -> Result<PatchRun, EngineError> {
+    check_resolution(resolution)?;
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
     let (mesh, ring, probe_ring) = disc(a, big_a, resolution);
     let rim = *ring.iter().max().unwrap_or(&0);

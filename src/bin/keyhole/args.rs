@@ -242,9 +242,10 @@ pub struct IndentArgs {
     /// Mooney–Rivlin ratio β = C2/C1.
     #[arg(long)]
     pub beta: Option<f64>,
-    /// Force offset ε (N) added to the membrane force.
-    #[arg(long, default_value_t = 0.0)]
-    pub offset: f64,
+    /// Force offset ε (N) added to the membrane force (default: the
+    /// preset's offset_N with --preset, else 0).
+    #[arg(long)]
+    pub offset: Option<f64>,
     #[command(flatten)]
     pub rig: RigArgs,
     /// Largest probe depth (mm).
@@ -265,6 +266,14 @@ pub struct IndentArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+impl IndentArgs {
+    /// The force offset (N) in effect: `--offset`, or 0 before the command
+    /// has resolved the preset's.
+    pub fn offset(&self) -> f64 {
+        self.offset.unwrap_or(0.0)
+    }
 }
 
 #[derive(Args)]
@@ -355,7 +364,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Samples in all (split over the recordings of a two-rate protocol).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = samples_count)]
     pub samples: usize,
     /// Output recording; a two-rate case writes OUT-1.csv and OUT-2.csv. The truth goes to OUT.truth.json.
     #[arg(long, required_unless_present = "evaluate")]
@@ -366,6 +375,12 @@ pub struct SynthArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+/// A `--samples` count: 1 to [`keyhole::bounds::MAX_SAMPLES`].
+fn samples_count(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|e| format!("{e}"))?;
+    keyhole::bounds::count_in_range("--samples", n, (1, keyhole::bounds::MAX_SAMPLES)).map_err(|e| e.to_string())
 }
 
 /// The membrane laws as `--law` names them: [`LawKind`] under its ids.

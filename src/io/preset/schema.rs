@@ -58,10 +58,12 @@ pub const INTERIOR_BULK_RATIO_RANGE: (f64, f64) = (2.0, 1e4);
 
 #[derive(Debug, thiserror::Error)]
 pub enum PresetError {
-    #[error("{path}: cannot read: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
-    #[error("{path}: cannot write: {source}")]
-    Write { path: PathBuf, source: std::io::Error },
+    // The OS error is part of the message, not a `source` too (a chain
+    // printer would repeat it).
+    #[error("{path}: cannot read: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{path}: cannot write: {error}")]
+    Write { path: PathBuf, error: std::io::Error },
     #[error("{path}: not a valid preset: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{path}: `format` is `{found}`, expected `{FORMAT}`")]
@@ -79,6 +81,7 @@ pub enum PresetError {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Preset {
     pub format: String,
     pub version: u32,
@@ -108,6 +111,7 @@ pub struct Preset {
 /// `[viscoelastic]`: normalised Prony series of quasi-linear viscoelasticity,
 /// `G(t) = 1 − Σ g_i (1 − e^{−t/τ_i})` (Fung, *Biomechanics*, §7.6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Viscoelastic {
     pub g: Vec<f64>,
     pub tau_s: Vec<f64>,
@@ -115,6 +119,7 @@ pub struct Viscoelastic {
 
 /// `[preconditioning]`: modulus of cycle `c` is `μ[1 − s(1 − e^{−(c−1)/c0})]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Preconditioning {
     pub softening: f64,
     pub cycles_scale: f64,
@@ -132,6 +137,7 @@ impl Preconditioning {
 
 /// `[extension]`: a diagnosed effect by catalogue id, with its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Extension {
     pub effect: String,
     pub params: std::collections::BTreeMap<String, f64>,
@@ -139,6 +145,7 @@ pub struct Extension {
 
 /// `[interior]`: the 3-D Demiray law `W = μ/(2γ)(exp(γ(Ī1 − 3)) − 1) + κ/2 (ln J)²`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct InteriorParams {
     #[serde(rename = "mu_N_per_mm2")]
     pub mu: f64,
@@ -148,6 +155,7 @@ pub struct InteriorParams {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CapsuleParams {
     pub law: LawKind,
     #[serde(rename = "mu_N_per_mm")]
@@ -169,6 +177,7 @@ pub struct CapsuleParams {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Uncertainty {
     #[serde(rename = "mu_N_per_mm")]
     pub mu: f64,
@@ -181,6 +190,7 @@ pub struct Uncertainty {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Source {
     pub recording: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -254,15 +264,18 @@ impl Preset {
         }
     }
 
+    /// Reads a preset from TOML text (`path` names it in errors). A key or
+    /// table the schema does not know is an error naming it, its line and
+    /// the nearest valid key, never silently dropped.
     pub fn parse(text: &str, path: &Path) -> Result<Preset, PresetError> {
-        let p: Preset =
-            toml::from_str(text).map_err(|e| PresetError::Parse { path: path.into(), message: e.to_string() })?;
+        let p: Preset = toml::from_str(text)
+            .map_err(|e| PresetError::Parse { path: path.into(), message: with_suggestion(e.to_string()) })?;
         p.validate(path)?;
         Ok(p)
     }
 
     pub fn load(path: &Path) -> Result<Preset, PresetError> {
-        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Io { path: path.into(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|error| PresetError::Io { path: path.into(), error })?;
         Preset::parse(&text, path)
     }
 
@@ -354,9 +367,40 @@ impl Preset {
     pub fn save(&self, path: &Path, overwrite: bool) -> Result<(), PresetError> {
         write_new_file(path, self.to_toml().as_bytes(), overwrite).map_err(|e| match e {
             WriteError::Exists => PresetError::WouldOverwrite { path: path.into() },
-            WriteError::Io(source) => PresetError::Write { path: path.into(), source },
+            WriteError::Io(error) => PresetError::Write { path: path.into(), error },
         })
     }
+}
+
+/// A TOML error about an unknown key (`unknown field `gama`, expected one
+/// of `law`, `mu_N_per_mm`, …`) gets the nearest valid key appended.
+fn with_suggestion(message: String) -> String {
+    let Some(rest) = message.split("unknown field `").nth(1) else { return message };
+    let Some((unknown, expected)) = rest.split_once('`') else { return message };
+    let candidates: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    let nearest = candidates.iter().min_by_key(|c| edit_distance(&unknown.to_lowercase(), &c.to_lowercase()));
+    match nearest {
+        Some(c) if edit_distance(&unknown.to_lowercase(), &c.to_lowercase()) <= unknown.len().max(3) / 2 + 1 => {
+            format!("{}\nunknown key `{unknown}`: did you mean `{c}`?", message.trim_end())
+        }
+        _ => format!("{}\nunknown key `{unknown}` (the schema is in docs and `keyhole fit --preset-out`)", message.trim_end()),
+    }
+}
+
+/// Levenshtein distance of two strings, by characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let next = (prev + usize::from(ca != cb)).min(row[j] + 1).min(row[j + 1] + 1);
+            prev = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
 }
 
 #[cfg(test)]
@@ -423,6 +467,23 @@ mod tests {
             assert!((mu - 0.2 * want).abs() < 1e-15 && mu < p.law_for_cycle(c - 1).unwrap().params()[0]);
         }
         assert!((pc.modulus_factor(1000) - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn misspelt_keys_and_tables_are_errors_naming_the_nearest_key() {
+        let text = Preset::new("cap1", LawKind::FungDemiray, &[0.174839, 2.68764], -0.137631).to_toml();
+        let table = format!("{text}\n[viscoelastc]\ng = [0.2]\ntau_s = [1.0]\n");
+        let e = Preset::parse(&table, Path::new("p.toml")).unwrap_err().to_string();
+        assert!(e.contains("p.toml") && e.contains("viscoelastc") && e.contains("line"), "{e}");
+        assert!(e.contains("did you mean `viscoelastic`?"), "{e}");
+        let key = text.replace("gamma = 2.68764", "gama = 40.0\ngamma = 2.68764");
+        let e = Preset::parse(&key, Path::new("p.toml")).unwrap_err().to_string();
+        assert!(e.contains("did you mean `gamma`?") && e.contains("line"), "{e}");
+        let key = text.replace("[capsule]", "[capsule]\nmu_n_per_mm = 99");
+        let e = Preset::parse(&key, Path::new("p.toml")).unwrap_err().to_string();
+        assert!(e.contains("did you mean `mu_N_per_mm`?"), "{e}");
+        assert_eq!(edit_distance("gama", "gamma"), 1);
+        assert_eq!(edit_distance("", "abc"), 3);
     }
 
     #[test]

@@ -109,12 +109,9 @@ pub struct Recording {
 /// file, and the line and column where they apply.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    // The OS error is in the message, not also a `source` (printed twice).
+    #[error("{}: cannot read: {error}", path.display())]
+    Io { path: PathBuf, error: std::io::Error },
     #[error("{file}: not a keyhole recording: {reason}")]
     NotARecording { file: String, reason: String },
     #[error("{file}:{line}: unsupported keyhole-recording version `{version}` (this reader knows version 1)")]
@@ -145,12 +142,8 @@ pub enum RecordingError {
     Malformed { file: String, line: usize, message: String },
     #[error("{file}: column `{column}` has {len} values but displacement_mm has {expected}")]
     ColumnLengthMismatch { file: String, column: String, len: usize, expected: usize },
-    #[error("{}: cannot write: {source}", path.display())]
-    Write {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{}: cannot write: {error}", path.display())]
+    Write { path: PathBuf, error: std::io::Error },
     #[error("{}: file exists; refusing to overwrite it", path.display())]
     WouldOverwrite { path: PathBuf },
     #[error("{file}:{line}: key `geometry`: unknown geometry `{value}` (known: indentation, compression)")]

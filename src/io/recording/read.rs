@@ -10,7 +10,7 @@ impl Recording {
     /// Reads and validates the recording at `path`.
     pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         let name = path.display().to_string();
-        let bytes = fs::read(path).map_err(|source| RecordingError::Io { path: path.to_path_buf(), source })?;
+        let bytes = fs::read(path).map_err(|error| RecordingError::Io { path: path.to_path_buf(), error })?;
         // A binary file is "not a recording", not an I/O failure.
         let text = String::from_utf8(bytes).map_err(|_| RecordingError::NotARecording {
             file: name.clone(),
@@ -251,7 +251,7 @@ pub(super) fn read_layout(header: &csv::StringRecord, line: usize, file: &str) -
                 file: file.to_string(),
                 line,
                 column: required.canonical().to_string(),
-                header: names.join(","),
+                header: super::validate::echo(&names.join(",")),
             });
         }
     }

@@ -44,6 +44,11 @@ pub(super) fn check_is_recording(text: &str, preamble: &Preamble, file: &str) ->
     if text.trim().is_empty() {
         return Err(not_a_recording("the file is empty"));
     }
+    if text.contains('\r') && !text.contains('\n') {
+        return Err(not_a_recording(
+            "its lines end in a carriage return only (classic Mac line ends); save it with LF or CRLF line ends",
+        ));
+    }
     // Profiles share the directory and the `#` style, so say what it is.
     if find_meta(&preamble.metadata, KEY_PROFILE).is_some() {
         return Err(not_a_recording("it is a keyhole profile (`# keyhole-profile: ...`), not a recording"));
@@ -54,7 +59,7 @@ pub(super) fn check_is_recording(text: &str, preamble: &Preamble, file: &str) ->
         return Err(RecordingError::UnsupportedVersion {
             file: file.to_string(),
             line: version.line,
-            version: version.value.clone(),
+            version: echo(&version.value),
         });
     }
     Ok(())
@@ -72,7 +77,7 @@ pub(super) fn read_rig(metadata: &[MetaLine], file: &str) -> Result<Rig, Recordi
         return Err(RecordingError::UnknownGeometry {
             file: file.to_string(),
             line: entry.line,
-            value: entry.value.clone(),
+            value: echo(&entry.value),
         });
     }
     let (capsule_radius_mm, _) = positive_radius(metadata, KEY_CAPSULE, file)?;
@@ -149,7 +154,7 @@ pub(super) fn parse_finite(value: &str, file: &str, line: usize, field: &str) ->
             file: file.to_string(),
             line,
             field: field.to_string(),
-            value: value.to_string(),
+            value: echo(value),
         });
     }
     Ok(number)
@@ -183,7 +188,23 @@ pub(super) fn parse_cycle(cell: &str, file: &str, line: usize, name: &str) -> Re
             file: file.to_string(),
             line,
             column: name.to_string(),
-            value: cell.to_string(),
+            value: echo(cell),
         }),
     }
+}
+
+/// Most characters of the user's text an error message quotes.
+pub(super) const ECHO_CHARS: usize = 60;
+
+/// The user's text as an error quotes it: at most [`ECHO_CHARS`]
+/// characters (a longer cell is cut, with its length said), and control
+/// characters (a lone carriage return, NUL) shown escaped, so a message is
+/// one readable line whatever the file holds.
+pub(super) fn echo(text: &str) -> String {
+    let n = text.chars().count();
+    let mut out: String = text.chars().take(ECHO_CHARS).flat_map(|c| c.escape_debug().collect::<Vec<_>>()).collect();
+    if n > ECHO_CHARS {
+        out.push_str(&format!("… ({n} characters)"));
+    }
+    out
 }

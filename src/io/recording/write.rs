@@ -41,7 +41,7 @@ impl Recording {
         Recording::parse(&text, &format!("{name} (not written)"))?;
         crate::io::atomic::write_new_file(path, text.as_bytes(), overwrite).map_err(|e| match e {
             WriteError::Exists => RecordingError::WouldOverwrite { path: path.to_path_buf() },
-            WriteError::Io(source) => RecordingError::Write { path: path.to_path_buf(), source },
+            WriteError::Io(error) => RecordingError::Write { path: path.to_path_buf(), error },
         })
     }
 

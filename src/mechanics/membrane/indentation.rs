@@ -75,9 +75,47 @@ impl Geometry {
         if !(a > 0.0 && a.is_finite() && big_a.is_finite() && a < big_a) {
             return Err(SolveError::InvalidGeometry { probe_radius: a, clamp_radius: big_a });
         }
+        let (lo, hi) = crate::bounds::LENGTH_RANGE_MM;
+        let ratio = big_a / a;
+        if !(a >= lo && big_a <= hi) || ratio < MIN_CLAMP_OVER_PROBE {
+            return Err(SolveError::GeometryOutOfRange { probe_radius: a, clamp_radius: big_a });
+        }
         Ok(())
     }
+
+    /// The deepest probe depth this rig allows (mm): [`MAX_DEPTH_PER_SPAN`]
+    /// times the annulus' span `A − a`.
+    pub fn max_depth(&self) -> f64 {
+        MAX_DEPTH_PER_SPAN * (self.clamp_radius - self.probe_radius)
+    }
+
+    /// Refuses a depth that is not finite or deeper than [`Geometry::max_depth`].
+    pub fn check_depth(&self, depth: f64) -> Result<f64, SolveError> {
+        if !depth.is_finite() {
+            return Err(SolveError::InvalidDepth { depth });
+        }
+        if depth > self.max_depth() {
+            return Err(SolveError::DepthBeyondGeometry {
+                depth,
+                limit: self.max_depth(),
+                probe_radius: self.probe_radius,
+                clamp_radius: self.clamp_radius,
+            });
+        }
+        Ok(depth)
+    }
 }
+
+/// Deepest depth over the annulus' span `A − a`: at `d = 2(A − a)` the
+/// membrane is a cone of slope 63° with mean meridian stretch √5 ≈ 2.24, well
+/// past where soft tissue tears (the seed's data reach `d ≈ 0.8(A − a)`);
+/// deeper requests are refused at once instead of being solved for minutes.
+pub const MAX_DEPTH_PER_SPAN: f64 = 2.0;
+
+/// Narrowest annulus the shooting solver handles: the clamp radius must be
+/// at least this many probe radii (the seed's rig has 9.9). A narrower
+/// annulus is a thin ring whose boundary layer the solver does not resolve.
+pub const MIN_CLAMP_OVER_PROBE: f64 = 1.05;
 
 /// Accuracy controls of the shooting solver.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,13 +144,17 @@ impl SolverOptions {
 pub enum SolveError {
     #[error("invalid geometry: probe radius {probe_radius} mm must be positive and smaller than the clamp radius {clamp_radius} mm")]
     InvalidGeometry { probe_radius: f64, clamp_radius: f64 },
+    #[error("the rig's radii a = {probe_radius} mm, A = {clamp_radius} mm are outside what the solver handles: each within [1e-3, 1e3] mm and A/a ≥ {MIN_CLAMP_OVER_PROBE}")]
+    GeometryOutOfRange { probe_radius: f64, clamp_radius: f64 },
     #[error("invalid probe depth {depth} mm: must be finite")]
     InvalidDepth { depth: f64 },
+    #[error("probe depth {depth} mm is deeper than this rig allows: at most {limit} mm = {MAX_DEPTH_PER_SPAN} × (clamp radius {clamp_radius} mm − probe radius {probe_radius} mm)")]
+    DepthBeyondGeometry { depth: f64, limit: f64, probe_radius: f64, clamp_radius: f64 },
     #[error("invalid solver tolerance {rtol}: must lie in [1e-14, 1e-2]")]
     InvalidTolerance { rtol: f64 },
     #[error("at depth {depth} mm the material law failed: {source}")]
     Material { depth: f64, source: MaterialError },
-    #[error("shooting did not converge at depth {depth} mm (far-end residual {residual:.3e} after {iterations} Newton iterations); the law may be outside its physical range there")]
+    #[error("shooting did not converge at depth {depth} mm ({}after {iterations} Newton iterations); the law may be outside its physical range there", shooting::residual_words(*residual))]
     NoConvergence { depth: f64, residual: f64, iterations: usize },
 }
 
@@ -453,9 +495,7 @@ impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
     /// probe is not pushing the membrane: zero force.
     pub fn solve_curve(&self, depths: &[f64]) -> Result<Vec<Solution>, SolveError> {
         for &d in depths {
-            if !d.is_finite() {
-                return Err(SolveError::InvalidDepth { depth: d });
-            }
+            self.geometry.check_depth(d)?;
         }
         let big_a = self.geometry.clamp_radius;
         let mut order: Vec<usize> = (0..depths.len()).filter(|&i| depths[i] > 0.0).collect();

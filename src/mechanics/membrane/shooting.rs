@@ -304,3 +304,13 @@ pub(super) fn continue_to<const N: usize, P: Point<N>, E>(
         }
     }
 }
+
+/// `far-end residual 1.2e-3 ` when the residual is known, else nothing (a
+/// failed integration has no residual to report).
+pub(crate) fn residual_words(residual: f64) -> String {
+    if residual.is_finite() {
+        format!("far-end residual {residual:.3e} ")
+    } else {
+        String::new()
+    }
+}

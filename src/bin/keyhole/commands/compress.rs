@@ -2,8 +2,9 @@
 //! plates (Liu, Williams & Briscoe), in dimensionless and dimensional units.
 
 use crate::args::CompressArgs;
-use crate::commands::shared::check_writable;
+use crate::commands::shared::{check_distinct, check_writable};
 use anyhow::{bail, Context, Result};
+use keyhole::bounds;
 use keyhole::io::plot::{self, ProfileCurve};
 use keyhole::io::recording::Recording;
 use keyhole::mechanics::material::LawKind;
@@ -13,6 +14,7 @@ pub fn run(a: CompressArgs) -> Result<()> {
         modulus_for_young, CompressionOptions, CompressionSolver, RestCapsule,
     };
     check_writable(&a.plot, a.force)?;
+    check_distinct(&[("--out", &a.out), ("--plot", &a.plot)])?;
     check_writable(&a.out, a.force)?;
     let shape: Vec<f64> = match a.law {
         LawKind::FungDemiray => vec![a.gamma.context("the fung-demiray law needs --gamma")?],
@@ -25,10 +27,24 @@ pub fn run(a: CompressArgs) -> Result<()> {
     if !(a.min_approach > 0.0 && a.max_approach < 1.0 && a.min_approach <= a.max_approach && a.step > 0.0) {
         bail!("approaches must satisfy 0 < --min-approach <= --max-approach < 1 and --step > 0");
     }
+    bounds::positive("--step", a.step)?;
+    let n = bounds::steps_at_most(
+        "(--max-approach − --min-approach) / --step",
+        a.max_approach - a.min_approach + 1e-9 * a.step,
+        a.step,
+        bounds::MAX_CURVE_POINTS,
+    )?;
+    // Dimensional inputs: from a nanometre-thin, kPa-soft wall to a
+    // centimetre-thick, TPa-stiff one, so every printed number stays finite.
+    bounds::in_range("--radius-um", a.radius_um, (1e-3, 1e6))?;
+    for (flag, v, range) in [("--young-mpa", a.young_mpa, (1e-6, 1e6)), ("--thickness-um", a.thickness_um, (1e-3, 1e4))] {
+        if let Some(v) = v {
+            bounds::in_range(flag, v, range)?;
+        }
+    }
     let r0 = a.radius_um * 1e-6;
     let capsule = RestCapsule::new(r0, a.prestretch)?;
     let solver = CompressionSolver::new(&law, capsule, CompressionOptions::default())?;
-    let n = ((a.max_approach - a.min_approach) / a.step + 1e-9).floor() as usize;
     let mut alphas: Vec<f64> = (0..=n).map(|i| a.min_approach + i as f64 * a.step).collect();
     if alphas.last().is_some_and(|&l| (l - a.max_approach).abs() > 1e-9) {
         alphas.push(a.max_approach);

@@ -3,7 +3,7 @@
 //! and tissue preset.
 
 use crate::args::{FitArgs, FitGeometry};
-use crate::commands::shared::check_writable;
+use crate::commands::shared::{check_distinct, check_writable};
 use crate::progress::Bar;
 use anyhow::{bail, Context, Result};
 use keyhole::identify::fit::{self, FitResult, Subset};
@@ -15,6 +15,7 @@ use keyhole::mechanics::membrane::{Geometry, SolverOptions};
 use std::path::Path;
 
 pub fn run(a: FitArgs) -> Result<()> {
+    check_distinct(&[("the recording", &Some(a.recording.clone())), ("--plot", &a.plot), ("--preset-out", &a.preset_out)])?;
     check_writable(&a.plot, a.force)?;
     check_writable(&a.preset_out, a.force)?;
     let rec = Recording::read(&a.recording)?;
@@ -82,7 +83,8 @@ pub fn run(a: FitArgs) -> Result<()> {
     if let Some(p) = &a.preset_out {
         let name = preset_name(&a, &rec);
         let mut preset = Preset::new(&name, a.law, &res.values[..n_law], res.values[n_law]);
-        preset.capsule.stderr = Some(keyhole::io::preset::Uncertainty {
+        // Standard errors only when the data determine every parameter.
+        preset.capsule.stderr = res.undetermined.is_empty().then(|| keyhole::io::preset::Uncertainty {
             mu: res.stderr[0],
             gamma: (a.law == LawKind::FungDemiray).then(|| res.stderr[1]),
             beta: (a.law == LawKind::MooneyRivlin).then(|| res.stderr[1]),
@@ -170,7 +172,7 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         report["prestretch"] = serde_json::json!(prestretch);
         report["min_approach"] = serde_json::json!(min_alpha);
         report["held_shape"] = serde_json::json!(fixed);
-        report["Eh_N_per_m"] = serde_json::json!(mu * eh_per_mu);
+        report["Eh_N_per_m"] = serde_json::json!(finite_or_null(mu * eh_per_mu));
         report["Eh_stderr_N_per_m"] = serde_json::json!(finite_or_null(res.stderr[0] * eh_per_mu));
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -205,7 +207,7 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         params.extend_from_slice(&shape);
         let mut preset = Preset::new(&name, a.law, &params, offset);
         let shape_err = |k: LawKind| (a.law == k).then(|| if fixed.is_some() { 0.0 } else { res.stderr[1] });
-        preset.capsule.stderr = Some(keyhole::io::preset::Uncertainty {
+        preset.capsule.stderr = res.undetermined.is_empty().then(|| keyhole::io::preset::Uncertainty {
             mu: res.stderr[0] * 1e-3,
             gamma: shape_err(LawKind::FungDemiray),
             beta: shape_err(LawKind::MooneyRivlin),
@@ -284,8 +286,10 @@ fn json_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) ->
         "stderr": obj(&res.stderr),
         "ci95": ci,
         "correlation": {"names": res.names, "matrix": res.correlation.iter().map(|r| r.iter().map(|v| finite_or_null(*v)).collect::<Vec<_>>()).collect::<Vec<_>>()},
-        "rms_N": res.rms,
+        "rms_N": finite_or_null(res.rms),
         "n_points": res.n_points,
+        "undetermined": res.undetermined,
+        "notes": res.notes,
         "model_evaluations": res.evaluations,
         "seconds": elapsed,
     })
@@ -299,14 +303,23 @@ fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
     println!("{}: {} law fitted to {} points in {:.2} s", recording.display(), law, res.n_points, elapsed);
     println!("{:>10} {:>14} {:>12} {:>28}", "parameter", "value", "std. error", "95% interval");
     for i in 0..res.names.len() {
-        println!(
-            "{:>10} {:>14.6} {:>12.2e} [{:>12.6}, {:>12.6}]",
-            res.names[i], res.values[i], res.stderr[i], res.ci95[i].0, res.ci95[i].1
-        );
+        if res.stderr[i].is_finite() {
+            println!(
+                "{:>10} {:>14.6} {:>12.2e} [{:>12.6}, {:>12.6}]",
+                res.names[i], res.values[i], res.stderr[i], res.ci95[i].0, res.ci95[i].1
+            );
+        } else {
+            println!("{:>10} {:>14.6} {:>12} {:>28}", res.names[i], res.values[i], "undetermined", "-");
+        }
     }
     println!("correlation:");
     for (i, row) in res.correlation.iter().enumerate() {
-        println!("{:>10} {}", res.names[i], row.iter().map(|v| format!("{v:>8.4}")).collect::<Vec<_>>().join(" "));
+        let cells: Vec<String> =
+            row.iter().map(|v| if v.is_finite() { format!("{v:>8.4}") } else { format!("{:>8}", "-") }).collect();
+        println!("{:>10} {}", res.names[i], cells.join(" "));
     }
     println!("rms residual {:.4e} N", res.rms);
+    for n in &res.notes {
+        println!("note: {n}");
+    }
 }

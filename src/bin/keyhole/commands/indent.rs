@@ -3,8 +3,9 @@
 //! ramp-and-hold trace), printed and optionally written and plotted.
 
 use crate::args::{Contact, Engine, IndentArgs};
-use crate::commands::shared::check_writable;
+use crate::commands::shared::{check_distinct, check_writable};
 use anyhow::{bail, Context, Result};
+use keyhole::bounds;
 use keyhole::io::plot::{self, ProfileCurve};
 use keyhole::io::preset::Preset;
 use keyhole::io::recording::Recording;
@@ -19,14 +20,14 @@ fn law_params(law: LawKind, mu: f64, gamma: Option<f64>, beta: Option<f64>) -> R
     })
 }
 
-fn depth_grid(max_depth: f64, step: f64) -> Result<Vec<f64>> {
-    if !(max_depth > 0.0 && max_depth.is_finite()) {
-        bail!("--max-depth must be a positive number of mm, got {max_depth}");
-    }
-    if !(step > 0.0 && step.is_finite()) || max_depth / step > 1e6 {
-        bail!("--step must be positive (and not absurdly small), got {step}");
-    }
-    let n = (max_depth / step + 1e-9).floor() as usize;
+/// The depths of the curve: `--step`, `2 --step`, … up to `--max-depth`,
+/// which must lie within the rig's limit ([`Geometry::max_depth`]) and give
+/// at most [`bounds::MAX_CURVE_POINTS`] points.
+fn depth_grid(max_depth: f64, step: f64, geometry: Geometry) -> Result<Vec<f64>> {
+    bounds::positive("--max-depth (mm)", max_depth)?;
+    geometry.check_depth(max_depth).context("--max-depth")?;
+    bounds::positive("--step (mm)", step)?;
+    let n = bounds::steps_at_most("--max-depth / --step", max_depth, step, bounds::MAX_CURVE_POINTS)?;
     let mut d: Vec<f64> = (1..=n).map(|i| i as f64 * step).collect();
     if d.last().is_none_or(|&l| (l - max_depth).abs() > 1e-9 * max_depth) {
         d.push(max_depth);
@@ -34,18 +35,50 @@ fn depth_grid(max_depth: f64, step: f64) -> Result<Vec<f64>> {
     Ok(d)
 }
 
+/// Every number flag of `indent` against its range, before anything is
+/// built or solved.
+fn check_flags(a: &IndentArgs) -> Result<()> {
+    for (flag, v) in [("--mu", a.mu), ("--gamma", a.gamma), ("--beta", a.beta), ("--offset (N)", a.offset)] {
+        if let Some(v) = v {
+            bounds::finite(flag, v)?;
+        }
+    }
+    bounds::count_in_range("--resolution", a.resolution, bounds::PATCH_RESOLUTION_RANGE)?;
+    bounds::count_in_range("--cycle", a.cycle, (1, 1_000_000))?;
+    if let Some(hold_s) = a.hold_s {
+        bounds::non_negative("--hold-s (s)", hold_s)?;
+        bounds::positive("--ramp-s (s)", a.ramp_s)?;
+        bounds::positive("--dt (s)", a.dt)?;
+        bounds::steps_at_most("(--ramp-s + --hold-s) / --dt", a.ramp_s + hold_s, a.dt, bounds::MAX_TIME_STEPS)?;
+    }
+    Ok(())
+}
+
 pub fn run(a: IndentArgs) -> Result<()> {
+    check_distinct(&[("--out", &a.out), ("--plot", &a.plot)])?;
     check_writable(&a.out, a.force)?;
     check_writable(&a.plot, a.force)?;
+    check_flags(&a)?;
+    let geometry = Geometry::new(a.rig.probe_radius, a.rig.clamp_radius)?;
+    let depths = depth_grid(a.max_depth, a.step, geometry)?;
     let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;
     let (kind, params) = match &preset {
         Some(preset) => (preset.capsule.law, preset.law_for_cycle(a.cycle)?.params()),
         None => (a.law, law_params(a.law, a.mu.context("--mu is required without --preset")?, a.gamma, a.beta)?),
     };
+    // The force offset: --offset, else the preset's offset_N (the rig's
+    // offset of the recording it was fitted to), else 0.
+    let (offset, offset_from) = match (a.offset, &preset) {
+        (Some(o), _) => (o, "--offset"),
+        (None, Some(p)) => (p.capsule.offset, "the preset's offset_N"),
+        (None, None) => (0.0, "no --offset"),
+    };
+    let a = IndentArgs { offset: Some(offset), ..a };
+    if preset.is_some() {
+        eprintln!("keyhole: force offset {offset} N ({offset_from})");
+    }
     let law = kind.build(&params)?;
-    let geometry = Geometry::new(a.rig.probe_radius, a.rig.clamp_radius)?;
     let solver = IndentationSolver::new(&law, geometry, SolverOptions::with_rtol(a.rtol))?;
-    let depths = depth_grid(a.max_depth, a.step)?;
     if let Some(hold_s) = a.hold_s {
         if a.engine != Engine::Mesh || a.contact != Contact::Stuck {
             bail!("--hold-s needs --engine mesh with stuck contact");
@@ -61,7 +94,7 @@ pub fn run(a: IndentArgs) -> Result<()> {
         "# {} law, params {:?}, offset {} N, a = {} mm, A = {} mm",
         law.name(),
         params,
-        a.offset,
+        a.offset(),
         geometry.probe_radius,
         geometry.clamp_radius
     );
@@ -73,7 +106,7 @@ pub fn run(a: IndentArgs) -> Result<()> {
         println!(
             "{:>10.4} {:>16.10} {:>16.10} {:>14.8} {:>12.8} {:>12.8} {:>6}",
             s.depth,
-            s.force + a.offset,
+            s.force + a.offset(),
             s.force,
             s.lambda,
             s.eta_probe,
@@ -92,7 +125,7 @@ pub fn run(a: IndentArgs) -> Result<()> {
     )?;
     if let Some(p) = &a.plot {
         let curve: Vec<(f64, f64)> =
-            std::iter::once((0.0, a.offset)).chain(sols.iter().map(|s| (s.depth, s.force + a.offset))).collect();
+            std::iter::once((0.0, a.offset())).chain(sols.iter().map(|s| (s.depth, s.force + a.offset()))).collect();
         let radii = solver.uniform_radii(201);
         let mut profiles = vec![];
         for frac in [0.25, 0.5, 0.75, 1.0] {
@@ -133,7 +166,7 @@ fn write_recording(
     source: String,
 ) -> Result<()> {
     let Some(out) = &a.out else { return Ok(()) };
-    let (depth, force): (Vec<f64>, Vec<f64>) = curve.map(|(d, f)| (d, f + a.offset)).unzip();
+    let (depth, force): (Vec<f64>, Vec<f64>) = curve.map(|(d, f)| (d, f + a.offset())).unzip();
     let mut rec = Recording::new(geometry.probe_radius, geometry.clamp_radius, depth, force);
     rec.time_s = time_s;
     rec.set_meta("sample", format!("keyhole indent ({kind})"));
@@ -141,7 +174,7 @@ fn write_recording(
     for (n, v) in kind.param_names().iter().zip(params) {
         rec.set_meta(if *n == "mu" { "mu_N_per_mm" } else { n }, v.to_string());
     }
-    rec.set_meta("offset_N", a.offset.to_string());
+    rec.set_meta("offset_N", a.offset().to_string());
     rec.set_meta("source", source);
     rec.write(out, a.force)?;
     eprintln!("wrote {}", out.display());
@@ -173,11 +206,11 @@ fn indent_hold(
     let run = keyhole::rigs::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
     println!(
         "# mesh engine hold ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N, Prony g {:?} tau_s {:?}, cycle {}",
-        run.nodes, run.elements, kind, params, a.offset, prony.g, prony.tau, a.cycle
+        run.nodes, run.elements, kind, params, a.offset(), prony.g, prony.tau, a.cycle
     );
     println!("{:>10} {:>10} {:>16} {:>16}", "t_s", "d_mm", "force_N", "elastic_N");
     for s in &run.samples {
-        println!("{:>10.4} {:>10.4} {:>16.10} {:>16.10}", s.time, s.depth, s.force + a.offset, s.elastic_force);
+        println!("{:>10.4} {:>10.4} {:>16.10} {:>16.10}", s.time, s.depth, s.force + a.offset(), s.elastic_force);
     }
     write_recording(
         a,
@@ -220,7 +253,7 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         run.mesh.triangles.len(),
         kind,
         params,
-        a.offset
+        a.offset()
     );
     println!(
         "{:>10} {:>16} {:>16} {:>16} {:>12} {:>6}",
@@ -230,7 +263,7 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         println!(
             "{:>10.4} {:>16.10} {:>16.10} {:>16.10} {:>12.3e} {:>6}",
             p.depth,
-            p.force + a.offset,
+            p.force + a.offset(),
             p.force,
             r.force,
             (p.force - r.force) / r.force,
@@ -248,7 +281,7 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
     )?;
     if let Some(p) = &a.plot {
         let curve: Vec<(f64, f64)> =
-            std::iter::once((0.0, a.offset)).chain(run.points.iter().map(|s| (s.depth, s.force + a.offset))).collect();
+            std::iter::once((0.0, a.offset())).chain(run.points.iter().map(|s| (s.depth, s.force + a.offset()))).collect();
         let profiles: Vec<ProfileCurve> = run
             .profiles
             .iter()

@@ -4,6 +4,7 @@
 use crate::args::ShearArgs;
 use crate::commands::shared::check_writable;
 use anyhow::{bail, Result};
+use keyhole::bounds;
 use keyhole::io::plot;
 
 pub fn run(a: ShearArgs) -> Result<()> {
@@ -12,10 +13,10 @@ pub fn run(a: ShearArgs) -> Result<()> {
     if !(a.epsilon >= 0.0 && a.epsilon < 0.1) {
         bail!("--epsilon {} is outside the small-deformation theory's range [0, 0.1)", a.epsilon);
     }
-    if !(a.lambda >= 0.0 && a.lambda.is_finite()) {
-        bail!("--lambda must be a non-negative viscosity ratio, got {}", a.lambda);
-    }
-    let c = ShearCapsule::new(a.epsilon, a.lambda, a.psi);
+    bounds::in_range("--lambda", a.lambda, keyhole::mechanics::shear::VISCOSITY_RATIO_RANGE)?;
+    bounds::in_range("--psi", a.psi, keyhole::mechanics::shear::PSI_PRIME_RANGE)?;
+    bounds::count_in_range("--points", a.points, (4, bounds::MAX_CURVE_POINTS))?;
+    let c = ShearCapsule::checked(a.epsilon, a.lambda, a.psi)?;
     let r = c.result();
     println!("capsule in simple shear: ε = {}, λ = {}, Ψ′ = {}", a.epsilon, a.lambda, a.psi);
     println!("Taylor deformation D = {:.6} (first order 25ε/4 = {:.6})", r.deformation, r.deformation_first_order);
@@ -25,7 +26,7 @@ pub fn run(a: ShearArgs) -> Result<()> {
         r.orientation_numeric.to_degrees()
     );
     println!("vorticity semi-axis {:.6}, tank-treading rate {} G", r.vorticity_axis, r.tank_treading_rate);
-    let profile = c.profile(a.points.max(4));
+    let profile = c.profile(a.points);
     println!("{:>10} {:>10} {:>10} {:>10}", "theta_deg", "x1", "x2", "r");
     for p in &profile {
         println!("{:>10.2} {:>10.6} {:>10.6} {:>10.6}", p.theta.to_degrees(), p.x1, p.x2, p.r);

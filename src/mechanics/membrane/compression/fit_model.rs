@@ -19,6 +19,11 @@ pub fn young_thickness_per_modulus<L: MembraneLaw + ?Sized>(law: &L) -> Result<f
 /// The law modulus `μ` (N/m) of a law kind with the given shape parameters
 /// whose small-strain `Eh` equals `young_pa × thickness_m`.
 pub fn modulus_for_young(kind: LawKind, shape: &[f64], young_pa: f64, thickness_m: f64) -> Result<f64, MaterialError> {
+    for (name, value) in [("Young's modulus E (Pa)", young_pa), ("wall thickness h (m)", thickness_m)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(MaterialError::InvalidParameter { law: kind.id(), name, value, why: "must be finite and > 0" });
+        }
+    }
     let mut p = vec![1.0];
     p.extend_from_slice(shape);
     let unit = kind.build(&p)?;

@@ -121,7 +121,7 @@ pub enum CompressionError {
     InvalidTolerance { rtol: f64 },
     #[error("at approach α = {alpha} the material law failed: {source}")]
     Material { alpha: f64, source: MaterialError },
-    #[error("shooting did not converge at approach α = {alpha} (residual {residual:.3e} after {iterations} Newton iterations); the law may be outside its physical range there or the membrane may go slack")]
+    #[error("shooting did not converge at approach α = {alpha} ({}after {iterations} Newton iterations); the law may be outside its physical range there or the membrane may go slack", super::shooting::residual_words(*residual))]
     NoConvergence { alpha: f64, residual: f64, iterations: usize },
 }
 

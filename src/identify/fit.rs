@@ -255,6 +255,10 @@ impl ForwardModel for IndentationModel {
     }
 
     fn starts(&self, x: &[f64], y: &[f64]) -> Result<Vec<Vec<f64>>, FitError> {
+        // A depth beyond the rig is the data's fault, not the grid's: say so.
+        if let Some(&d) = self.distinct_of(x).last() {
+            self.geometry.check_depth(d)?;
+        }
         let mut scored = vec![];
         for shape in self.shape_grid() {
             let f = match self.unit_curve(&shape, x) {

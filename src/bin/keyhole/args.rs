@@ -161,7 +161,7 @@ pub struct ShearArgs {
     /// Ψ′ of the membrane law (second order).
     #[arg(long, default_value_t = 0.0)]
     pub psi: f64,
-    /// Points in the printed profile.
+    /// Points in the printed profile (4 to 10,000).
     #[arg(long, default_value_t = 12)]
     pub points: usize,
     /// Write a PNG of the deformed profile in the shear plane.
@@ -215,7 +215,7 @@ pub struct IndentArgs {
     /// Solver: the axisymmetric reference or the finite-element engine.
     #[arg(long, value_enum, default_value_t = Engine::Axisymmetric)]
     pub engine: Engine,
-    /// Mesh engine: nodes around each ring of the patch mesh.
+    /// Mesh engine: nodes around each ring of the patch mesh (6 to 512).
     #[arg(long, default_value_t = keyhole::rigs::patch::DEFAULT_RESOLUTION)]
     pub resolution: usize,
     /// Mesh engine: probe–membrane contact.
@@ -229,7 +229,8 @@ pub struct IndentArgs {
     /// With --hold-s: duration of the loading ramp (s).
     #[arg(long, default_value_t = 0.5, requires = "hold_s")]
     pub ramp_s: f64,
-    /// With --hold-s: time step (s); ramp and hold are whole multiples of it.
+    /// With --hold-s: time step (s); ramp and hold are whole multiples of it
+    /// (at most 20,000 steps in all).
     #[arg(long, default_value_t = 0.05, requires = "hold_s")]
     pub dt: f64,
     /// With --hold-s: loading cycle (1-based), softened by the preset's
@@ -248,10 +249,10 @@ pub struct IndentArgs {
     pub offset: Option<f64>,
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Largest probe depth (mm).
+    /// Largest probe depth (mm), at most 2 (A − a): 40.2 mm on the seed's rig.
     #[arg(long)]
     pub max_depth: f64,
-    /// Depth step (mm).
+    /// Depth step (mm); at most 10,000 depths.
     #[arg(long, default_value_t = 0.5)]
     pub step: f64,
     /// Relative tolerance of the solver.

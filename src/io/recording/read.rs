@@ -264,7 +264,7 @@ pub(super) fn unknown_column_warnings(layout: &Layout, file: &str) -> Vec<String
         .iter()
         .zip(&layout.names)
         .filter(|(role, _)| role.is_none())
-        .map(|(_, name)| format!("{file}:{}: unknown column `{name}` ignored", layout.line))
+        .map(|(_, name)| format!("{file}:{}: unknown column `{}` ignored", layout.line, super::validate::echo(name)))
         .collect()
 }
 

@@ -137,7 +137,7 @@ pub(super) fn key_field(key: &str) -> String {
 }
 
 pub(super) fn column_field(name: &str) -> String {
-    format!("column `{name}`")
+    format!("column `{}`", echo(name))
 }
 
 /// Parses a finite f64. Rust's parser accepts `nan`, `inf` and `infinity`,
@@ -147,7 +147,7 @@ pub(super) fn parse_finite(value: &str, file: &str, line: usize, field: &str) ->
         file: file.to_string(),
         line,
         field: field.to_string(),
-        value: value.to_string(),
+        value: echo(value),
     })?;
     if !number.is_finite() {
         return Err(RecordingError::NotFinite {

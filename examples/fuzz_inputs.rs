@@ -26,8 +26,22 @@ use std::time::{Duration, Instant};
 const SLOW: Duration = Duration::from_secs(30);
 
 const EXTREMES: [&str; 16] = [
-    "NaN", "inf", "-inf", "1e300", "-1e300", "1e-300", "0", "-0", "18446744073709551615", "", "1e", "0x10", "1,5",
-    "\u{0}", "-1", "5e-324",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e300",
+    "-1e300",
+    "1e-300",
+    "0",
+    "-0",
+    "18446744073709551615",
+    "",
+    "1e",
+    "0x10",
+    "1,5",
+    "\u{0}",
+    "-1",
+    "5e-324",
 ];
 
 /// One random mutation of `text`.
@@ -275,7 +289,10 @@ pub fn campaign(budget: Duration, seed: u64) -> Campaign {
         let outcome = match result {
             Err(p) => Outcome::Defect(format!(
                 "{kind} panic: {}",
-                p.downcast_ref::<String>().cloned().or(p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default()
+                p.downcast_ref::<String>()
+                    .cloned()
+                    .or(p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default()
             )),
             Ok(_) if took > SLOW => Outcome::Defect(format!("{kind} case took {took:?}")),
             Ok(o) => o,

@@ -55,9 +55,15 @@ pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
     let probe = Instrument { shape: TipShape::BallProbe { radius: 5.0 }, pose: inside };
     let second = Instrument { shape: TipShape::FlatProbe { radius: 2.5 }, pose: inside };
     let capsule = FungDemiray::new(0.174839, 2.68764).expect("cap1 law");
-    let mut sim =
-        Simulation::new(organ, &capsule, Demiray3d::spleen_default(), Attachment::default(), vec![probe, second], false)
-            .expect("scene");
+    let mut sim = Simulation::new(
+        organ,
+        &capsule,
+        Demiray3d::spleen_default(),
+        Attachment::default(),
+        vec![probe, second],
+        false,
+    )
+    .expect("scene");
     sim.damping = 20.0;
     let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
     let mut f = SoakFigures { smallest_volume_ratio: f64::INFINITY, ..Default::default() };
@@ -92,7 +98,8 @@ pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
         }
         // Grasp or release every step; jaws often close on nothing.
         if s % 2 == 0 {
-            let mut g = Grasper::laparoscopic(if rng.random_bool(0.3) { away } else { TrocarPose::above(site[0], 0.0) });
+            let mut g =
+                Grasper::laparoscopic(if rng.random_bool(0.3) { away } else { TrocarPose::above(site[0], 0.0) });
             g.holding_limit = rng.random_range(0.1..10.0);
             let caught = sim.grasp(&g);
             f.grasps += 1;
@@ -131,12 +138,8 @@ pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
             f.failed_steps += 1;
         }
     }
-    f.rest_error_mm = sim
-        .x
-        .iter()
-        .zip(&rest)
-        .flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs()))
-        .fold(0.0, f64::max);
+    f.rest_error_mm =
+        sim.x.iter().zip(&rest).flat_map(|(a, b)| (0..3).map(move |i| (a[i] - b[i]).abs())).fold(0.0, f64::max);
     f.seconds = started.elapsed().as_secs_f64();
     f
 }

@@ -47,8 +47,9 @@ pub const MAX_SAMPLES: usize = 1_000_000;
 /// Relative tolerance of a solver: tighter than double precision cannot be
 /// met, looser than 1e-2 is no solution.
 pub const RTOL_RANGE: (f64, f64) = (1e-14, 1e-2);
-/// Length scales of the rigs (mm): from a micrometre to a metre.
-pub const LENGTH_RANGE_MM: (f64, f64) = (1e-3, 1e3);
+/// Length scales of the rigs (mm): from a picometre (the point-load limit of
+/// the diagnosis's plate model) to ten metres.
+pub const LENGTH_RANGE_MM: (f64, f64) = (1e-9, 1e4);
 /// Force magnitudes a recording may have (N): the largest |F| of a fitted
 /// recording must lie here, so squares and sums of squares stay finite and
 /// far from underflow.

@@ -58,7 +58,8 @@ fn defect_1_absurd_sizes_are_refused_at_once() {
     refused(&["compress", "--step", "1e-300"], "--step");
     refused(&["compress", "--step", "1e-12"], "at most 10000 steps");
     refused(&["compress", "--step", "1e-6"], "at most 10000 steps");
-    let mesh = ["indent", "--engine", "mesh", "--mu", "0.174839", "--gamma", "2.68764", "--max-depth", "4", "--step", "2"];
+    let mesh =
+        ["indent", "--engine", "mesh", "--mu", "0.174839", "--gamma", "2.68764", "--max-depth", "4", "--step", "2"];
     for r in ["100000", U64_MAX, "0", "5"] {
         let mut a = mesh.to_vec();
         a.extend(["--resolution", r]);
@@ -102,7 +103,19 @@ fn defect_5_impossible_depths_name_the_geometry_limit() {
 #[test]
 fn defect_7_a_narrow_annulus_is_a_geometry_error_not_the_law() {
     let e = refused(
-        &["indent", "--mu", "0.2", "--gamma", "2", "--probe-radius", "2.25", "--clamp-radius", "2.3", "--max-depth", "0.01"],
+        &[
+            "indent",
+            "--mu",
+            "0.2",
+            "--gamma",
+            "2",
+            "--probe-radius",
+            "2.25",
+            "--clamp-radius",
+            "2.3",
+            "--max-depth",
+            "0.01",
+        ],
         "A/a",
     );
     assert!(!e.contains("physical range"), "{e}");
@@ -155,7 +168,10 @@ fn defect_10_indent_uses_and_says_the_presets_offset() {
     keyhole::io::preset::Preset::new("p", keyhole::LawKind::FungDemiray, &[0.174839, 2.68764], -0.137631)
         .save(&p, false)
         .unwrap();
-    let (o, _) = bounded(&["indent", "--preset", p.to_str().unwrap(), "--max-depth", "2", "--step", "1"], Duration::from_secs(60));
+    let (o, _) = bounded(
+        &["indent", "--preset", p.to_str().unwrap(), "--max-depth", "2", "--step", "1"],
+        Duration::from_secs(60),
+    );
     assert!(o.status.success(), "{}", stderr_text(&o));
     assert!(stdout(&o).contains("offset -0.137631 N"), "{}", stdout(&o));
     assert!(stderr_text(&o).contains("the preset's offset_N"), "{}", stderr_text(&o));
@@ -180,7 +196,17 @@ fn every_flag_at_hostile_values() {
         ),
         (
             &["compress", "--step", "0.1", "--max-approach", "0.45"],
-            &["--gamma", "--beta", "--prestretch", "--max-approach", "--min-approach", "--step", "--radius-um", "--young-mpa", "--thickness-um"],
+            &[
+                "--gamma",
+                "--beta",
+                "--prestretch",
+                "--max-approach",
+                "--min-approach",
+                "--step",
+                "--radius-um",
+                "--young-mpa",
+                "--thickness-um",
+            ],
         ),
         (&["shear", "--epsilon", "0.01"], &["--epsilon", "--lambda", "--psi", "--points"]),
     ];

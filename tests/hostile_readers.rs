@@ -36,7 +36,20 @@ fn preset_text() -> String {
 
 /// Values a hostile file puts in a number's place.
 const EXTREMES: [&str; 14] = [
-    "NaN", "inf", "-inf", "1e300", "-1e300", "1e-300", "0", "-0", "18446744073709551615", "", "1e", "0x10", "1,5", "\u{0}",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e300",
+    "-1e300",
+    "1e-300",
+    "0",
+    "-0",
+    "18446744073709551615",
+    "",
+    "1e",
+    "0x10",
+    "1,5",
+    "\u{0}",
 ];
 
 /// One mutation of `text`, chosen by `kind` with parameters `at` and `pick`.
@@ -172,7 +185,11 @@ fn errors_quote_a_bounded_excerpt() {
 #[test]
 fn misspelt_preset_keys_are_errors() {
     let text = preset_text();
-    for (bad, good) in [("[viscoelastic]", "[viscoelastc]"), ("gamma = 2.68764", "gama = 40"), ("mu_N_per_mm = 0.174839", "mu_n_per_mm = 99")] {
+    for (bad, good) in [
+        ("[viscoelastic]", "[viscoelastc]"),
+        ("gamma = 2.68764", "gama = 40"),
+        ("mu_N_per_mm = 0.174839", "mu_n_per_mm = 99"),
+    ] {
         let mutated = text.replacen(bad, good, 1);
         assert_ne!(mutated, text, "{bad}");
         let e = Preset::parse(&mutated, Path::new("typo.toml")).unwrap_err().to_string();

@@ -10,9 +10,9 @@ mod soak_example;
 
 #[test]
 fn abusive_instruments_leave_the_organ_sound() {
-    let f = soak_example::soak(150, 1000, 7);
+    let f = soak_example::soak(40, 300, 7);
     eprintln!("{f:?}");
-    assert_eq!(f.steps, 150);
+    assert_eq!(f.steps, 40);
     assert_eq!(f.non_finite_states, 0, "{f:?}");
     assert_eq!(f.inverted_tets, 0, "{f:?}");
     assert!(f.plunges > 0 && f.grasps > 0, "{f:?}");

@@ -158,7 +158,8 @@ impl IndentationModel {
                     .collect());
             }
             let (lo, hi) = (distinct[0].max(0.0), distinct[distinct.len() - 1]);
-            let nodes: Vec<f64> = (0..MODEL_NODES).map(|i| lo + (hi - lo) * i as f64 / (MODEL_NODES - 1) as f64).collect();
+            let nodes: Vec<f64> =
+                (0..MODEL_NODES).map(|i| lo + (hi - lo) * i as f64 / (MODEL_NODES - 1) as f64).collect();
             let f: Vec<f64> = solver.solve_curve(&nodes)?.iter().map(|s| s.force / law.modulus()).collect();
             Ok(x.iter().map(|&v| if v <= 0.0 { 0.0 } else { cubic_at(&nodes, &f, v) }).collect())
         })
@@ -513,9 +514,8 @@ fn covariance(j: &DMatrix<f64>, ssr: f64, n: usize) -> Covariance {
     undetermined.sort_unstable();
     undetermined.dedup();
     let bad = |c: usize| undetermined.contains(&c);
-    let se: Vec<f64> = (0..p)
-        .map(|c| if bad(c) { f64::NAN } else { (s2 * pinv[(c, c)]).max(0.0).sqrt() / norms[c] })
-        .collect();
+    let se: Vec<f64> =
+        (0..p).map(|c| if bad(c) { f64::NAN } else { (s2 * pinv[(c, c)]).max(0.0).sqrt() / norms[c] }).collect();
     let correlation = (0..p)
         .map(|a| {
             (0..p)
@@ -678,8 +678,9 @@ mod tests {
         let e = fit_model(&model, &[5.0; 5], &[0.1, 0.11, 0.1, 0.09, 0.1], None).unwrap_err();
         assert!(matches!(e, FitError::TooFewDistinct { distinct: 1, p: 3 }), "{e}");
         let d: Vec<f64> = (1..=10).map(|i| i as f64).collect();
-        let f = indentation_curve(LawKind::FungDemiray, &[0.2, 2.0], 0.0, Geometry::SEED_RIG, &d, SolverOptions::default())
-            .unwrap();
+        let f =
+            indentation_curve(LawKind::FungDemiray, &[0.2, 2.0], 0.0, Geometry::SEED_RIG, &d, SolverOptions::default())
+                .unwrap();
         for k in [1e300, 1e-300] {
             let y: Vec<f64> = f.iter().map(|v| v * k).collect();
             let e = fit_model(&model, &d, &y, None).unwrap_err().to_string();

@@ -65,8 +65,13 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
         )));
     }
     super::patch::check_resolution(resolution)?;
-    crate::bounds::steps_at_most("hold protocol (ramp + hold) / dt", ramp_s + hold_s, dt, crate::bounds::MAX_TIME_STEPS)
-        .map_err(|e| EngineError::Invalid(e.to_string()))?;
+    crate::bounds::steps_at_most(
+        "hold protocol (ramp + hold) / dt",
+        ramp_s + hold_s,
+        dt,
+        crate::bounds::MAX_TIME_STEPS,
+    )
+    .map_err(|e| EngineError::Invalid(e.to_string()))?;
     let n_ramp = (ramp_s / dt).round().max(1.0) as usize;
     let n_hold = (hold_s / dt).round() as usize;
     let (dt_ramp, dt_hold) = (ramp_s / n_ramp as f64, if n_hold > 0 { hold_s / n_hold as f64 } else { dt });

@@ -383,7 +383,10 @@ fn with_suggestion(message: String) -> String {
         Some(c) if edit_distance(&unknown.to_lowercase(), &c.to_lowercase()) <= unknown.len().max(3) / 2 + 1 => {
             format!("{}\nunknown key `{unknown}`: did you mean `{c}`?", message.trim_end())
         }
-        _ => format!("{}\nunknown key `{unknown}` (the schema is in docs and `keyhole fit --preset-out`)", message.trim_end()),
+        _ => format!(
+            "{}\nunknown key `{unknown}` (the schema is in docs and `keyhole fit --preset-out`)",
+            message.trim_end()
+        ),
     }
 }
 

@@ -184,12 +184,9 @@ pub(super) fn check_time_order(
 pub(super) fn parse_cycle(cell: &str, file: &str, line: usize, name: &str) -> Result<u32, RecordingError> {
     match cell.trim().parse::<u32>() {
         Ok(cycle) if cycle >= 1 => Ok(cycle),
-        _ => Err(RecordingError::BadCycle {
-            file: file.to_string(),
-            line,
-            column: name.to_string(),
-            value: echo(cell),
-        }),
+        _ => {
+            Err(RecordingError::BadCycle { file: file.to_string(), line, column: name.to_string(), value: echo(cell) })
+        }
     }
 }
 

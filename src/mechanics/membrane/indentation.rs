@@ -144,7 +144,7 @@ impl SolverOptions {
 pub enum SolveError {
     #[error("invalid geometry: probe radius {probe_radius} mm must be positive and smaller than the clamp radius {clamp_radius} mm")]
     InvalidGeometry { probe_radius: f64, clamp_radius: f64 },
-    #[error("the rig's radii a = {probe_radius} mm, A = {clamp_radius} mm are outside what the solver handles: each within [1e-3, 1e3] mm and A/a ≥ {MIN_CLAMP_OVER_PROBE}")]
+    #[error("the rig's radii a = {probe_radius} mm, A = {clamp_radius} mm are outside what the solver handles: each within [1e-9, 1e4] mm and A/a ≥ {MIN_CLAMP_OVER_PROBE}")]
     GeometryOutOfRange { probe_radius: f64, clamp_radius: f64 },
     #[error("invalid probe depth {depth} mm: must be finite")]
     InvalidDepth { depth: f64 },

@@ -37,7 +37,8 @@ pub fn run(a: CompressArgs) -> Result<()> {
     // Dimensional inputs: from a nanometre-thin, kPa-soft wall to a
     // centimetre-thick, TPa-stiff one, so every printed number stays finite.
     bounds::in_range("--radius-um", a.radius_um, (1e-3, 1e6))?;
-    for (flag, v, range) in [("--young-mpa", a.young_mpa, (1e-6, 1e6)), ("--thickness-um", a.thickness_um, (1e-3, 1e4))] {
+    for (flag, v, range) in [("--young-mpa", a.young_mpa, (1e-6, 1e6)), ("--thickness-um", a.thickness_um, (1e-3, 1e4))]
+    {
         if let Some(v) = v {
             bounds::in_range(flag, v, range)?;
         }

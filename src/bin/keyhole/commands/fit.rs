@@ -15,7 +15,11 @@ use keyhole::mechanics::membrane::{Geometry, SolverOptions};
 use std::path::Path;
 
 pub fn run(a: FitArgs) -> Result<()> {
-    check_distinct(&[("the recording", &Some(a.recording.clone())), ("--plot", &a.plot), ("--preset-out", &a.preset_out)])?;
+    check_distinct(&[
+        ("the recording", &Some(a.recording.clone())),
+        ("--plot", &a.plot),
+        ("--preset-out", &a.preset_out),
+    ])?;
     check_writable(&a.plot, a.force)?;
     check_writable(&a.preset_out, a.force)?;
     let rec = Recording::read(&a.recording)?;

@@ -280,8 +280,9 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         format!("keyhole indent --engine mesh --resolution {} ({contact} contact)", a.resolution),
     )?;
     if let Some(p) = &a.plot {
-        let curve: Vec<(f64, f64)> =
-            std::iter::once((0.0, a.offset())).chain(run.points.iter().map(|s| (s.depth, s.force + a.offset()))).collect();
+        let curve: Vec<(f64, f64)> = std::iter::once((0.0, a.offset()))
+            .chain(run.points.iter().map(|s| (s.depth, s.force + a.offset())))
+            .collect();
         let profiles: Vec<ProfileCurve> = run
             .profiles
             .iter()

@@ -161,7 +161,7 @@ pub struct ShearArgs {
     /// Ψ′ of the membrane law (second order).
     #[arg(long, default_value_t = 0.0)]
     pub psi: f64,
-    /// Points in the printed profile.
+    /// Points in the printed profile (4 to 10,000).
     #[arg(long, default_value_t = 12)]
     pub points: usize,
     /// Write a PNG of the deformed profile in the shear plane.
@@ -215,7 +215,7 @@ pub struct IndentArgs {
     /// Solver: the axisymmetric reference or the finite-element engine.
     #[arg(long, value_enum, default_value_t = Engine::Axisymmetric)]
     pub engine: Engine,
-    /// Mesh engine: nodes around each ring of the patch mesh.
+    /// Mesh engine: nodes around each ring of the patch mesh (6 to 512).
     #[arg(long, default_value_t = keyhole::rigs::patch::DEFAULT_RESOLUTION)]
     pub resolution: usize,
     /// Mesh engine: probe–membrane contact.
@@ -229,7 +229,8 @@ pub struct IndentArgs {
     /// With --hold-s: duration of the loading ramp (s).
     #[arg(long, default_value_t = 0.5, requires = "hold_s")]
     pub ramp_s: f64,
-    /// With --hold-s: time step (s); ramp and hold are whole multiples of it.
+    /// With --hold-s: time step (s); ramp and hold are whole multiples of it
+    /// (at most 20,000 steps in all).
     #[arg(long, default_value_t = 0.05, requires = "hold_s")]
     pub dt: f64,
     /// With --hold-s: loading cycle (1-based), softened by the preset's
@@ -242,15 +243,16 @@ pub struct IndentArgs {
     /// Mooney–Rivlin ratio β = C2/C1.
     #[arg(long)]
     pub beta: Option<f64>,
-    /// Force offset ε (N) added to the membrane force.
-    #[arg(long, default_value_t = 0.0)]
-    pub offset: f64,
+    /// Force offset ε (N) added to the membrane force (default: the
+    /// preset's offset_N with --preset, else 0).
+    #[arg(long)]
+    pub offset: Option<f64>,
     #[command(flatten)]
     pub rig: RigArgs,
-    /// Largest probe depth (mm).
+    /// Largest probe depth (mm), at most 2 (A − a): 40.2 mm on the seed's rig.
     #[arg(long)]
     pub max_depth: f64,
-    /// Depth step (mm).
+    /// Depth step (mm); at most 10,000 depths.
     #[arg(long, default_value_t = 0.5)]
     pub step: f64,
     /// Relative tolerance of the solver.
@@ -265,6 +267,14 @@ pub struct IndentArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+impl IndentArgs {
+    /// The force offset (N) in effect: `--offset`, or 0 before the command
+    /// has resolved the preset's.
+    pub fn offset(&self) -> f64 {
+        self.offset.unwrap_or(0.0)
+    }
 }
 
 #[derive(Args)]
@@ -355,7 +365,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Samples in all (split over the recordings of a two-rate protocol).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = samples_count)]
     pub samples: usize,
     /// Output recording; a two-rate case writes OUT-1.csv and OUT-2.csv. The truth goes to OUT.truth.json.
     #[arg(long, required_unless_present = "evaluate")]
@@ -366,6 +376,12 @@ pub struct SynthArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
+}
+
+/// A `--samples` count: 1 to [`keyhole::bounds::MAX_SAMPLES`].
+fn samples_count(s: &str) -> Result<usize, String> {
+    let n: usize = s.parse().map_err(|e| format!("{e}"))?;
+    keyhole::bounds::count_in_range("--samples", n, (1, keyhole::bounds::MAX_SAMPLES)).map_err(|e| e.to_string())
 }
 
 /// The membrane laws as `--law` names them: [`LawKind`] under its ids.

@@ -4,7 +4,8 @@
 //!    surface-graded mesh, with the element loops on one thread and on two
 //!    (`tissue::workers`), and the uniform lattice for comparison, with the
 //!    per-step convergence reached and where a step's time goes (contact
-//!    with friction, coefficient 0.2);
+//!    with friction, coefficient 0.2), and the two HuBMAP reference spleens
+//!    loaded and meshed as `keyhole --organ` does;
 //! 2. the accuracy of the clamped-patch indentation against the
 //!    axisymmetric solver at three mesh resolutions;
 //! 3. keyhole and rapier3d's own FEM soft bodies side by side on the same
@@ -13,7 +14,8 @@
 //! Run: `cargo run --release --example engine_figures` (add `quick` as an
 //! argument to skip the slow rows, `default` to step only the default
 //! spleen scene, e.g. under a profiler; `contact=triangles` for contact on
-//! points inside the capsule triangles too).
+//! points inside the capsule triangles too, `contact=edges` on the capsule
+//! edge midpoints, the simulator's choice).
 
 use keyhole::engine::factor::FactorKind;
 use keyhole::engine::interior::Demiray3d;
@@ -22,6 +24,7 @@ use keyhole::mechanics::material::{FungDemiray, NeoHookean};
 use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
 use keyhole::rigs::patch::{indent_stepped, indent_stuck, Ramp, SteppedRun};
 use keyhole::rigs::rapier_patch::indent_rapier;
+use keyhole::sim::organ_source::OrganSource;
 use keyhole::sim::spleen::{Attachment, ContactSampling, OrganBody, OscillatingProbe};
 use std::time::Instant;
 
@@ -114,6 +117,8 @@ fn factor_kind() -> Option<FactorKind> {
 fn sampling() -> ContactSampling {
     if std::env::args().any(|a| a == "contact=triangles") {
         ContactSampling::Triangles
+    } else if std::env::args().any(|a| a == "contact=edges") {
+        ContactSampling::Edges
     } else {
         ContactSampling::Nodes
     }
@@ -203,6 +208,18 @@ fn main() -> Res<()> {
         }
     }
     keyhole::engine::workers::set_threads(chosen);
+    // A patient's organ: the HuBMAP reference spleens (../shared/assets/spleen/),
+    // loaded and meshed as `keyhole --organ FILE` does (surface-graded), beside the default.
+    for file in ["male-closed.obj", "female-closed.obj"] {
+        let path = std::path::Path::new("../shared/assets/spleen").join(file);
+        if !path.exists() {
+            println!("{:>12} ({} not found: skipped)", file, path.display());
+            continue;
+        }
+        let source = OrganSource { file: Some(path), ..OrganSource::default() };
+        let organ = source.build(4, 8.0, attachment)?.with_contact_sampling(sampling());
+        spleen_row(file.trim_end_matches("-closed.obj"), &organ, steps)?;
+    }
     if !quick {
         for spacing in [8.0, 6.0] {
             let organ = OrganBody::bundled_spleen(5, spacing, attachment)?.with_contact_sampling(sampling());

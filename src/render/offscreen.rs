@@ -1,13 +1,14 @@
 //! `keyhole render`: the default scene rendered offscreen (no window), at
 //! rest or with the probe pressed in, optionally tension coloured.
 
+use crate::sim::organ_source::OrganSource;
 use super::scene::{self, Layout};
 use super::{render_image, Gpu, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
 use crate::io::preset::bundled::{self, PresetsError};
 use crate::io::preset::Preset;
 use crate::sim::instrument::Instrument;
 use crate::sim::runtime::{SceneConfig, TensionField};
-use crate::sim::spleen::{encloses, press_static, OrganBody, SceneError};
+use crate::sim::spleen::{encloses, press_static, SceneError};
 
 /// Probe depths `keyhole render` accepts (mm past the organ's top): up to
 /// beyond the seed's deepest indentation (16 mm).
@@ -25,11 +26,24 @@ pub struct RenderRequest {
     /// Colour the capsule by tension relative to the preset's damage tension.
     pub tension: bool,
     pub shading: Shading,
+    /// The organ (default: the bundled spleen, surface-graded).
+    pub organ: OrganSource,
+    /// Attachment radius round the hilum (mm); `None`: the default.
+    pub attach_radius: Option<f64>,
 }
 
 impl Default for RenderRequest {
     fn default() -> Self {
-        Self { width: 1280, height: 720, preset: None, probe_depth: -5.0, tension: false, shading: Shading::Lit }
+        Self {
+            width: 1280,
+            height: 720,
+            preset: None,
+            probe_depth: -5.0,
+            tension: false,
+            shading: Shading::Lit,
+            organ: OrganSource::default(),
+            attach_radius: None,
+        }
     }
 }
 
@@ -88,9 +102,11 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     let damage = bundled::damage_tension(&preset)?;
     // The GPU first: with no adapter, fail before any physics.
     let gpu = Gpu::headless()?;
-    let config = SceneConfig { preset: preset.clone(), ..SceneConfig::default() };
-    let organ = OrganBody::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
-        .with_contact_sampling(config.contact_sampling);
+    let mut config = SceneConfig { preset: preset.clone(), organ: req.organ.clone(), ..SceneConfig::default() };
+    if let Some(r) = req.attach_radius {
+        config.attachment.radius = r;
+    }
+    let organ = config.build_organ()?;
     let layout = Layout::around(&organ);
     let tools_at = |depth: f64| {
         vec![

@@ -9,10 +9,11 @@ use crate::engine::organ::{
     generate_spleen, normalise, spleen_tets, tetrahedralize, OrganError, TetMesh, SPLEEN_CAPSULE_FREQUENCY,
 };
 use crate::engine::solver::{Anchors, EngineError, NewtonOptions, SolveReport, TissueSystem, V3};
+use crate::engine::viscous::{Prony, Viscous};
 use crate::math::tet_volume_of;
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{
-    instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
+    edge_points, instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
     Reaction, SurfacePoint, TipShape, TrocarPose, TISSUE_FRICTION,
 };
 use glam::DVec3;
@@ -68,6 +69,13 @@ pub enum ContactSampling {
     Nodes,
     /// The nodes and [`crate::sim::instrument::TRIANGLE_POINTS`] in each capsule triangle.
     Triangles,
+    /// The nodes and the midpoint of each capsule edge
+    /// ([`crate::sim::instrument::edge_points`]): the vertices of the
+    /// capsule's 1-to-4 subdivision, as dense as the triangle points near
+    /// a node but 4 V points of two nodes instead of 7 V of three (the
+    /// simulator's choice on the graded capsule; `tests/graded_contact.rs`
+    /// holds a 10 mm ball out at 16 mm with it).
+    Edges,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -76,6 +84,20 @@ pub enum SceneError {
     Organ(#[from] OrganError),
     #[error(transparent)]
     Engine(#[from] EngineError),
+    #[error(
+        "{path}: the organ would be {extent_mm:.1} mm long in {units} (allowed {lo} … {hi} mm); give --units or \
+         --length-mm",
+        lo = crate::sim::organ_source::MIN_ORGAN_MM,
+        hi = crate::sim::organ_source::MAX_ORGAN_MM
+    )]
+    Size { path: String, extent_mm: f64, units: String },
+    #[error("--length-mm {0} is not a positive finite length")]
+    Length(f64),
+    #[error(
+        "the attachment at {centre:?} mm (simulator frame) with radius {radius} mm holds {nodes} capsule nodes \
+         (need at least 3): move --attach onto the surface or raise --attach-radius"
+    )]
+    Attachment { centre: [f64; 3], radius: f64, nodes: usize },
 }
 
 impl OrganBody {
@@ -109,6 +131,23 @@ impl OrganBody {
     /// An organ from its tetrahedral mesh (mm): lumped masses, capsule nodes,
     /// hilum attachment (the middle of the lowest (−z) face).
     pub fn from_tets(tets: TetMesh, attachment: Attachment) -> Self {
+        let mut organ = Self::unattached(tets);
+        let z_min = organ.surface_nodes.iter().map(|&n| organ.tets.vertices[n][2]).fold(f64::MAX, f64::min);
+        organ.attach_at([0.0, 0.0, z_min], attachment.radius);
+        organ
+    }
+
+    /// An organ from its tetrahedral mesh (mm) attached round `hilum`, or
+    /// where [`OrganBody::hilum_point`] puts it for a loaded organ of any
+    /// shape (see [`crate::sim::organ_source::hilum_rule`]).
+    pub fn from_tets_attached_at(tets: TetMesh, attachment: Attachment, hilum: Option<V3>) -> Self {
+        let mut organ = Self::unattached(tets);
+        let hilum = hilum.unwrap_or_else(|| organ.hilum_point(attachment.radius));
+        organ.attach_at(hilum, attachment.radius);
+        organ
+    }
+
+    fn unattached(tets: TetMesh) -> Self {
         let mut mass = vec![0.0; tets.vertices.len()];
         for t in &tets.tets {
             let v = tet_volume_of(&tets.vertices, *t);
@@ -119,18 +158,41 @@ impl OrganBody {
         let mut surface_nodes: Vec<usize> = tets.boundary.iter().flatten().copied().collect();
         surface_nodes.sort_unstable();
         surface_nodes.dedup();
-        let z_min = surface_nodes.iter().map(|&n| tets.vertices[n][2]).fold(f64::MAX, f64::min);
-        let hilum = [0.0, 0.0, z_min];
-        let attached = surface_nodes
+        Self { tets, mass, attached: vec![], surface_nodes, contact_sampling: ContactSampling::Nodes }
+    }
+
+    /// Attaches the capsule nodes within `radius` mm of `hilum`.
+    fn attach_at(&mut self, hilum: V3, radius: f64) {
+        let x = &self.tets.vertices;
+        self.attached = self
+            .surface_nodes
             .iter()
             .copied()
-            .filter(|&n| {
-                let p = tets.vertices[n];
-                ((p[0] - hilum[0]).powi(2) + (p[1] - hilum[1]).powi(2) + (p[2] - hilum[2]).powi(2)).sqrt()
-                    < attachment.radius
-            })
+            .filter(|&n| (DVec3::from_array(x[n]) - DVec3::from_array(hilum)).length() < radius)
             .collect();
-        Self { tets, mass, attached, surface_nodes, contact_sampling: ContactSampling::Nodes }
+    }
+
+    /// The hilum of a loaded organ: the lowest capsule node within
+    /// `radius` mm of the vertical axis through the centre of the capsule's
+    /// box (the lowest capsule node when none is that close).
+    pub fn hilum_point(&self, radius: f64) -> V3 {
+        let x = &self.tets.vertices;
+        let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+        for &n in &self.surface_nodes {
+            for a in 0..2 {
+                lo[a] = lo[a].min(x[n][a]);
+                hi[a] = hi[a].max(x[n][a]);
+            }
+        }
+        let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+        let lowest = |near: bool| {
+            self.surface_nodes
+                .iter()
+                .copied()
+                .filter(|&n| !near || (x[n][0] - centre[0]).hypot(x[n][1] - centre[1]) < radius)
+                .min_by(|&a, &b| x[a][2].total_cmp(&x[b][2]))
+        };
+        lowest(true).or_else(|| lowest(false)).map(|n| x[n]).unwrap_or([0.0; 3])
     }
 
     /// The organ with instrument contact sampled as `sampling`.
@@ -157,6 +219,7 @@ impl OrganBody {
         match self.contact_sampling {
             ContactSampling::Nodes => node_points(&self.surface_nodes),
             ContactSampling::Triangles => surface_points(&self.surface_nodes, &self.tets.boundary),
+            ContactSampling::Edges => edge_points(&self.surface_nodes, &self.tets.boundary),
         }
     }
 
@@ -231,12 +294,33 @@ pub struct SceneFields<'a, 'l, L: MembraneLaw + ?Sized> {
     pub extra: Vec<Box<dyn crate::engine::solver::ForceField + 'l>>,
 }
 
+/// A capsule made quasi-linearly viscoelastic ([`Viscous`]), shared between
+/// the solver (which evaluates it) and the scene (which advances its
+/// history after each step).
+pub type ViscousCapsule<'l, L> = std::sync::Arc<Viscous<Capsule<'l, L>>>;
+
 impl<'l, L: MembraneLaw + ?Sized> SceneFields<'_, 'l, L> {
+    /// The fields as a [`TissueSystem`] with the capsule `viscous` in place
+    /// of the elastic one.
+    pub fn system_with(self, viscous: ViscousCapsule<'l, L>) -> Result<TissueSystem<'l>, SceneError> {
+        self.build(Some(Box::new(viscous)))
+    }
+
     /// The fields as a [`TissueSystem`].
     pub fn system(self) -> Result<TissueSystem<'l>, SceneError> {
+        self.build(None)
+    }
+
+    fn build(
+        self,
+        capsule: Option<Box<dyn crate::engine::solver::ForceField + 'l>>,
+    ) -> Result<TissueSystem<'l>, SceneError> {
         let Self { organ, capsule_law, interior, attachment, instruments, contact_stiffness, grasp, friction, extra } =
             self;
-        let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
+        let capsule = match capsule {
+            Some(c) => c,
+            None => Box::new(Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?),
+        };
         let inside = Interior::new(interior, &organ.tets.vertices, &organ.tets.tets).map_err(EngineError::from)?;
         let anchors = Anchors {
             nodes: organ.attached.clone(),
@@ -248,7 +332,7 @@ impl<'l, L: MembraneLaw + ?Sized> SceneFields<'_, 'l, L> {
         let hold = grasp_stiffness(contact.stiffness);
         let fixed = vec![false; organ.tets.vertices.len()];
         let mut fields: Vec<Box<dyn crate::engine::solver::ForceField + 'l>> =
-            vec![Box::new(capsule), Box::new(inside), Box::new(anchors), Box::new(contact)];
+            vec![capsule, Box::new(inside), Box::new(anchors), Box::new(contact)];
         if let Some(f) = friction {
             fields.push(Box::new(f));
         }
@@ -348,6 +432,23 @@ pub fn encloses(x: &[V3], triangles: &[[usize; 3]], point: DVec3) -> bool {
     (solid / (4.0 * std::f64::consts::PI)).abs() > 0.5
 }
 
+/// The scene's handle on a field with a history to advance after each
+/// accepted step (the viscoelastic capsule).
+pub trait CommitStep: Send + Sync {
+    fn commit(&self, x: &[V3]) -> Result<(), EngineError>;
+    /// The time step the history was made for (s).
+    fn step_length(&self) -> f64;
+}
+
+impl<F: crate::engine::solver::ForceField + Send + Sync> CommitStep for std::sync::Arc<Viscous<F>> {
+    fn commit(&self, x: &[V3]) -> Result<(), EngineError> {
+        self.commit_step(x)
+    }
+    fn step_length(&self) -> f64 {
+        self.dt()
+    }
+}
+
 /// What one real-time step did and what the instruments feel.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StepReport {
@@ -383,6 +484,9 @@ pub struct Simulation<'l> {
     /// after every sub-step).
     friction: Friction,
     grasp_field: Grasp,
+    /// The capsule's relaxation history when it is viscoelastic (advanced
+    /// after every step; `None`: elastic).
+    history: Option<Box<dyn CommitStep + 'l>>,
     /// Node positions (mm) and velocities (mm/s).
     pub x: Vec<V3>,
     pub v: Vec<V3>,
@@ -412,6 +516,27 @@ impl<'l> Simulation<'l> {
         instruments: Vec<Instrument>,
         cavity: bool,
     ) -> Result<Self, SceneError> {
+        Self::new_viscoelastic(organ, capsule_law, interior, attachment, instruments, cavity, None, 0.002)
+    }
+
+    /// [`Simulation::new`] with the capsule quasi-linearly viscoelastic
+    /// by `relaxation` (a preset's `[viscoelastic]` table,
+    /// [`Prony::from_preset`]) at time step `dt` (s), which the scene then
+    /// keeps: the capsule's force relaxes under a held deformation as
+    /// `G(t) = 1 − Σ gᵢ (1 − e^{−t/τᵢ})` (Fung's QLV; [`Viscous`]). The
+    /// history advances once per step (sub-steps within a step share it,
+    /// as the wrapper's piecewise-linear history assumes). `None`: elastic.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new_viscoelastic<L: MembraneLaw + ?Sized>(
+        organ: OrganBody,
+        capsule_law: &'l L,
+        interior: Demiray3d,
+        attachment: Attachment,
+        instruments: Vec<Instrument>,
+        cavity: bool,
+        relaxation: Option<Prony>,
+        dt: f64,
+    ) -> Result<Self, SceneError> {
         let k = contact_stiffness(capsule_law);
         let mut world = super::world::RigidWorld::new();
         let instrument_bodies = instruments.iter().map(|i| world.add_instrument(i)).collect();
@@ -423,7 +548,7 @@ impl<'l> Simulation<'l> {
         let set = instrument_set(instruments);
         let grasp = std::sync::Arc::new(std::sync::RwLock::new(GraspState::default()));
         let friction = friction(&organ, set.clone(), k, TISSUE_FRICTION);
-        let system = SceneFields {
+        let fields = SceneFields {
             organ: &organ,
             capsule_law,
             interior,
@@ -433,8 +558,16 @@ impl<'l> Simulation<'l> {
             grasp: Some(grasp.clone()),
             friction: Some(friction.clone()),
             extra,
-        }
-        .system()?;
+        };
+        let (system, history): (_, Option<Box<dyn CommitStep + 'l>>) = match relaxation {
+            Some(prony) if !prony.g.is_empty() => {
+                let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
+                let field =
+                    std::sync::Arc::new(Viscous::new(capsule, prony, dt, &organ.tets.vertices).map_err(SceneError::from)?);
+                (fields.system_with(field.clone())?, Some(Box::new(field)))
+            }
+            _ => (fields.system()?, None),
+        };
         let contact = organ.contact(set.clone(), k);
         let grasp_field = Grasp {
             state: grasp.clone(),
@@ -454,9 +587,10 @@ impl<'l> Simulation<'l> {
             contact,
             friction,
             grasp_field,
+            history,
             x,
             v,
-            dt: 0.002,
+            dt,
             damping: 5.0,
             gravity: [0.0; 3],
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
@@ -575,6 +709,16 @@ impl<'l> Simulation<'l> {
     /// counts. (rapier's own step allocates two small blocks per call inside
     /// its island solver and body set; that is rapier's.)
     pub fn step_tissue_into(&mut self, report: &mut StepReport) -> Result<(), SceneError> {
+        if let Some(h) = &self.history {
+            if (h.step_length() - self.dt).abs() > 1e-12 * self.dt {
+                return Err(EngineError::Invalid(format!(
+                    "the viscoelastic capsule was made for dt = {} s but the scene steps {} s",
+                    h.step_length(),
+                    self.dt
+                ))
+                .into());
+            }
+        }
         let mut target = std::mem::take(&mut self.target_poses);
         target.clone_from(&self.instruments.read().unwrap_or_else(|e| e.into_inner()));
         let mut start = std::mem::take(&mut self.last_poses);
@@ -604,6 +748,9 @@ impl<'l> Simulation<'l> {
             (self.last_poses, self.target_poses) = (start, target);
         }
         let solve = solve?;
+        if let Some(h) = &self.history {
+            h.commit(&self.x)?;
+        }
         self.time += self.dt;
         let (grasp_force, _) = self.grasp_field.holding_force(&self.x);
         let slipped = grasp_force.length() > self.holding_limit;

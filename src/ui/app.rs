@@ -14,7 +14,7 @@ use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
 use crate::sim::controls::{Controls, InputState, Key, KeySet};
 use crate::sim::instrument::{InstrumentRole, PerInstrument};
 use crate::sim::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
-use crate::sim::spleen::{OrganBody, SceneError};
+use crate::sim::spleen::SceneError;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -45,6 +45,10 @@ pub struct AppOptions {
     pub preset_file: Option<PathBuf>,
     pub width: u32,
     pub height: u32,
+    /// The organ (default: the bundled spleen, surface-graded).
+    pub organ: crate::sim::organ_source::OrganSource,
+    /// Attachment radius round the hilum (mm); `None`: the default.
+    pub attach_radius: Option<f64>,
 }
 
 impl AppOptions {
@@ -66,6 +70,8 @@ impl Default for AppOptions {
             preset_file: None,
             width: 1280,
             height: 720,
+            organ: Default::default(),
+            attach_radius: None,
         }
     }
 }
@@ -403,12 +409,15 @@ impl Running {
         };
         surface.configure(&gpu.device, &config);
 
-        let config_scene = SceneConfig {
+        let mut config_scene = SceneConfig {
             preset: opts.preset.clone().unwrap_or_else(crate::io::preset::bundled::default_preset),
+            organ: opts.organ.clone(),
             ..SceneConfig::default()
         };
-        let organ =
-            OrganBody::bundled_spleen(config_scene.surface_resolution, config_scene.spacing, config_scene.attachment)?;
+        if let Some(r) = opts.attach_radius {
+            config_scene.attachment.radius = r;
+        }
+        let organ = config_scene.build_organ()?;
         let layout = Layout::around(&organ);
         let looks = scene::looks(&config_scene);
         let probe_radius = config_scene.probe.size();

@@ -57,6 +57,8 @@ pub struct SimulatorArgs {
     /// (the software renderer needs the other core).
     #[arg(long)]
     pub engine_threads: Option<usize>,
+    #[command(flatten)]
+    pub organ: crate::commands::simulator::OrganArgs,
 }
 
 #[derive(Subcommand)]
@@ -103,6 +105,8 @@ pub struct RenderArgs {
     /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub organ: crate::commands::simulator::OrganArgs,
 }
 
 #[derive(Args)]

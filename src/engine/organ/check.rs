@@ -26,6 +26,12 @@ pub struct SurfaceReport {
     pub genus: i64,
 }
 
+/// Most triangles [`check_surface`] accepts: an organ surface finer than
+/// this is decimated first (the capsule is meshed at about a thousand
+/// nodes whatever the input; the check and the lattice's surface queries
+/// scale with the input).
+pub const MAX_SURFACE_TRIANGLES: usize = 2_000_000;
+
 /// Checks that `mesh` bounds a solid and measures it. The checks, in the
 /// order they are reported: not empty; indices in range; finite positions;
 /// no degenerate triangle (repeated vertex, or area below 1e-12 of its
@@ -33,11 +39,20 @@ pub struct SurfaceReport {
 /// (manifold) and by at least two (closed); each edge traversed once in
 /// each direction (consistent winding); the triangles round every vertex
 /// forming a single fan (vertex-manifold, so the Euler characteristic gives
-/// the genus); positive signed volume (outward winding). Self-intersections
-/// are not detected. Unreferenced vertices are allowed and ignored.
+/// the genus); positive signed volume (outward winding); no two triangles
+/// crossing (`intersect::self_intersections`: coplanar overlaps and folds
+/// at a shared vertex are not detected); at most [`MAX_SURFACE_TRIANGLES`].
+/// Unreferenced vertices are allowed and ignored.
 pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
     if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
         return Err(OrganError::Empty { vertices: mesh.vertices.len(), triangles: mesh.triangles.len() });
+    }
+    if mesh.triangles.len() > MAX_SURFACE_TRIANGLES {
+        return Err(OrganError::TooLarge {
+            triangles: mesh.triangles.len(),
+            vertices: mesh.vertices.len(),
+            limit: MAX_SURFACE_TRIANGLES,
+        });
     }
     check_indices(mesh)?;
     let used = referenced_vertices(mesh);
@@ -52,6 +67,16 @@ pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
     let (volume, area) = volume_and_area(mesh, centre);
     if volume.is_nan() || volume <= 0.0 {
         return Err(OrganError::InsideOut { volume });
+    }
+    const SHOWN: usize = 1000;
+    let crossing = super::intersect::self_intersections(mesh, SHOWN);
+    if let Some(&example) = crossing.first() {
+        return Err(OrganError::SelfIntersecting {
+            pairs: crossing.len(),
+            more: if crossing.len() >= SHOWN { " (or more)" } else { "" },
+            example,
+            example_nodes: example.map(|t| mesh.triangles[t]),
+        });
     }
     let components = count_components(mesh, &used);
     let euler = used.len() as i64 - edges.len() as i64 + mesh.triangles.len() as i64;

@@ -34,6 +34,8 @@ fn format_of(path: &Path) -> Result<Format, OrganError> {
 struct Soup {
     vertices: Vec<V3>,
     triangles: Vec<[usize; 3]>,
+    /// Names of the parts seen (whether or not a part filter kept them).
+    parts: Vec<String>,
 }
 
 impl Soup {
@@ -59,18 +61,84 @@ impl Soup {
 /// rejoins pieces that the formats store separately; nothing is moved.
 /// The result is not checked: see [`check_surface`] / [`load_checked_surface`].
 pub fn load_surface(path: &Path) -> Result<TriMesh, OrganError> {
+    load_surface_part(path, None)
+}
+
+/// [`load_surface`] of one named part only: an OBJ object or group, or a
+/// glTF node or mesh called `part` (`None`: all of them).
+pub fn load_surface_part(path: &Path, part: Option<&str>) -> Result<TriMesh, OrganError> {
     let format = format_of(path)?;
+    if let (Some(part), Format::Stl) = (part, format) {
+        return Err(OrganError::NoSuchPart { path: path.to_path_buf(), part: part.to_string(), parts: vec![] });
+    }
     let bytes = std::fs::read(path).map_err(|source| OrganError::Io { path: path.to_path_buf(), source })?;
     let parse = |message: String| OrganError::Parse { path: path.to_path_buf(), message };
     let soup = match format {
-        Format::Obj => read_obj(&bytes).map_err(parse)?,
+        Format::Obj => read_obj(&bytes, part).map_err(parse)?,
         Format::Stl => read_stl(&bytes).map_err(parse)?,
-        Format::Gltf => read_gltf(&bytes, path.parent().unwrap_or(Path::new(""))).map_err(parse)?,
+        Format::Gltf => read_gltf(&bytes, path.parent().unwrap_or(Path::new("")), part).map_err(parse)?,
     };
+    if let Some(part) = part.filter(|&q| soup.parts.iter().all(|p| p != q)) {
+        let mut parts = soup.parts.clone();
+        parts.sort();
+        parts.dedup();
+        return Err(OrganError::NoSuchPart { path: path.to_path_buf(), part: part.to_string(), parts });
+    }
     if soup.triangles.is_empty() {
         return Err(OrganError::NoTriangles { path: path.to_path_buf() });
     }
     Ok(weld(soup))
+}
+
+/// The named parts of a mesh file (OBJ objects and groups, glTF nodes and
+/// meshes with a name), in file order, without duplicates; empty for STL.
+pub fn surface_parts(path: &Path) -> Result<Vec<String>, OrganError> {
+    let format = format_of(path)?;
+    let bytes = std::fs::read(path).map_err(|source| OrganError::Io { path: path.to_path_buf(), source })?;
+    let parse = |message: String| OrganError::Parse { path: path.to_path_buf(), message };
+    let soup = match format {
+        Format::Obj => read_obj(&bytes, None).map_err(parse)?,
+        Format::Stl => return Ok(vec![]),
+        Format::Gltf => read_gltf(&bytes, path.parent().unwrap_or(Path::new("")), None).map_err(parse)?,
+    };
+    let mut parts: Vec<String> = vec![];
+    for p in soup.parts {
+        if !p.is_empty() && !parts.contains(&p) {
+            parts.push(p);
+        }
+    }
+    Ok(parts)
+}
+
+/// An organ's closed surface from a file: `part` if named; otherwise the
+/// whole file if it passes [`check_surface`], else its only part that does
+/// (a GLB of labelled patches plus one closed organ); with several closed
+/// parts or none, the whole file's check error, or
+/// [`OrganError::ChoosePart`] listing the parts.
+pub fn load_organ_surface(path: &Path, part: Option<&str>) -> Result<(TriMesh, SurfaceReport), OrganError> {
+    let in_file = |e: OrganError| OrganError::InFile { path: path.to_path_buf(), source: Box::new(e) };
+    if part.is_some() {
+        let mesh = load_surface_part(path, part)?;
+        return check_surface(&mesh).map(|r| (mesh, r)).map_err(in_file);
+    }
+    let mesh = load_surface(path)?;
+    let whole = match check_surface(&mesh) {
+        Ok(report) => return Ok((mesh, report)),
+        Err(e) => e,
+    };
+    let parts = surface_parts(path)?;
+    if parts.len() < 2 {
+        return Err(in_file(whole));
+    }
+    let closed: Vec<(TriMesh, SurfaceReport)> = parts
+        .iter()
+        .filter_map(|p| load_surface_part(path, Some(p)).ok())
+        .filter_map(|m| check_surface(&m).ok().map(|r| (m, r)))
+        .collect();
+    match <[_; 1]>::try_from(closed) {
+        Ok([one]) => Ok(one),
+        Err(_) => Err(OrganError::ChoosePart { path: path.to_path_buf(), whole: Box::new(whole), parts }),
+    }
 }
 
 /// [`load_surface`] followed by [`check_surface`], with a failed check
@@ -83,7 +151,7 @@ pub fn load_checked_surface(path: &Path) -> Result<(TriMesh, SurfaceReport), Org
     }
 }
 
-fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
+fn read_obj(bytes: &[u8], part: Option<&str>) -> Result<Soup, String> {
     let options =
         tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
     // Materials are irrelevant to mechanics: a missing .mtl is not an error.
@@ -92,6 +160,10 @@ fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
             .map_err(|e| e.to_string())?;
     let mut soup = Soup::default();
     for model in &models {
+        soup.parts.push(model.name.clone());
+        if part.is_some_and(|p| p != model.name) {
+            continue;
+        }
         let base = soup.vertices.len();
         let positions = &model.mesh.positions;
         soup.vertices.extend(positions.chunks_exact(3).map(|p| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])]));
@@ -104,7 +176,11 @@ fn read_obj(bytes: &[u8]) -> Result<Soup, String> {
 
 fn read_stl(bytes: &[u8]) -> Result<Soup, String> {
     let mesh = stl_io::read_stl(&mut Cursor::new(bytes)).map_err(|e| e.to_string())?;
-    let mut soup = Soup { vertices: mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect(), triangles: Vec::new() };
+    let mut soup = Soup {
+        vertices: mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect(),
+        triangles: Vec::new(),
+        parts: Vec::new(),
+    };
     let triangles: Vec<[usize; 3]> = mesh.faces.iter().map(|f| f.vertices).collect();
     soup.push_piece(0, mesh.vertices.len(), &triangles, "STL")?;
     Ok(soup)
@@ -144,7 +220,7 @@ fn mat_mirrors(m: &M4) -> bool {
 /// Deepest node hierarchy accepted; deeper usually means a cyclic file.
 const MAX_NODE_DEPTH: usize = 64;
 
-fn read_gltf(bytes: &[u8], dir: &Path) -> Result<Soup, String> {
+fn read_gltf(bytes: &[u8], dir: &Path, part: Option<&str>) -> Result<Soup, String> {
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| e.to_string())?;
     let external = external_buffers(&gltf, dir)?;
     let external: Vec<Option<&[u8]>> = external.iter().map(|b| b.as_deref()).collect();
@@ -157,7 +233,7 @@ fn read_gltf(bytes: &[u8], dir: &Path) -> Result<Soup, String> {
 
     // (mesh, world transform) pairs: the default scene's node tree, or every
     // mesh untransformed when the file has no scene.
-    let mut instances: Vec<(gltf::Mesh<'_>, M4)> = Vec::new();
+    let mut instances: Vec<(gltf::Mesh<'_>, M4, Option<&str>)> = Vec::new();
     match gltf.default_scene().or_else(|| gltf.scenes().next()) {
         Some(scene) => {
             let mut stack: Vec<(gltf::Node<'_>, M4, usize)> = scene.nodes().map(|n| (n, IDENTITY, 0)).collect();
@@ -168,16 +244,21 @@ fn read_gltf(bytes: &[u8], dir: &Path) -> Result<Soup, String> {
                 let local = node.transform().matrix().map(|c| c.map(f64::from));
                 let world = mat_mul(&parent, &local);
                 if let Some(mesh) = node.mesh() {
-                    instances.push((mesh, world));
+                    instances.push((mesh, world, node.name()));
                 }
                 stack.extend(node.children().map(|c| (c, world, depth + 1)));
             }
         }
-        None => instances.extend(gltf.meshes().map(|m| (m, IDENTITY))),
+        None => instances.extend(gltf.meshes().map(|m| (m, IDENTITY, None))),
     }
 
     let mut soup = Soup::default();
-    for (mesh, world) in &instances {
+    for (mesh, world, node_name) in &instances {
+        let names: Vec<&str> = node_name.iter().copied().chain(mesh.name()).collect();
+        soup.parts.extend(names.iter().map(|n| n.to_string()));
+        if part.is_some_and(|p| !names.contains(&p)) {
+            continue;
+        }
         let mirrors = mat_mirrors(world);
         for primitive in mesh.primitives() {
             let mode = primitive.mode();

@@ -13,7 +13,10 @@
 //! 3. [`normalise`] centres the organ and brings it to a chosen size (files
 //!    come in metres, millimetres or arbitrary atlas frames);
 //! 4. [`tetrahedralize`] fills it with a body-fitted lattice of tetrahedra
-//!    for the interior force field, with the boundary fitted to the surface.
+//!    for the interior force field, with the boundary fitted to the surface;
+//!    [`graded_tets`] refines that lattice's boundary layer into a capsule
+//!    of the engine benchmark's resolution (surface-graded, any closed
+//!    surface).
 //!
 //! [`generate_spleen`] builds the bundled default organ procedurally so that
 //! the project ships no third-party anatomy. Units are millimetres wherever a
@@ -25,17 +28,22 @@ mod check;
 mod fit;
 mod graded;
 mod inside;
+mod intersect;
 mod lattice;
 mod load;
+mod refine;
 mod shape;
 #[cfg(test)]
 mod tests;
 mod tet_mesh;
 
-pub use check::{check_surface, normalise, SurfaceReport};
+pub use check::{check_surface, normalise, SurfaceReport, MAX_SURFACE_TRIANGLES};
 pub use graded::{spleen_tets, SPLEEN_CAPSULE_FREQUENCY};
 pub use lattice::tetrahedralize;
-pub use load::{load_checked_surface, load_surface, reverse_orientation};
+pub use refine::{graded_tets, BENCHMARK_CAPSULE_NODES};
+pub use load::{
+    load_checked_surface, load_organ_surface, load_surface, load_surface_part, reverse_orientation, surface_parts,
+};
 pub use shape::generate_spleen;
 pub use tet_mesh::{volume_of, TetMesh};
 
@@ -55,6 +63,15 @@ pub enum OrganError {
     UnsupportedFormat { path: PathBuf, extension: String },
     #[error("{}: cannot parse the mesh: {message}", .path.display())]
     Parse { path: PathBuf, message: String },
+    #[error("{}: no part named {part:?} (parts: {})", .path.display(), if parts.is_empty() { "none named".to_string() } else { parts.join(", ") })]
+    NoSuchPart { path: PathBuf, part: String, parts: Vec<String> },
+    #[error(
+        "{}: the whole file is not one closed organ ({whole}) and not exactly one of its parts is; \
+         choose one with --part NAME (parts: {})",
+        .path.display(),
+        parts.join(", ")
+    )]
+    ChoosePart { path: PathBuf, whole: Box<OrganError>, parts: Vec<String> },
     #[error("{}: the file holds no triangles", .path.display())]
     NoTriangles { path: PathBuf },
     #[error("{}: {source}", .path.display())]
@@ -88,6 +105,16 @@ pub enum OrganError {
          from outside; reverse_orientation fixes that)"
     )]
     InsideOut { volume: f64 },
+    #[error(
+        "the surface is too large: {triangles} triangles, {vertices} vertices (limit {limit} triangles; \
+         decimate it first)"
+    )]
+    TooLarge { triangles: usize, vertices: usize, limit: usize },
+    #[error(
+        "the surface intersects itself: {pairs} pairs of triangles cross{more}, e.g. triangles {example:?} \
+         (vertices {example_nodes:?})"
+    )]
+    SelfIntersecting { pairs: usize, more: &'static str, example: [usize; 2], example_nodes: [[usize; 3]; 2] },
     #[error("tetrahedralisation: spacing {spacing_mm} mm is not a positive finite length")]
     InvalidSpacing { spacing_mm: f64 },
     #[error("tetrahedralisation: spacing {spacing_mm} mm needs {cells:.3e} lattice cells (limit {limit})")]

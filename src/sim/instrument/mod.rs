@@ -31,6 +31,6 @@ pub use friction::{Friction, Stick, TISSUE_FRICTION};
 pub use grasp::{Grasp, GraspState, Grasper, Held};
 pub use role::{InstrumentRole, PerInstrument, INSTRUMENTS};
 pub(crate) use surface_point::dv;
-pub use surface_point::{node_points, surface_points, SurfacePoint, TRIANGLE_POINTS};
+pub use surface_point::{edge_points, node_points, surface_points, SurfacePoint, TRIANGLE_POINTS};
 pub use tip::{instrument_set, Instrument, InstrumentSet, TipShape};
 pub use trocar::TrocarPose;

@@ -39,6 +39,11 @@ impl SurfacePoint {
         Self { nodes: [n, n, n], weights: [1.0, 0.0, 0.0], len: 1 }
     }
 
+    /// The point with weights `w` on edge `[a, b]` (`w[0] + w[1] = 1`).
+    pub fn on_edge(edge: [usize; 2], w: [f64; 2]) -> Self {
+        Self { nodes: [edge[0], edge[1], edge[1]], weights: [w[0], w[1], 0.0], len: 2 }
+    }
+
     /// The point with barycentric weights `w` (summing to 1) of triangle `t`.
     pub fn in_triangle(t: [usize; 3], w: [f64; 3]) -> Self {
         Self { nodes: t, weights: w, len: 3 }
@@ -95,6 +100,22 @@ impl SurfacePoint {
 pub fn surface_points(nodes: &[usize], triangles: &[[usize; 3]]) -> Vec<SurfacePoint> {
     let inside = triangles.iter().flat_map(|&t| TRIANGLE_POINTS.iter().map(move |&w| SurfacePoint::in_triangle(t, w)));
     nodes.iter().map(|&n| SurfacePoint::node(n)).chain(inside).collect()
+}
+
+/// The contact points of a tissue surface sampled at the vertices of its
+/// 1-to-4 subdivision: each of `nodes`, then the midpoint of each edge of
+/// `triangles` (once per edge). Same density as [`surface_points`] claims
+/// for the lattice (four times the nodes on a closed triangulation, since
+/// `E ≈ 3 V`), evenly spread, with 4 V points of two nodes each instead of
+/// 7 V points of up to three: the cheaper sampling of the simulator's
+/// graded capsule (`ContactSampling::Edges`).
+pub fn edge_points(nodes: &[usize], triangles: &[[usize; 3]]) -> Vec<SurfacePoint> {
+    let mut edges: Vec<[usize; 2]> =
+        triangles.iter().flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])])).collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let mid = edges.into_iter().map(|e| SurfacePoint::on_edge(e, [0.5, 0.5]));
+    nodes.iter().map(|&n| SurfacePoint::node(n)).chain(mid).collect()
 }
 
 /// Points on nodes only.

@@ -5,14 +5,18 @@ use crate::io::preset::bundled;
 use crate::io::preset::Preset;
 use crate::sim::instrument::{Grasper, InstrumentRole, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::Thresholds;
-use crate::sim::spleen::{Attachment, ContactSampling};
+use crate::sim::organ_source::OrganSource;
+use crate::sim::spleen::{Attachment, ContactSampling, OrganBody, SceneError};
 use glam::DVec3;
 
 /// Everything the scene is built from.
 #[derive(Debug, Clone)]
 pub struct SceneConfig {
     pub preset: Preset,
-    /// Bundled spleen surface resolution and tetrahedral spacing (mm).
+    /// The organ and its mesh (default: the bundled spleen, surface-graded).
+    pub organ: OrganSource,
+    /// Bundled spleen surface resolution and tetrahedral spacing (mm) of
+    /// the lattice mesh (`MeshKind::Lattice`).
     pub surface_resolution: usize,
     pub spacing: f64,
     pub attachment: Attachment,
@@ -33,9 +37,10 @@ pub struct SceneConfig {
     /// Contact shape of instrument 1, the grasper's closed jaws (5 mm: it
     /// grasps rather than pushes, see [`SceneConfig::probe`] on size).
     pub grasper_shape: TipShape,
-    /// Where the instruments touch the capsule: points inside the lattice's
-    /// triangles too by default, so that the probe holds at any depth a
-    /// trainee presses to (see [`ContactSampling`]).
+    /// Where the instruments touch the capsule: the capsule's nodes and
+    /// edge midpoints by default, so that the probe holds at any depth a
+    /// trainee presses to (tests/graded_contact.rs: 16 mm on the graded
+    /// spleen; see [`ContactSampling`]).
     pub contact_sampling: ContactSampling,
     /// Grasper jaw length, reach and holding limit (its pose is ignored).
     pub grasper: Grasper,
@@ -53,6 +58,14 @@ pub struct SceneConfig {
 }
 
 impl SceneConfig {
+    /// The scene's organ ([`SceneConfig::organ`]) with its contact sampling.
+    pub fn build_organ(&self) -> Result<OrganBody, SceneError> {
+        Ok(self
+            .organ
+            .build(self.surface_resolution, self.spacing, self.attachment)?
+            .with_contact_sampling(self.contact_sampling))
+    }
+
     /// The contact shape of the instrument playing `role`.
     pub fn shape(&self, role: InstrumentRole) -> TipShape {
         match role {
@@ -75,6 +88,7 @@ impl Default for SceneConfig {
     fn default() -> Self {
         Self {
             preset: bundled::default_preset(),
+            organ: OrganSource::default(),
             surface_resolution: 4,
             spacing: 8.0,
             attachment: Attachment::default(),
@@ -84,7 +98,7 @@ impl Default for SceneConfig {
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             probe: TipShape::BallProbe { radius: 10.0 },
             grasper_shape: TipShape::BallProbe { radius: 5.0 },
-            contact_sampling: ContactSampling::Triangles,
+            contact_sampling: ContactSampling::Edges,
             // Reach 5 mm (the engine's grasp test uses the same): with the
             // default 3 mm, jaws closed between the 8 mm-spaced capsule
             // nodes often catch none.

@@ -1,6 +1,7 @@
 //! [`Physics`]: the spleen scene and everything the simulator adds around
 //! it, stepped by its owner.
 
+use crate::engine::viscous::Prony;
 use super::{
     follow, Command, InstrumentState, LiveLaw, Pacing, RuntimeError, SceneConfig, SceneInfo, Script, Snapshot,
     SurfaceMesh, TensionField, MAX_TIP_SPEED,
@@ -69,6 +70,11 @@ pub struct Physics<'l> {
     undo_v: Vec<V3>,
     pub(super) error: Option<String>,
     step_ms: f64,
+    /// Loading cycles so far (an instrument touching or holding the
+    /// capsule after none did starts one) and whether one is under way:
+    /// the preset's `[preconditioning]` softens the capsule law per cycle.
+    loading_cycle: usize,
+    loaded: bool,
 }
 
 fn copy_organ(o: &OrganBody) -> OrganBody {
@@ -110,8 +116,7 @@ impl<'l> Physics<'l> {
                 config.dt, config.damping
             )));
         }
-        let organ = OrganBody::bundled_spleen(config.surface_resolution, config.spacing, config.attachment)?
-            .with_contact_sampling(config.contact_sampling);
+        let organ = config.build_organ()?;
         let template = copy_organ(&organ);
         let initial = config.poses.unwrap_or_else(|| default_poses(&organ));
         let interior = config.preset.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
@@ -121,7 +126,7 @@ impl<'l> Physics<'l> {
         };
         let surface = SurfaceMesh::new(&organ);
         let tension = TensionField::new(&organ.tets.vertices, &organ.tets.boundary);
-        let sim = Self::simulation(law, organ, interior, &config, initial)?;
+        let sim = Self::simulation(law, organ, interior, &config, &config.preset, initial)?;
         let exercise = new_exercise(config.thresholds)?;
         let config_closed_below = config.grasper.closed_below;
         // The derived damage tension is proportional to μ; see `damage_tension_of`.
@@ -167,6 +172,8 @@ impl<'l> Physics<'l> {
             undo_v: vec![],
             error: None,
             step_ms: 0.0,
+            loading_cycle: 0,
+            loaded: false,
         })
     }
 
@@ -175,11 +182,27 @@ impl<'l> Physics<'l> {
         organ: OrganBody,
         interior: Demiray3d,
         config: &SceneConfig,
+        preset: &Preset,
         poses: PerInstrument<TrocarPose>,
     ) -> Result<Simulation<'l>, RuntimeError> {
         let instruments = InstrumentRole::ALL.map(|r| Instrument { shape: config.shape(r), pose: poses[r] }).to_vec();
-        let mut sim = Simulation::new(organ, law, interior, config.attachment, instruments, config.cavity)?;
-        sim.dt = config.dt;
+        // The preset's [viscoelastic] table makes the capsule relax (QLV).
+        let relaxation = preset
+            .viscoelastic
+            .as_ref()
+            .map(Prony::from_preset)
+            .transpose()
+            .map_err(|e| RuntimeError::BadCommand(format!("preset [viscoelastic]: {e}")))?;
+        let mut sim = Simulation::new_viscoelastic(
+            organ,
+            law,
+            interior,
+            config.attachment,
+            instruments,
+            config.cavity,
+            relaxation,
+            config.dt,
+        )?;
         sim.damping = config.damping;
         sim.newton = config.newton;
         Ok(sim)
@@ -222,6 +245,11 @@ impl<'l> Physics<'l> {
 
     pub fn exercise(&self) -> &Exercise {
         &self.exercise
+    }
+
+    /// Loading cycles so far (see [`Physics`]'s `[preconditioning]`).
+    pub fn loading_cycle(&self) -> usize {
+        self.loading_cycle
     }
 
     pub fn damage_tension(&self) -> f64 {
@@ -309,9 +337,9 @@ impl<'l> Physics<'l> {
     /// next step, so a burst of edits (a dragged slider) costs one of each;
     /// in real time a rebuild happens at most every [`REBUILD_INTERVAL`].
     fn set_preset(&mut self, p: Preset) -> Result<(), RuntimeError> {
-        let law = p.law().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
+        let law = p.law_for_cycle(self.loading_cycle.max(1)).map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
         let interior = p.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;
-        if interior != self.interior {
+        if interior != self.interior || p.viscoelastic != self.preset.viscoelastic {
             self.interior = interior;
             self.interior_dirty = true;
         }
@@ -365,7 +393,8 @@ impl<'l> Physics<'l> {
     /// (positions, velocities, time, the grasp re-taken where the jaws are).
     fn rebuild(&mut self, interior: Demiray3d, rest: bool) -> Result<(), RuntimeError> {
         let poses = if rest { self.initial } else { self.driven };
-        let mut fresh = Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, poses)?;
+        let mut fresh =
+            Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, &self.preset, poses)?;
         fresh.gravity = self.sim.gravity;
         if !rest {
             fresh.x.clone_from(&self.sim.x);
@@ -387,6 +416,9 @@ impl<'l> Physics<'l> {
 
     /// Back to rest, initial poses, a new exercise.
     pub fn reset(&mut self) -> Result<(), RuntimeError> {
+        self.loading_cycle = 0;
+        self.loaded = false;
+        self.law.set(self.preset.law().map_err(|e| RuntimeError::BadCommand(e.to_string()))?);
         self.rebuild(self.interior, true)?;
         self.interior_dirty = false;
         self.time_offset = 0.0;
@@ -459,6 +491,17 @@ impl<'l> Physics<'l> {
         if report.slipped {
             self.held = 0;
         }
+        let loaded = self.held > 0 || report.reactions.iter().any(|r| r.contacts > 0);
+        if loaded && !self.loaded {
+            self.loading_cycle += 1;
+            if self.preset.preconditioning.is_some() {
+                match self.preset.law_for_cycle(self.loading_cycle) {
+                    Ok(law) => self.law.set(law),
+                    Err(e) => self.error = Some(format!("preset [preconditioning]: {e}")),
+                }
+            }
+        }
+        self.loaded = loaded;
         self.tension.tensions_into(self.law, &self.sim.x, &mut self.last_tensions);
         let max_ratio = self.last_tensions.iter().fold(0.0, |a: f64, &t| a.max(t)) / self.damage_tension;
         let time = self.time();

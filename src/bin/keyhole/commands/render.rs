@@ -9,7 +9,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     use keyhole::render::Shading;
     check_writable(&Some(a.out.clone()), a.force)?;
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    let (organ, attach_radius) = a.organ.source()?;
     let req = RenderRequest {
+        organ,
+        attach_radius,
         width: a.width,
         height: a.height,
         preset,

@@ -3,11 +3,99 @@
 
 use crate::args::SimulatorArgs;
 use anyhow::{bail, Result};
+use keyhole::sim::organ_source::{MeshKind, OrganSource, Units};
 use std::path::PathBuf;
+
+/// Which organ to simulate or render and how to mesh it (flattened into
+/// the simulator's and `render`'s arguments).
+#[derive(clap::Args, Debug, Clone)]
+pub struct OrganArgs {
+    /// A patient's organ surface (OBJ, STL, GLB/glTF; closed) instead of the bundled spleen.
+    #[arg(long)]
+    pub organ: Option<PathBuf>,
+    /// Length unit of --organ (auto: from its size, below 1 is metres, below 40 centimetres).
+    #[arg(long, value_enum, default_value_t = UnitsArg::Auto)]
+    pub units: UnitsArg,
+    /// Scale --organ to this longest extent (mm), whatever its units.
+    #[arg(long)]
+    pub length_mm: Option<f64>,
+    /// The part (object/node/mesh name) of a multi-part --organ file.
+    #[arg(long)]
+    pub part: Option<String>,
+    /// Hilum centre x,y,z in the --organ file's own frame and units (default: the README's hilum rule).
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub attach: Option<[f64; 3]>,
+    /// Radius (mm) round the hilum within which capsule nodes are attached (default 25).
+    #[arg(long)]
+    pub attach_radius: Option<f64>,
+    /// Tetrahedral mesh: surface-graded (the engine benchmark's) or the uniform lattice, for comparison.
+    #[arg(long, value_enum, default_value_t = MeshArg::Graded)]
+    pub mesh: MeshArg,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum UnitsArg {
+    Mm,
+    Cm,
+    M,
+    Auto,
+}
+
+#[derive(clap::ValueEnum, Debug, Clone, Copy)]
+pub enum MeshArg {
+    Graded,
+    Lattice,
+}
+
+fn parse_point(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f64>().map_err(|e| format!("{c:?}: {e}")))
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("expected x,y,z (three numbers): {e}"))?;
+    match <[f64; 3]>::try_from(v) {
+        Ok(p) if p.iter().all(|c| c.is_finite()) => Ok(p),
+        _ => Err(format!("expected x,y,z (three finite numbers), got {s:?}")),
+    }
+}
+
+impl OrganArgs {
+    /// The organ source and the attachment radius override.
+    pub fn source(&self) -> Result<(OrganSource, Option<f64>)> {
+        if let Some(r) = self.attach_radius {
+            if !(r.is_finite() && r > 0.0) {
+                bail!("--attach-radius {r} mm must be a positive length");
+            }
+        }
+        if self.organ.is_none() && (self.part.is_some() || self.attach.is_some() || self.length_mm.is_some()) {
+            bail!("--part, --attach and --length-mm apply to a loaded organ: give --organ FILE");
+        }
+        let source = OrganSource {
+            file: self.organ.clone(),
+            units: match self.units {
+                UnitsArg::Mm => Units::Mm,
+                UnitsArg::Cm => Units::Cm,
+                UnitsArg::M => Units::M,
+                UnitsArg::Auto => Units::Auto,
+            },
+            length_mm: self.length_mm,
+            part: self.part.clone(),
+            attach: self.attach,
+            mesh: match self.mesh {
+                MeshArg::Graded => MeshKind::Graded,
+                MeshArg::Lattice => MeshKind::Lattice,
+            },
+        };
+        Ok((source, self.attach_radius))
+    }
+}
 
 pub fn run(a: SimulatorArgs) -> Result<()> {
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
+    let (organ, attach_radius) = a.organ.source()?;
     let opts = keyhole::ui::AppOptions {
+        organ,
+        attach_radius,
         frames: a.frames,
         seconds: a.seconds,
         live_input: a.live_input,

@@ -13,7 +13,7 @@
 //!
 //! Run: `cargo run --release --example engine_figures` (add `quick` as an
 //! argument to skip the slow rows, `default` to step only the default
-//! spleen scene, e.g. under a profiler; `contact=triangles` for contact on
+//! spleen scene, `organs` for the default and the two reference spleens only, e.g. under a profiler; `contact=triangles` for contact on
 //! points inside the capsule triangles too, `contact=edges` on the capsule
 //! edge midpoints, the simulator's choice).
 
@@ -199,8 +199,13 @@ fn main() -> Res<()> {
         let organ = OrganBody::default_spleen(attachment)?.with_contact_sampling(sampling());
         return spleen_row("default", &organ, 5 * steps);
     }
+    let organs_only = std::env::args().any(|a| a == "organs");
+    if organs_only {
+        let organ = OrganBody::default_spleen(attachment)?.with_contact_sampling(sampling());
+        spleen_row("default", &organ, steps)?;
+    }
     let chosen = keyhole::engine::workers::threads();
-    for threads in [1, 2] {
+    for threads in if organs_only { vec![] } else { vec![1, 2] } {
         keyhole::engine::workers::set_threads(threads);
         for f in [8, 10, 12] {
             let organ = OrganBody::graded_spleen(f, attachment)?.with_contact_sampling(sampling());
@@ -219,6 +224,9 @@ fn main() -> Res<()> {
         let source = OrganSource { file: Some(path), ..OrganSource::default() };
         let organ = source.build(4, 8.0, attachment)?.with_contact_sampling(sampling());
         spleen_row(file.trim_end_matches("-closed.obj"), &organ, steps)?;
+    }
+    if organs_only {
+        return Ok(());
     }
     if !quick {
         for spacing in [8.0, 6.0] {

@@ -55,7 +55,8 @@ pub struct OrganSource {
     /// A surface file (OBJ, STL, glTF/GLB); `None`: the bundled spleen.
     pub file: Option<PathBuf>,
     pub units: Units,
-    /// Scale the organ to this longest extent (mm) instead of its units.
+    /// Scale the organ to this longest extent (mm, along its principal
+    /// axis after alignment) instead of its units.
     pub length_mm: Option<f64>,
     /// The part of a multi-part file to load (`--part`).
     pub part: Option<String>,
@@ -101,26 +102,18 @@ impl OrganSource {
     }
 
     /// The file's surface, checked ([`load_organ_surface`]), in millimetres
-    /// ([`Units`], or scaled to `length_mm`), centred on its box and turned
+    /// ([`Units`]), centred on its box and turned
     /// onto its principal axes (longest along x, shortest along z, each new
     /// axis on the side of the file's axis of the same name, right-handed),
-    /// and the `--attach` point carried along.
+    /// scaled to `length_mm` along its longest aligned extent if given, and
+    /// the `--attach` point carried along.
     pub fn load_aligned(&self, path: &std::path::Path) -> Result<(TriMesh, Option<[f64; 3]>), SceneError> {
         let (mut surface, report) = load_organ_surface(path, self.part.as_deref())?;
         let extent = (0..3).map(|a| report.bbox_max[a] - report.bbox_min[a]).fold(0.0, f64::max);
-        let factor = match self.length_mm {
-            Some(l) if l.is_finite() && l > 0.0 => l / extent,
-            Some(l) => return Err(SceneError::Length(l)),
-            None => self.units.mm_per_unit(extent),
-        };
-        let extent_mm = extent * factor;
-        if !(MIN_ORGAN_MM..=MAX_ORGAN_MM).contains(&extent_mm) {
-            return Err(SceneError::Size {
-                path: path.display().to_string(),
-                extent_mm,
-                units: format!("{:?}", self.units).to_lowercase(),
-            });
+        if let Some(l) = self.length_mm.filter(|l| !(l.is_finite() && *l > 0.0)) {
+            return Err(SceneError::Length(l));
         }
+        let factor = self.units.mm_per_unit(extent);
         let centre: [f64; 3] = std::array::from_fn(|a| 0.5 * (report.bbox_min[a] + report.bbox_max[a]));
         let axes = principal_axes(&surface, centre);
         let to_sim = |p: [f64; 3]| -> [f64; 3] {
@@ -133,7 +126,18 @@ impl OrganSource {
             (std::array::from_fn(|a| lo[a].min(p[a])), std::array::from_fn(|a| hi[a].max(p[a])))
         });
         let shift: [f64; 3] = std::array::from_fn(|a| 0.5 * (lo[a] + hi[a]));
-        let centred = |p: [f64; 3]| -> [f64; 3] { std::array::from_fn(|a| p[a] - shift[a]) };
+        // --length-mm: the longest extent of the aligned organ.
+        let aligned = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+        let rescale = self.length_mm.map_or(1.0, |l| l / aligned);
+        let extent_mm = aligned * rescale;
+        if !(MIN_ORGAN_MM..=MAX_ORGAN_MM).contains(&extent_mm) {
+            return Err(SceneError::Size {
+                path: path.display().to_string(),
+                extent_mm,
+                units: format!("{:?}", self.units).to_lowercase(),
+            });
+        }
+        let centred = |p: [f64; 3]| -> [f64; 3] { std::array::from_fn(|a| (p[a] - shift[a]) * rescale) };
         surface.vertices.iter_mut().for_each(|v| *v = centred(*v));
         Ok((surface, self.attach.map(|p| centred(to_sim(p)))))
     }

@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
-use keyhole::engine::organ::{check_surface, volume_of, MAX_SURFACE_TRIANGLES};
 use keyhole::engine::mesh::TriMesh;
+use keyhole::engine::organ::{check_surface, volume_of, MAX_SURFACE_TRIANGLES};
 use keyhole::sim::instrument::{Instrument, TipShape, TrocarPose};
 use keyhole::sim::organ_source::{MeshKind, OrganSource, Units};
 use keyhole::sim::runtime::SceneConfig;
@@ -69,7 +69,8 @@ fn both_reference_spleens_mesh_graded_and_step_with_a_probe_in_contact() {
         let config = SceneConfig::default();
         let law = config.preset.law().unwrap();
         let top = DVec3::from_array(organ.tets.vertices[organ.top_node_near(0.0, 0.0, 15.0).unwrap()]);
-        let probe = |d: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(top, d) };
+        let probe =
+            |d: f64| Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: TrocarPose::above(top, d) };
         let mut sim = Simulation::new(
             organ,
             &law,
@@ -111,12 +112,15 @@ fn units_and_length_scale_the_loaded_organ() {
     eprintln!("female, units auto: {auto:.2} mm");
     assert!((100.0..130.0).contains(&auto), "{auto}");
     assert_eq!(extent(OrganSource { units: Units::M, ..source(female.clone()) }), auto);
-    assert!((extent(OrganSource { units: Units::Cm, length_mm: Some(80.0), ..source(female.clone()) }) - 80.0).abs() < 1e-6);
+    assert!(
+        (extent(OrganSource { units: Units::Cm, length_mm: Some(80.0), ..source(female.clone()) }) - 80.0).abs() < 1e-6
+    );
     assert!((extent(OrganSource { length_mm: Some(110.0), ..source(female.clone()) }) - 110.0).abs() < 1e-6);
     // Principal axes: longest along x, shortest along z.
     let (m, _) = source(female.clone()).load_aligned(&female).unwrap();
     let span = |a: usize| {
-        m.vertices.iter().map(|p| p[a]).fold(f64::MIN, f64::max) - m.vertices.iter().map(|p| p[a]).fold(f64::MAX, f64::min)
+        m.vertices.iter().map(|p| p[a]).fold(f64::MIN, f64::max)
+            - m.vertices.iter().map(|p| p[a]).fold(f64::MAX, f64::min)
     };
     assert!(span(0) >= span(1) && span(1) >= span(2), "{} {} {}", span(0), span(1), span(2));
     // Read as millimetres, the metre file is a 0.1 mm organ: refused.
@@ -293,8 +297,11 @@ fn a_too_large_surface_is_refused_with_its_counts() {
 
 #[test]
 fn an_attachment_off_the_surface_is_refused() {
-    let r = OrganSource { attach: Some([5.0, 5.0, 5.0]), ..source(spleen("female-closed.obj")) }
-        .build(4, 8.0, Attachment::default());
+    let r = OrganSource { attach: Some([5.0, 5.0, 5.0]), ..source(spleen("female-closed.obj")) }.build(
+        4,
+        8.0,
+        Attachment::default(),
+    );
     let msg = r.err().expect("an attachment 5 m away is refused").to_string();
     assert!(msg.contains("holds 0 capsule nodes") && msg.contains("--attach-radius"), "{msg}");
 }

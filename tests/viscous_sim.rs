@@ -24,7 +24,10 @@ fn grasp_and_hold(mu: f64, relaxation: Option<Prony>) -> Vec<f64> {
     let organ = OrganBody::bundled_spleen(4, 8.0, Attachment::default()).unwrap();
     let top = DVec3::from_array(organ.tets.vertices[organ.top_node_near(0.0, 0.0, 8.0).unwrap()]);
     let law = NeoHookean::new(mu).unwrap();
-    let park = Instrument { shape: TipShape::BallProbe { radius: 5.0 }, pose: TrocarPose::above(top + DVec3::X * 80.0, -40.0) };
+    let park = Instrument {
+        shape: TipShape::BallProbe { radius: 5.0 },
+        pose: TrocarPose::above(top + DVec3::X * 80.0, -40.0),
+    };
     let mut sim = Simulation::new_viscoelastic(
         organ,
         &law,
@@ -114,7 +117,12 @@ fn the_runtime_takes_the_presets_viscoelastic_and_preconditioning_tables() {
             physics.apply(Command::Step(steps)).unwrap();
         }
         assert_eq!(physics.loading_cycle(), cycle);
-        assert!((law.modulus() / want(cycle) - 1.0).abs() < 1e-12, "cycle {cycle}: μ {} against {}", law.modulus(), want(cycle));
+        assert!(
+            (law.modulus() / want(cycle) - 1.0).abs() < 1e-12,
+            "cycle {cycle}: μ {} against {}",
+            law.modulus(),
+            want(cycle)
+        );
     }
     assert!(law.modulus() < 0.9 * mu);
 }

@@ -1,12 +1,12 @@
 //! `keyhole render`: the default scene rendered offscreen (no window), at
 //! rest or with the probe pressed in, optionally tension coloured.
 
-use crate::sim::organ_source::OrganSource;
 use super::scene::{self, Layout};
 use super::{render_image, Gpu, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
 use crate::io::preset::bundled::{self, PresetsError};
 use crate::io::preset::Preset;
 use crate::sim::instrument::Instrument;
+use crate::sim::organ_source::OrganSource;
 use crate::sim::runtime::{SceneConfig, TensionField};
 use crate::sim::spleen::{encloses, press_static, SceneError};
 

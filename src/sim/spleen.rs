@@ -13,8 +13,8 @@ use crate::engine::viscous::{Prony, Viscous};
 use crate::math::tet_volume_of;
 use crate::mechanics::material::MembraneLaw;
 use crate::sim::instrument::{
-    edge_points, instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument, InstrumentSet,
-    Reaction, SurfacePoint, TipShape, TrocarPose, TISSUE_FRICTION,
+    edge_points, instrument_set, node_points, surface_points, Contact, Friction, Grasp, GraspState, Instrument,
+    InstrumentSet, Reaction, SurfacePoint, TipShape, TrocarPose, TISSUE_FRICTION,
 };
 use glam::DVec3;
 
@@ -562,8 +562,9 @@ impl<'l> Simulation<'l> {
         let (system, history): (_, Option<Box<dyn CommitStep + 'l>>) = match relaxation {
             Some(prony) if !prony.g.is_empty() => {
                 let capsule = Capsule::new(capsule_law, &organ.capsule_mesh()).map_err(EngineError::from)?;
-                let field =
-                    std::sync::Arc::new(Viscous::new(capsule, prony, dt, &organ.tets.vertices).map_err(SceneError::from)?);
+                let field = std::sync::Arc::new(
+                    Viscous::new(capsule, prony, dt, &organ.tets.vertices).map_err(SceneError::from)?,
+                );
                 (fields.system_with(field.clone())?, Some(Box::new(field)))
             }
             _ => (fields.system()?, None),

@@ -40,10 +40,10 @@ mod tet_mesh;
 pub use check::{check_surface, normalise, SurfaceReport, MAX_SURFACE_TRIANGLES};
 pub use graded::{spleen_tets, SPLEEN_CAPSULE_FREQUENCY};
 pub use lattice::tetrahedralize;
-pub use refine::{graded_tets, BENCHMARK_CAPSULE_NODES};
 pub use load::{
     load_checked_surface, load_organ_surface, load_surface, load_surface_part, reverse_orientation, surface_parts,
 };
+pub use refine::{graded_tets, BENCHMARK_CAPSULE_NODES};
 pub use shape::generate_spleen;
 pub use tet_mesh::{volume_of, TetMesh};
 

@@ -110,9 +110,8 @@ fn refine_boundary_layer(lattice: &TetMesh) -> TetMesh {
             }
             _ => {
                 // One face fully marked and nothing else: cone its 1-to-4 to the apex.
-                let face_of = (0..4).find(|&apex| {
-                    marked.len() == 3 && marked.iter().all(|&(i, j)| i != apex && j != apex)
-                });
+                let face_of =
+                    (0..4).find(|&apex| marked.len() == 3 && marked.iter().all(|&(i, j)| i != apex && j != apex));
                 if let Some(apex) = face_of {
                     let [a, b, c] = face_corners(t, apex);
                     let (ab, bc, ca) =
@@ -209,10 +208,7 @@ fn project_new_capsule_nodes(mesh: &mut TetMesh, first_new: usize, grid: &Surfac
         let before: Vec<f64> = round[n].iter().map(|&k| tet_volume_of(&mesh.vertices, mesh.tets[k])).collect();
         let old = mesh.vertices[n];
         mesh.vertices[n] = grid.closest(old).0;
-        let kept = round[n]
-            .iter()
-            .zip(&before)
-            .all(|(&k, &v)| tet_volume_of(&mesh.vertices, mesh.tets[k]) >= v / 3.0);
+        let kept = round[n].iter().zip(&before).all(|(&k, &v)| tet_volume_of(&mesh.vertices, mesh.tets[k]) >= v / 3.0);
         if !kept {
             mesh.vertices[n] = old;
         }

@@ -110,8 +110,10 @@ pub fn surface_points(nodes: &[usize], triangles: &[[usize; 3]]) -> Vec<SurfaceP
 /// 7 V points of up to three: the cheaper sampling of the simulator's
 /// graded capsule (`ContactSampling::Edges`).
 pub fn edge_points(nodes: &[usize], triangles: &[[usize; 3]]) -> Vec<SurfacePoint> {
-    let mut edges: Vec<[usize; 2]> =
-        triangles.iter().flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])])).collect();
+    let mut edges: Vec<[usize; 2]> = triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])]))
+        .collect();
     edges.sort_unstable();
     edges.dedup();
     let mid = edges.into_iter().map(|e| SurfacePoint::on_edge(e, [0.5, 0.5]));

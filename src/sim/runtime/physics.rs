@@ -1,13 +1,13 @@
 //! [`Physics`]: the spleen scene and everything the simulator adds around
 //! it, stepped by its owner.
 
-use crate::engine::viscous::Prony;
 use super::{
     follow, Command, InstrumentState, LiveLaw, Pacing, RuntimeError, SceneConfig, SceneInfo, Script, Snapshot,
     SurfaceMesh, TensionField, MAX_TIP_SPEED,
 };
 use crate::engine::interior::Demiray3d;
 use crate::engine::solver::V3;
+use crate::engine::viscous::Prony;
 use crate::io::preset::bundled::{self, Parameter};
 use crate::io::preset::Preset;
 use crate::mechanics::material::LawKind;

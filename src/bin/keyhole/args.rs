@@ -73,6 +73,8 @@ pub enum Command {
     Diagnose(DiagnoseArgs),
     /// Write synthetic recordings with a hidden effect, or run the blind evaluation of `diagnose`.
     Synth(SynthArgs),
+    /// Convert a testing-machine export (Instron, Zwick, Mach-1, CellScale, CSV) into a recording.
+    Import(crate::commands::import::ImportArgs),
     /// Render the default laparoscopic scene offscreen (no window) to a PNG.
     #[cfg(feature = "gui")]
     Render(RenderArgs),
@@ -309,6 +311,9 @@ pub struct FitArgs {
     /// state below α ≈ 0.206; 0.005 for a pre-inflated one).
     #[arg(long)]
     pub min_approach: Option<f64>,
+    /// Read a testing-machine export directly (with its geometry flags).
+    #[command(flatten, next_help_heading = "Reading a machine export")]
+    pub export: crate::commands::import::ExportArgs,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,
@@ -321,6 +326,10 @@ pub enum FitGeometry {
     Indentation,
     /// A liquid-filled capsule between parallel plates (seed 001).
     Compression,
+    /// A rigid sphere pressed into a thick specimen.
+    BulkSphere,
+    /// A rigid flat cylindrical punch pressed into a thick specimen.
+    BulkPunch,
 }
 
 #[derive(Args)]
@@ -340,6 +349,12 @@ pub struct DiagnoseArgs {
     /// Write the extended preset (TOML) with the diagnosed physics.
     #[arg(long)]
     pub preset_out: Option<PathBuf>,
+    /// Which experiment the recordings are (for machine exports read directly).
+    #[arg(long, value_enum)]
+    pub geometry: Option<FitGeometry>,
+    /// Read testing-machine exports directly (with their geometry flags).
+    #[command(flatten, next_help_heading = "Reading a machine export")]
+    pub export: crate::commands::import::ExportArgs,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,

@@ -27,6 +27,7 @@ fn main() {
         Some(Command::Shear(a)) => commands::shear::run(a),
         Some(Command::Diagnose(a)) => commands::diagnose::run(a),
         Some(Command::Synth(a)) => commands::synth::run(a),
+        Some(Command::Import(a)) => commands::import::run(a),
         #[cfg(feature = "gui")]
         Some(Command::Render(a)) => commands::render::run(a),
         #[cfg(feature = "gui")]

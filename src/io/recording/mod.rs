@@ -57,9 +57,26 @@ const KEY_CAPSULE: &str = "capsule_radius_mm";
 const KEY_PRESTRETCH: &str = "prestretch";
 const GEOMETRY_INDENTATION: &str = "indentation";
 const GEOMETRY_COMPRESSION: &str = "compression";
+/// Project extension: bulk indentation of a thick specimen (see [`Rig::Bulk`]).
+const GEOMETRY_BULK_SPHERE: &str = "bulk-sphere";
+const GEOMETRY_BULK_PUNCH: &str = "bulk-punch";
+const KEY_INDENTER: &str = "indenter_radius_mm";
+const KEY_THICKNESS: &str = "specimen_thickness_mm";
+const KEY_BASE: &str = "base";
 /// Keys the writer takes from the typed fields, in the order it writes them.
-const TYPED_KEYS: [&str; 8] =
-    [KEY_VERSION, KEY_GEOMETRY, KEY_CAPSULE, KEY_PRESTRETCH, KEY_PROBE, KEY_CLAMP, KEY_SAMPLE, KEY_RATE];
+const TYPED_KEYS: [&str; 11] = [
+    KEY_VERSION,
+    KEY_GEOMETRY,
+    KEY_CAPSULE,
+    KEY_PRESTRETCH,
+    KEY_INDENTER,
+    KEY_THICKNESS,
+    KEY_BASE,
+    KEY_PROBE,
+    KEY_CLAMP,
+    KEY_SAMPLE,
+    KEY_RATE,
+];
 
 /// The experiment a recording comes from (`# geometry:`, a project
 /// extension of the shared format; absent means indentation).
@@ -79,6 +96,71 @@ pub enum Rig {
         /// Pre-inflation stretch `λs` (1: stress free at first contact).
         prestretch: f64,
     },
+    /// A rigid indenter pressed into a thick specimen (`# geometry:
+    /// bulk-sphere` or `bulk-punch`): `displacement_mm` is the indentation
+    /// depth from first contact and `force_N` the indenter force. The probe
+    /// and clamp radii do not apply (0).
+    Bulk(BulkRig),
+}
+
+/// The indenter and specimen of a bulk-indentation recording.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BulkRig {
+    /// Sphere or flat cylindrical punch.
+    pub shape: BulkShape,
+    /// Sphere radius `R`, or punch radius `a` (`# indenter_radius_mm`).
+    pub indenter_radius_mm: f64,
+    /// Specimen thickness `h` (`# specimen_thickness_mm`); `None`: a half-space.
+    pub specimen_thickness_mm: Option<f64>,
+    /// How the specimen's underside is held (`# base`, default bonded).
+    pub base: Base,
+}
+
+/// The indenter of a bulk recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BulkShape {
+    /// A rigid sphere (`bulk-sphere`).
+    Sphere,
+    /// A rigid flat-ended cylinder (`bulk-punch`).
+    Punch,
+}
+
+/// The specimen's underside in a bulk recording (`# base:`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Base {
+    /// Glued to the rigid substrate (`bonded`).
+    Bonded,
+    /// Free to slide on a lubricated substrate (`sliding`).
+    Sliding,
+}
+
+impl BulkShape {
+    /// The `# geometry:` value.
+    pub fn id(self) -> &'static str {
+        match self {
+            BulkShape::Sphere => GEOMETRY_BULK_SPHERE,
+            BulkShape::Punch => GEOMETRY_BULK_PUNCH,
+        }
+    }
+}
+
+impl Base {
+    /// The `# base:` value.
+    pub fn id(self) -> &'static str {
+        match self {
+            Base::Bonded => "bonded",
+            Base::Sliding => "sliding",
+        }
+    }
+
+    /// Parses `bonded` or `sliding` (case and spaces ignored).
+    pub fn parse(text: &str) -> Option<Base> {
+        match text.trim().to_ascii_lowercase().as_str() {
+            "bonded" => Some(Base::Bonded),
+            "sliding" => Some(Base::Sliding),
+            _ => None,
+        }
+    }
 }
 
 /// One force–displacement recording (format v1).
@@ -153,12 +235,14 @@ pub enum RecordingError {
     },
     #[error("{}: file exists; refusing to overwrite it", path.display())]
     WouldOverwrite { path: PathBuf },
-    #[error("{file}:{line}: key `geometry`: unknown geometry `{value}` (known: indentation, compression)")]
+    #[error("{file}:{line}: key `geometry`: unknown geometry `{value}` (known: indentation, compression, bulk-sphere, bulk-punch)")]
     UnknownGeometry { file: String, line: usize, value: String },
     #[error("{file}:{line}: key `prestretch`: a pre-inflation stretch must lie in [1, 3), got {value}")]
     BadPrestretch { file: String, line: usize, value: f64 },
     #[error("{file}:{line}: column `{column}`: plate approach {value} mm is not less than the capsule's diameter {diameter} mm")]
     ApproachBeyondDiameter { file: String, line: usize, column: String, value: f64, diameter: f64 },
+    #[error("{file}:{line}: key `base`: unknown base `{value}` (known: bonded, sliding)")]
+    UnknownBase { file: String, line: usize, value: String },
 }
 
 impl Recording {
@@ -182,11 +266,20 @@ impl Recording {
         rec
     }
 
+    /// New bulk-indentation recording (`# geometry: bulk-sphere|bulk-punch`):
+    /// indentation depth (mm) from first contact and indenter force (N).
+    pub fn new_bulk(rig: BulkRig, depth_mm: Vec<f64>, force_n: Vec<f64>) -> Recording {
+        let mut rec = Recording::new(0.0, 0.0, depth_mm, force_n);
+        rec.metadata = vec![(KEY_VERSION.to_string(), FORMAT_VERSION.to_string())];
+        rec.rig = Rig::Bulk(rig);
+        rec
+    }
+
     /// For a compression recording, the dimensionless approach of each row,
     /// `α = d/(2 r0 λs)`; `None` for indentation.
     pub fn approach(&self) -> Option<Vec<f64>> {
         match self.rig {
-            Rig::Indentation => None,
+            Rig::Indentation | Rig::Bulk(_) => None,
             Rig::Compression { capsule_radius_mm, prestretch } => {
                 Some(self.displacement_mm.iter().map(|d| d / (2.0 * capsule_radius_mm * prestretch)).collect())
             }
@@ -253,6 +346,14 @@ impl Recording {
             self.clamp_radius_mm = number.unwrap_or(self.clamp_radius_mm);
         } else if same_key(key, KEY_RATE) {
             self.rate_mm_per_s = number.or(self.rate_mm_per_s);
+        } else if let Rig::Bulk(bulk) = &mut self.rig {
+            if same_key(key, KEY_INDENTER) {
+                bulk.indenter_radius_mm = number.unwrap_or(bulk.indenter_radius_mm);
+            } else if same_key(key, KEY_THICKNESS) {
+                bulk.specimen_thickness_mm = number.or(bulk.specimen_thickness_mm);
+            } else if same_key(key, KEY_BASE) {
+                bulk.base = Base::parse(value).unwrap_or(bulk.base);
+            }
         } else if let Rig::Compression { capsule_radius_mm, prestretch } = &mut self.rig {
             if same_key(key, KEY_CAPSULE) {
                 *capsule_radius_mm = number.unwrap_or(*capsule_radius_mm);

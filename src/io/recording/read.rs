@@ -34,21 +34,23 @@ impl Recording {
         let rig = read_rig(&preamble.metadata, file)?;
         let (probe_radius_mm, clamp_radius_mm) = match rig {
             Rig::Indentation => read_radii(&preamble.metadata, file)?,
-            Rig::Compression { .. } => (0.0, 0.0),
+            Rig::Compression { .. } | Rig::Bulk(_) => (0.0, 0.0),
         };
         let rate_mm_per_s = optional_number(&preamble.metadata, KEY_RATE, file)?;
         let sample = find_meta(&preamble.metadata, KEY_SAMPLE).map(|m| m.value.clone());
         let max_displacement = match rig {
-            Rig::Indentation => None,
+            Rig::Indentation | Rig::Bulk(_) => None,
             Rig::Compression { capsule_radius_mm, prestretch } => Some(2.0 * capsule_radius_mm * prestretch),
         };
         let mut columns = read_columns(&text[header.offset..], header.line, file, max_displacement)?;
-        if matches!(rig, Rig::Compression { .. }) {
+        if matches!(rig, Rig::Compression { .. } | Rig::Bulk(_)) {
             for key in [KEY_PROBE, KEY_CLAMP] {
                 if let Some(m) = find_meta(&preamble.metadata, key) {
                     columns.warnings.push(format!(
-                        "{file}:{}: key `{}` ignored: a compression recording has no probe or clamp",
-                        m.line, m.key
+                        "{file}:{}: key `{}` ignored: a {} recording has no probe or clamp",
+                        m.line,
+                        m.key,
+                        if matches!(rig, Rig::Bulk(_)) { "bulk" } else { "compression" }
                     ));
                 }
             }

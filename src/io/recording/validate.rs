@@ -68,6 +68,10 @@ pub(super) fn read_rig(metadata: &[MetaLine], file: &str) -> Result<Rig, Recordi
     if value == GEOMETRY_INDENTATION {
         return Ok(Rig::Indentation);
     }
+    if value == GEOMETRY_BULK_SPHERE || value == GEOMETRY_BULK_PUNCH {
+        let shape = if value == GEOMETRY_BULK_SPHERE { BulkShape::Sphere } else { BulkShape::Punch };
+        return read_bulk(metadata, shape, file);
+    }
     if value != GEOMETRY_COMPRESSION {
         return Err(RecordingError::UnknownGeometry {
             file: file.to_string(),
@@ -87,6 +91,25 @@ pub(super) fn read_rig(metadata: &[MetaLine], file: &str) -> Result<Rig, Recordi
         }
     };
     Ok(Rig::Compression { capsule_radius_mm, prestretch })
+}
+
+/// A bulk rig: a positive `indenter_radius_mm`, an optional positive
+/// `specimen_thickness_mm` and an optional `base` (bonded or sliding).
+fn read_bulk(metadata: &[MetaLine], shape: BulkShape, file: &str) -> Result<Rig, RecordingError> {
+    let (indenter_radius_mm, _) = positive_radius(metadata, KEY_INDENTER, file)?;
+    let specimen_thickness_mm = match find_meta(metadata, KEY_THICKNESS) {
+        None => None,
+        Some(_) => Some(positive_radius(metadata, KEY_THICKNESS, file)?.0),
+    };
+    let base = match find_meta(metadata, KEY_BASE) {
+        None => Base::Bonded,
+        Some(m) => Base::parse(&m.value).ok_or_else(|| RecordingError::UnknownBase {
+            file: file.to_string(),
+            line: m.line,
+            value: m.value.clone(),
+        })?,
+    };
+    Ok(Rig::Bulk(BulkRig { shape, indenter_radius_mm, specimen_thickness_mm, base }))
 }
 
 /// The probe and clamp radii: present, finite, positive, probe < clamp.

@@ -59,6 +59,14 @@ impl Recording {
                 lines.push((KEY_CAPSULE.to_string(), format_float(capsule_radius_mm)));
                 lines.push((KEY_PRESTRETCH.to_string(), format_float(prestretch)));
             }
+            Rig::Bulk(bulk) => {
+                lines.push((KEY_GEOMETRY.to_string(), bulk.shape.id().to_string()));
+                lines.push((KEY_INDENTER.to_string(), format_float(bulk.indenter_radius_mm)));
+                if let Some(h) = bulk.specimen_thickness_mm {
+                    lines.push((KEY_THICKNESS.to_string(), format_float(h)));
+                }
+                lines.push((KEY_BASE.to_string(), bulk.base.id().to_string()));
+            }
         }
         if let Some(sample) = &self.sample {
             lines.push((KEY_SAMPLE.to_string(), sample.clone()));

@@ -8,7 +8,6 @@ use crate::progress::Bar;
 use anyhow::{Context, Result};
 use keyhole::io::plot;
 use keyhole::io::preset::Preset;
-use keyhole::io::recording::Recording;
 use std::path::Path;
 
 pub fn run(a: DiagnoseArgs) -> Result<()> {
@@ -17,10 +16,11 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
     check_writable(&a.preset_out, a.force)?;
     let mut recs = vec![];
     for p in &a.recordings {
-        let r = Recording::read(p)?;
+        let r = crate::commands::input::load(p, a.geometry, &a.export)?;
         for w in &r.warnings {
             eprintln!("keyhole: warning: {w}");
         }
+        crate::commands::input::check_for_diagnose(p, &r)?;
         recs.push(r);
     }
     let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;

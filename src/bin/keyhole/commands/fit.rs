@@ -17,9 +17,12 @@ use std::path::Path;
 pub fn run(a: FitArgs) -> Result<()> {
     check_writable(&a.plot, a.force)?;
     check_writable(&a.preset_out, a.force)?;
-    let rec = Recording::read(&a.recording)?;
+    let rec = crate::commands::input::load(&a.recording, a.geometry, &a.export)?;
     for w in &rec.warnings {
         eprintln!("keyhole: warning: {w}");
+    }
+    if let Rig::Bulk(_) = rec.rig {
+        return crate::commands::fit_bulk::run(&a, &rec);
     }
     let is_compression = matches!(rec.rig, Rig::Compression { .. });
     match (a.geometry, is_compression) {

@@ -4,6 +4,8 @@
 pub mod compress;
 pub mod diagnose;
 pub mod fit;
+pub mod fit_bulk;
+pub mod import;
 pub mod indent;
 #[cfg(feature = "gui")]
 pub mod render;
@@ -12,4 +14,5 @@ pub mod shear;
 pub mod simulator;
 pub mod synth;
 
+mod input;
 mod shared;

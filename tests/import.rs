@@ -8,7 +8,9 @@
 mod common;
 
 use common::{keyhole, stderr, stdout};
-use keyhole::io::import::{self, units, ColumnChoice, ColumnRef, Contact, ImportError, ImportOptions, Invert, Setup, SheetChoice};
+use keyhole::io::import::{
+    self, units, ColumnChoice, ColumnRef, Contact, ImportError, ImportOptions, Invert, Setup, SheetChoice,
+};
 use keyhole::io::recording::{Base, BulkRig, BulkShape, Recording, Rig};
 use std::path::{Path, PathBuf};
 
@@ -85,7 +87,11 @@ fn instron_bluehill_imports_values_units_sign_and_contact() {
     assert_eq!(r.sample.as_deref(), Some("liver-slab-07"));
     assert_eq!(r.rate_mm_per_s, Some(0.5), "30 mm/min");
     assert_eq!(meta(&r, "machine"), "5944 Single Column");
-    assert!(meta(&r, "source_columns").contains("column 3 `Load` [N, from units row] x -1"), "{}", meta(&r, "source_columns"));
+    assert!(
+        meta(&r, "source_columns").contains("column 3 `Load` [N, from units row] x -1"),
+        "{}",
+        meta(&r, "source_columns")
+    );
     assert!(matches!(r.rig, Rig::Bulk(_)));
 }
 
@@ -168,7 +174,10 @@ fn zwick_text_export_with_decimal_commas_semicolons_and_latin1() {
     let r = one(&bytes, "zwick.txt", &o);
     assert!(meta(&r, "source_format").starts_with("zwick-testxpert"));
     let reading = meta(&r, "source_reading");
-    assert!(reading.contains("Latin-1") && reading.contains("delimiter `;`") && reading.contains("decimal comma"), "{reading}");
+    assert!(
+        reading.contains("Latin-1") && reading.contains("delimiter `;`") && reading.contains("decimal comma"),
+        "{reading}"
+    );
     assert!(reading.contains("1 repeated header block(s) skipped"), "{reading}");
     assert!(meta(&r, "source_columns").contains("`Prüfzeit`"), "{}", meta(&r, "source_columns"));
     assert_eq!(r.sample.as_deref(), Some("S-3"));
@@ -217,7 +226,12 @@ fn zwick_workbook(dir: &Path) -> PathBuf {
 }
 
 fn punch() -> Setup {
-    Setup::Bulk(BulkRig { shape: BulkShape::Punch, indenter_radius_mm: 1.0, specimen_thickness_mm: None, base: Base::Bonded })
+    Setup::Bulk(BulkRig {
+        shape: BulkShape::Punch,
+        indenter_radius_mm: 1.0,
+        specimen_thickness_mm: None,
+        base: Base::Bonded,
+    })
 }
 
 #[test]
@@ -233,7 +247,11 @@ fn zwick_xlsx_sheets_by_name_number_and_all() {
     assert!(meta(&de.recording, "source_columns").contains("`Standardkraft`"));
     o.sheet = Some(SheetChoice::parse("3"));
     let fr = import::import_file(&path, &o).unwrap().remove(0);
-    assert!(meta(&fr.recording, "source_columns").contains("`Allongement`"), "{}", meta(&fr.recording, "source_columns"));
+    assert!(
+        meta(&fr.recording, "source_columns").contains("`Allongement`"),
+        "{}",
+        meta(&fr.recording, "source_columns")
+    );
     // The French specimen is twice as stiff.
     let ratio = fr.recording.force_n.last().unwrap() / de.recording.force_n.last().unwrap();
     assert!((ratio - 2.0).abs() < 1e-3, "{ratio}");
@@ -255,14 +273,17 @@ fn mach1_tagged_blocks_in_gram_force() {
     assert!(cols.contains("`Fz, gf` [gf, from header] x 0.00980665 x -1"), "{cols}");
     assert!(cols.contains("`Position (z), mm`"), "{cols}");
     assert!(meta(&r, "source_reading").contains("1 repeated header block(s) skipped"));
-    assert!(meta(&r, "vendor_mechanical_tester").contains("v500css"));
+    assert!(meta(&r, "vendor_mach_1_file__mechanical_tester").contains("v500css"));
     // Contact at z = 4.2 mm (the generator's surface), found late by at most
     // the depth where its Hertz force (0.0218 d^1.5 N) reaches 5 noise s.d.
     // (0.05 gf uniform: s.d. 2.8e-4 N): 0.16 mm.
     let shift: f64 = meta(&r, "contact_shift_mm").parse().unwrap();
     let unc: f64 = meta(&r, "contact_uncertainty_mm").parse().unwrap();
     assert!(shift >= 4.2 - unc - 1e-9 && shift <= 4.2 + 0.16, "{shift} ± {unc}");
-    assert_eq!(r.len(), 190 - r.meta("approach_rows_dropped").map_or(0, |v| v.split(' ').next().unwrap().parse::<usize>().unwrap()));
+    assert_eq!(
+        r.len(),
+        190 - r.meta("approach_rows_dropped").map_or(0, |v| v.split(' ').next().unwrap().parse::<usize>().unwrap())
+    );
 }
 
 #[test]
@@ -273,7 +294,8 @@ fn cellscale_micrometres_and_micronewtons() {
     let cols = meta(&r, "source_columns");
     assert!(cols.contains("`Displacement_um` [µm, from header] x 0.001"), "{cols}");
     assert!(cols.contains("`Force_uN` [µN, from header] x 0.000001"), "{cols}");
-    assert!(meta(&r, "source_unused_columns").contains("Size_um"));
+    assert_eq!(r.sample, None, "`Sample Size (um)` is not a specimen name");
+    assert_eq!(meta(&r, "vendor_test_name"), "gel-bead-compression");
     let d_max = r.displacement_mm.iter().copied().fold(0.0, f64::max);
     assert!((d_max - 0.179).abs() < 0.01, "{d_max}");
 }
@@ -289,7 +311,11 @@ fn generic_tsv_with_column_flags_units_bom_cr_and_trailing_tabs() {
     let mut o = options(membrane());
     let bytes = read("generic_home_made.tsv");
     let e = err(&bytes, "g.tsv", &o);
-    assert!(e.contains("no unit") && e.contains("--units"), "{e}");
+    assert!(e.contains("no displacement column recognised") && e.contains("--displacement-column"), "{e}");
+    o.columns.displacement = Some(ColumnRef::parse("z"));
+    o.columns.force = Some(ColumnRef::parse("F"));
+    let e = err(&bytes, "g.tsv", &o);
+    assert!(e.contains("states no unit") && e.contains("--units"), "{e}");
     o.columns = ColumnChoice {
         time: Some(ColumnRef::parse("1")),
         displacement: Some(ColumnRef::parse("z")),
@@ -341,9 +367,15 @@ fn report(args: &[&str]) -> serde_json::Value {
 }
 
 const BULK_FIXTURES: [(&str, &[&str]); 4] = [
-    ("instron_bluehill_ramp_hold.csv", &["--geometry", "bulk-sphere", "--indenter-radius-mm", "2.5", "--specimen-thickness-mm", "10"]),
+    (
+        "instron_bluehill_ramp_hold.csv",
+        &["--geometry", "bulk-sphere", "--indenter-radius-mm", "2.5", "--specimen-thickness-mm", "10"],
+    ),
     ("mach1_sphere.txt", &["--geometry", "bulk-sphere", "--indenter-radius-mm", "1.5", "--specimen-thickness-mm", "6"]),
-    ("cellscale_microsquisher.csv", &["--geometry", "bulk-sphere", "--indenter-radius-mm", "0.2", "--specimen-thickness-mm", "2"]),
+    (
+        "cellscale_microsquisher.csv",
+        &["--geometry", "bulk-sphere", "--indenter-radius-mm", "0.2", "--specimen-thickness-mm", "2"],
+    ),
     ("zwick_testxpert_de.txt", &["--geometry", "bulk-punch", "--indenter-radius-mm", "1"]),
 ];
 
@@ -371,8 +403,20 @@ fn fit_and_diagnose_on_a_membrane_export_equal_the_imported_recording() {
     let export = fixture("generic_home_made.tsv");
     let out = dir.path().join("g.csv");
     let flags = [
-        "--geometry", "indentation", "--probe-radius-mm", "2.25", "--clamp-radius-mm", "22.35", "--units", "ms,um,mN",
-        "--time-column", "t", "--displacement-column", "z", "--force-column", "F",
+        "--geometry",
+        "indentation",
+        "--probe-radius-mm",
+        "2.25",
+        "--clamp-radius-mm",
+        "22.35",
+        "--units",
+        "ms,um,mN",
+        "--time-column",
+        "t",
+        "--displacement-column",
+        "z",
+        "--force-column",
+        "F",
     ];
     let mut args = vec!["import", export.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend(flags);
@@ -409,7 +453,8 @@ fn import_refuses_to_overwrite_without_force_and_needs_the_geometry() {
 #[test]
 fn diagnose_refuses_a_bulk_recording_with_its_geometry_evidence() {
     let export = fixture("mach1_sphere.txt");
-    let o = keyhole(&["diagnose", export.to_str().unwrap(), "--geometry", "bulk-sphere", "--indenter-radius-mm", "1.5"]);
+    let o =
+        keyhole(&["diagnose", export.to_str().unwrap(), "--geometry", "bulk-sphere", "--indenter-radius-mm", "1.5"]);
     assert!(!o.status.success());
     let e = stderr(&o);
     assert!(e.contains("bulk-sphere recording") && e.contains("depth^"), "{e}");
@@ -428,10 +473,20 @@ fn import_errors_are_import_errors_not_panics() {
 
 #[test]
 fn a_bulk_recording_round_trips_and_bad_bulk_metadata_is_refused() {
-    let rig = BulkRig { shape: BulkShape::Punch, indenter_radius_mm: 1.5, specimen_thickness_mm: Some(4.0), base: Base::Sliding };
+    let rig = BulkRig {
+        shape: BulkShape::Punch,
+        indenter_radius_mm: 1.5,
+        specimen_thickness_mm: Some(4.0),
+        base: Base::Sliding,
+    };
     let rec = Recording::new_bulk(rig, vec![0.0, 0.1, 0.2], vec![0.0, 0.01, 0.02]);
     let text = rec.to_csv_string();
-    assert!(text.contains("# geometry: bulk-punch\n# indenter_radius_mm: 1.5\n# specimen_thickness_mm: 4\n# base: sliding\n"), "{text}");
+    assert!(
+        text.contains(
+            "# geometry: bulk-punch\n# indenter_radius_mm: 1.5\n# specimen_thickness_mm: 4\n# base: sliding\n"
+        ),
+        "{text}"
+    );
     let back = Recording::parse(&text, "r.csv").unwrap();
     assert_eq!(back.rig, Rig::Bulk(rig));
     let bad = text.replace("base: sliding", "base: glued");
@@ -454,8 +509,11 @@ fn a_bulk_sphere_recording_fits_back_to_its_modulus_through_the_command_line() {
     for (base, mbase) in [(Base::Bonded, MBase::Bonded), (Base::Sliding, MBase::Sliding)] {
         let g = BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.0, thickness_mm: Some(4.0), base: mbase };
         let d: Vec<f64> = (0..=120).map(|i| 1.2 * f64::from(i) / 120.0).collect();
-        let f: Vec<f64> =
-            d.iter().enumerate().map(|(i, &x)| bulk::force(&g, 0.015, x) + 1e-5 * ((i * 37 % 11) as f64 / 5.0 - 1.0)).collect();
+        let f: Vec<f64> = d
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| bulk::force(&g, 0.015, x) + 1e-5 * ((i * 37 % 11) as f64 / 5.0 - 1.0))
+            .collect();
         let rig = BulkRig { shape: BulkShape::Sphere, indenter_radius_mm: 2.0, specimen_thickness_mm: Some(4.0), base };
         let path = dir.path().join(format!("{}.csv", base.id()));
         Recording::new_bulk(rig, d, f).write(&path, false).unwrap();

@@ -153,7 +153,8 @@ mod tests {
 
     #[test]
     fn fitting_with_the_wrong_base_misses_the_modulus() {
-        let g = BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.5, thickness_mm: Some(2.0), base: Base::Bonded };
+        let g =
+            BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.5, thickness_mm: Some(2.0), base: Base::Bonded };
         let (d, f) = curve(&g, 0.01, 0.0, 0.0);
         let wrong = BulkGeometry { base: Base::Sliding, ..g };
         let fit = fit_bulk(&wrong, &d, &f).unwrap();
@@ -162,7 +163,8 @@ mod tests {
 
     #[test]
     fn the_small_depth_power_separates_sphere_punch_and_membrane() {
-        let sphere = BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.0, thickness_mm: None, base: Base::Bonded };
+        let sphere =
+            BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.0, thickness_mm: None, base: Base::Bonded };
         let punch = BulkGeometry { indenter: Indenter::Punch, ..sphere };
         let (d, f) = curve(&sphere, 0.01, 0.0, 0.0);
         assert!((small_depth_power(&d, &f, 0.2).unwrap() - 1.5).abs() < 0.02);

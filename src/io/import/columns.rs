@@ -30,17 +30,61 @@ impl ColumnRef {
 /// accents and units removed). The first list entry found wins; position
 /// and force prefer the z axis of multi-axis rigs (Mach-1).
 const TIME: &[&str] = &[
-    "time", "time_s", "test time", "elapsed time", "total time", "temps", "temps d'essai", "temps essai",
-    "pruefzeit", "prufzeit", "testzeit", "zeit", "versuchszeit", "t",
+    "time",
+    "time_s",
+    "test time",
+    "elapsed time",
+    "total time",
+    "temps",
+    "temps d'essai",
+    "temps essai",
+    "pruefzeit",
+    "prufzeit",
+    "testzeit",
+    "zeit",
+    "versuchszeit",
+    "t",
 ];
 const DISPLACEMENT: &[&str] = &[
-    "displacement", "displacement_mm", "extension", "compressive extension", "tensile extension", "deplacement",
-    "position (z)", "position z", "z position", "position", "indentation", "depth", "deformation", "verformung",
-    "standardweg", "traversenweg", "traverse", "weg", "allongement", "crosshead", "tip", "dehnung", "strain",
+    "displacement",
+    "displacement_mm",
+    "extension",
+    "compressive extension",
+    "tensile extension",
+    "deplacement",
+    "position (z)",
+    "position z",
+    "z position",
+    "position",
+    "indentation",
+    "depth",
+    "deformation",
+    "verformung",
+    "standardweg",
+    "traversenweg",
+    "traverse",
+    "weg",
+    "allongement",
+    "crosshead",
+    "tip",
+    "dehnung",
+    "strain",
 ];
 const FORCE: &[&str] = &[
-    "force", "force_n", "load", "compressive load", "tensile load", "standard force", "force standard", "standardkraft",
-    "kraft", "charge", "fz", "force (z)", "force z", "f",
+    "force",
+    "force_n",
+    "load",
+    "compressive load",
+    "tensile load",
+    "standard force",
+    "force standard",
+    "standardkraft",
+    "kraft",
+    "charge",
+    "fz",
+    "force (z)",
+    "force z",
+    "f",
 ];
 
 /// Lower case, accents folded (`ü` → `u`, `é` → `e`, `ß` → `ss`),
@@ -116,7 +160,13 @@ fn aliases(q: Quantity) -> &'static [&'static str] {
 }
 
 /// Finds the column for `q`: the flag if given, else the best alias.
-fn find(table: &Table, file: &str, q: Quantity, wanted: &Option<ColumnRef>, taken: &[usize]) -> Result<Option<usize>, ImportError> {
+fn find(
+    table: &Table,
+    file: &str,
+    q: Quantity,
+    wanted: &Option<ColumnRef>,
+    taken: &[usize],
+) -> Result<Option<usize>, ImportError> {
     let names: Vec<String> = table.header.iter().map(|h| normalise(&split_header(h).0)).collect();
     let whole: Vec<String> = table.header.iter().map(|h| normalise(h)).collect();
     match wanted {
@@ -132,7 +182,10 @@ fn find(table: &Table, file: &str, q: Quantity, wanted: &Option<ColumnRef>, take
         }
         Some(ColumnRef::Name(n)) => {
             let want = normalise(n);
-            let found = whole.iter().position(|h| *h == want).or_else(|| names.iter().position(|h| *h == normalise(&split_header(n).0)));
+            let found = whole
+                .iter()
+                .position(|h| *h == want)
+                .or_else(|| names.iter().position(|h| *h == normalise(&split_header(n).0)));
             found.map(Some).ok_or_else(|| ImportError::NoColumn {
                 place: table.place(file, table.header_line),
                 what: format!("{} `{n}`: no such column", flag_of(q)),
@@ -141,7 +194,9 @@ fn find(table: &Table, file: &str, q: Quantity, wanted: &Option<ColumnRef>, take
         }
         None => {
             for alias in aliases(q) {
-                if let Some(i) = (0..names.len()).find(|&i| !taken.contains(&i) && (names[i] == *alias || whole[i] == *alias)) {
+                if let Some(i) =
+                    (0..names.len()).find(|&i| !taken.contains(&i) && (names[i] == *alias || whole[i] == *alias))
+                {
                     return Ok(Some(i));
                 }
             }
@@ -152,7 +207,13 @@ fn find(table: &Table, file: &str, q: Quantity, wanted: &Option<ColumnRef>, take
 
 /// The unit of column `index`: `--units` if given, else the units row,
 /// else the header; none, or one we do not know, is an error naming it.
-fn unit_of(table: &Table, file: &str, index: usize, q: Quantity, choice: &ColumnChoice) -> Result<(Unit, &'static str), ImportError> {
+fn unit_of(
+    table: &Table,
+    file: &str,
+    index: usize,
+    q: Quantity,
+    choice: &ColumnChoice,
+) -> Result<(Unit, &'static str), ImportError> {
     let header = &table.header[index];
     if let Some(units) = &choice.units {
         let u = units[match q {
@@ -162,12 +223,20 @@ fn unit_of(table: &Table, file: &str, index: usize, q: Quantity, choice: &Column
         }];
         return Ok((u, "--units"));
     }
-    let from_row = table.units.as_ref().and_then(|u| u.get(index)).map(|s| strip_brackets(s).to_string()).filter(|s| !s.is_empty());
+    let from_row = table
+        .units
+        .as_ref()
+        .and_then(|u| u.get(index))
+        .map(|s| strip_brackets(s).to_string())
+        .filter(|s| !s.is_empty());
     let (written, source) = match (from_row, split_header(header).1) {
         (Some(u), _) => (u, "units row"),
         (None, Some(u)) => (u, "header"),
         (None, None) => {
-            return Err(ImportError::MissingUnit { place: table.place(file, table.header_line), column: header.clone() })
+            return Err(ImportError::MissingUnit {
+                place: table.place(file, table.header_line),
+                column: header.clone(),
+            })
         }
     };
     match parse_unit(&written) {

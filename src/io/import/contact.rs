@@ -85,8 +85,7 @@ pub fn detect(displacement: &[f64], force: &[f64]) -> Option<ContactPoint> {
             return None;
         }
         let sustain = (peak / 50).clamp(3, 20);
-        let first_above =
-            (0..=peak).find(|&i| (i..(i + sustain).min(peak + 1)).all(|j| force[j] > threshold))?;
+        let first_above = (0..=peak).find(|&i| (i..(i + sustain).min(peak + 1)).all(|j| force[j] > threshold))?;
         let at_floor = (0..first_above).rev().find(|&i| force[i] <= baseline + noise).unwrap_or(0);
         let at_baseline = (0..=at_floor).rev().find(|&i| force[i] <= baseline).unwrap_or(0);
         found = Some((at_floor, at_baseline, first_above, baseline, noise, len));

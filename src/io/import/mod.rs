@@ -137,7 +137,10 @@ pub fn import_bytes(bytes: &[u8], file: &str, options: &ImportOptions) -> Result
     };
     let unreadable = |reason: String| ImportError::Unreadable { file: file.to_string(), format: format.id(), reason };
     if options.sheet.is_some() && !workbook {
-        return Err(ImportError::Data { file: file.to_string(), reason: "--sheet applies to workbooks (.xlsx) only".into() });
+        return Err(ImportError::Data {
+            file: file.to_string(),
+            reason: "--sheet applies to workbooks (.xlsx) only".into(),
+        });
     }
     let tables = if workbook {
         if !matches!(format, Format::Zwick | Format::Csv) {
@@ -163,7 +166,13 @@ pub fn import_bytes(bytes: &[u8], file: &str, options: &ImportOptions) -> Result
 
 /// One table to one recording: columns, units, time order, sign, contact,
 /// provenance, geometry; the result passes the recording validator.
-fn convert(table: &table::Table, file: &str, format: Format, encoding: &str, options: &ImportOptions) -> Result<Imported, ImportError> {
+fn convert(
+    table: &table::Table,
+    file: &str,
+    format: Format,
+    encoding: &str,
+    options: &ImportOptions,
+) -> Result<Imported, ImportError> {
     let mut ch = columns::extract(table, file, &options.columns)?;
     if let Some(time) = &ch.time {
         for (i, w) in time.values.windows(2).enumerate() {
@@ -178,7 +187,10 @@ fn convert(table: &table::Table, file: &str, format: Format, encoding: &str, opt
         }
     }
     if ch.lines.len() < 3 {
-        return Err(ImportError::Data { file: file.to_string(), reason: format!("only {} data rows; a recording needs at least 3", ch.lines.len()) });
+        return Err(ImportError::Data {
+            file: file.to_string(),
+            reason: format!("only {} data rows; a recording needs at least 3", ch.lines.len()),
+        });
     }
     let mut displacement = std::mem::take(&mut ch.displacement.values);
     let mut force = std::mem::take(&mut ch.force.values);
@@ -203,7 +215,12 @@ fn convert(table: &table::Table, file: &str, format: Format, encoding: &str, opt
     if let Some(c) = &contact {
         notes.push(format!(
             "contact at {:.6} mm ± {:.2e} mm (row {}, line {}); force tare {:.4e} N; {} approach rows dropped",
-            c.shift_mm, c.uncertainty_mm, c.index + 1, ch.lines[c.index], c.baseline_n, c.index
+            c.shift_mm,
+            c.uncertainty_mm,
+            c.index + 1,
+            ch.lines[c.index],
+            c.baseline_n,
+            c.index
         ));
     }
     let shift = contact.as_ref().map_or(0.0, |c| c.shift_mm);
@@ -211,8 +228,12 @@ fn convert(table: &table::Table, file: &str, format: Format, encoding: &str, opt
     let d: Vec<f64> = displacement[start..].iter().map(|v| v - shift).collect();
     let f: Vec<f64> = force[start..].iter().map(|v| v - tare).collect();
     let mut rec = match options.setup {
-        Setup::Indentation { probe_radius_mm, clamp_radius_mm } => Recording::new(probe_radius_mm, clamp_radius_mm, d, f),
-        Setup::Compression { capsule_radius_mm, prestretch } => Recording::new_compression(capsule_radius_mm, prestretch, d, f),
+        Setup::Indentation { probe_radius_mm, clamp_radius_mm } => {
+            Recording::new(probe_radius_mm, clamp_radius_mm, d, f)
+        }
+        Setup::Compression { capsule_radius_mm, prestretch } => {
+            Recording::new_compression(capsule_radius_mm, prestretch, d, f)
+        }
         Setup::Bulk(rig) => Recording::new_bulk(rig, d, f),
     };
     rec.time_s = ch.time.as_ref().map(|t| t.values[start..].to_vec());

@@ -29,16 +29,41 @@ pub fn vendor_fields(meta: &[(String, String)]) -> VendorFields {
         if value.is_empty() {
             continue;
         }
-        let is = |words: &[&str]| words.iter().any(|w| key == *w || key.starts_with(&format!("{w} ")));
+        let is = |words: &[&str]| words.iter().any(|w| key == *w);
         if out.sample.is_none()
-            && is(&["specimen label", "specimen name", "specimen", "sample", "sample name", "sample id", "probenname", "probe", "probenbezeichnung", "eprouvette", "nom de l'eprouvette", "nom eprouvette", "name"])
+            && is(&[
+                "specimen label",
+                "specimen name",
+                "specimen",
+                "sample",
+                "sample name",
+                "sample id",
+                "probenname",
+                "probe",
+                "probenbezeichnung",
+                "eprouvette",
+                "nom de l'eprouvette",
+                "nom eprouvette",
+                "name",
+            ])
         {
             out.sample = Some(value.to_string());
         } else if out.rate_mm_per_s.is_none()
-            && (key.contains("rate") || key.contains("speed") || key.contains("geschwindigkeit") || key.contains("vitesse") || key.contains("velocity"))
+            && (key.contains("rate")
+                || key.contains("speed")
+                || key.contains("geschwindigkeit")
+                || key.contains("vitesse")
+                || key.contains("velocity"))
         {
             out.rate_mm_per_s = parse_rate(value);
-        } else if out.machine.is_none() && (key.contains("machine") || key.contains("maschine") || key.contains("instrument") || key == "frame" || key.contains("load cell") || key.contains("kraftaufnehmer")) {
+        } else if out.machine.is_none()
+            && (key.contains("machine")
+                || key.contains("maschine")
+                || key.contains("instrument")
+                || key == "frame"
+                || key.contains("load cell")
+                || key.contains("kraftaufnehmer"))
+        {
             out.machine = Some(value.to_string());
         }
     }
@@ -58,7 +83,13 @@ pub fn parse_rate(text: &str) -> Option<f64> {
 }
 
 fn describe(column: &super::columns::Channel, target: &str, negated: bool) -> String {
-    let mut s = format!("{target} <- column {} `{}` [{}, from {}]", column.index + 1, column.header, column.unit.symbol, column.unit_source);
+    let mut s = format!(
+        "{target} <- column {} `{}` [{}, from {}]",
+        column.index + 1,
+        column.header,
+        column.unit.symbol,
+        column.unit_source
+    );
     if column.unit.factor != 1.0 {
         s.push_str(&format!(" x {}", column.unit.factor));
     }
@@ -138,10 +169,8 @@ pub fn lines(
         out.push(("machine".to_string(), m));
     }
     for (k, v) in table.meta.iter().take(60) {
-        let key: String = super::columns::normalise(k)
-            .chars()
-            .map(|c| if c.is_alphanumeric() { c } else { '_' })
-            .collect();
+        let key: String =
+            super::columns::normalise(k).chars().map(|c| if c.is_alphanumeric() { c } else { '_' }).collect();
         out.push((format!("vendor_{}", key.trim_matches('_')), v.clone()));
     }
     out

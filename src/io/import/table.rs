@@ -335,7 +335,8 @@ pub fn build(
         [] => return Err("no header row above the data (first data row is the first line)".into()),
     };
     // Repeated header blocks: the data start under the header's first appearance.
-    let first_header = (0..=header_index).find(|&i| same_row(&rows[i].1, &rows[header_index].1)).unwrap_or(header_index);
+    let first_header =
+        (0..=header_index).find(|&i| same_row(&rows[i].1, &rows[header_index].1)).unwrap_or(header_index);
     let first_data = (first_header + 1..rows.len()).find(|&i| data[i]).unwrap_or(first_data);
     let header = rows[header_index].1.clone();
     if header.len() < 2 {
@@ -358,7 +359,9 @@ pub fn build(
         if cells.iter().all(|c| c.is_empty()) {
             continue;
         }
-        if is_data(&cells, decimal) || (cells.len() == table.header.len() && cells.iter().any(|c| parse_number(c, decimal).is_some())) {
+        if is_data(&cells, decimal)
+            || (cells.len() == table.header.len() && cells.iter().any(|c| parse_number(c, decimal).is_some()))
+        {
             table.rows.push(Row { line, cells });
         } else if same_row(&cells, &table.header) {
             table.repeated_headers += 1;

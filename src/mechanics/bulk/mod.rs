@@ -47,7 +47,9 @@ pub fn force(g: &BulkGeometry, e_mpa: f64, d_mm: f64) -> f64 {
         return 0.0;
     }
     let (f0, chi) = match g.indenter {
-        Indenter::Sphere => (hertz_sphere(e_mpa, g.radius_mm, d_mm), g.thickness_mm.map(|h| (g.radius_mm * d_mm).sqrt() / h)),
+        Indenter::Sphere => {
+            (hertz_sphere(e_mpa, g.radius_mm, d_mm), g.thickness_mm.map(|h| (g.radius_mm * d_mm).sqrt() / h))
+        }
         Indenter::Punch => (sneddon_punch(e_mpa, g.radius_mm, d_mm), g.thickness_mm.map(|h| g.radius_mm / h)),
     };
     let k = match (chi, g.indenter) {
@@ -90,7 +92,8 @@ mod tests {
 
     #[test]
     fn a_thin_bonded_layer_is_stiffer_than_a_sliding_one() {
-        let g = BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.0, thickness_mm: Some(3.0), base: Base::Bonded };
+        let g =
+            BulkGeometry { indenter: Indenter::Sphere, radius_mm: 2.0, thickness_mm: Some(3.0), base: Base::Bonded };
         let s = BulkGeometry { base: Base::Sliding, ..g };
         let h = BulkGeometry { thickness_mm: None, ..g };
         let (fb, fs, fh) = (force(&g, 0.01, 0.5), force(&s, 0.01, 0.5), force(&h, 0.01, 0.5));

@@ -79,7 +79,11 @@ pub fn run(a: &FitArgs, rec: &Recording) -> Result<()> {
             fit.e_mpa,
             fit.rms_n
         );
-        plot::fit_figure(path, a.force, &FitFigure { title, data: &data, used: &used, model: &model, residuals: &residuals })?;
+        plot::fit_figure(
+            path,
+            a.force,
+            &FitFigure { title, data: &data, used: &used, model: &model, residuals: &residuals },
+        )?;
         if !a.json {
             eprintln!("wrote {}", path.display());
         }

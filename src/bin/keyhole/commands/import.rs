@@ -6,7 +6,9 @@
 use crate::args::FitGeometry;
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use keyhole::io::import::{self, units, ColumnChoice, ColumnRef, Contact, Decimal, Format, ImportOptions, Invert, Setup, SheetChoice};
+use keyhole::io::import::{
+    self, units, ColumnChoice, ColumnRef, Contact, Decimal, Format, ImportOptions, Invert, Setup, SheetChoice,
+};
 use keyhole::io::recording::{Base, BulkRig, BulkShape};
 use std::path::{Path, PathBuf};
 

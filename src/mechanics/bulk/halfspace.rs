@@ -28,7 +28,7 @@ mod tests {
     /// equals the closed form (an independent route to the same force).
     #[test]
     fn hertz_equals_its_integrated_contact_pressure() {
-        let (e, r, d) = (0.02, 3.0, 0.2);
+        let (e, r, d): (f64, f64, f64) = (0.02, 3.0, 0.2);
         let e_star = e / 0.75;
         let a = (r * d).sqrt();
         let p0 = 2.0 * e_star * a / (std::f64::consts::PI * r);

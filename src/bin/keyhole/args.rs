@@ -347,8 +347,9 @@ pub struct DiagnoseArgs {
 
 #[derive(Args)]
 pub struct SynthArgs {
-    /// Hidden effect (a catalogue id: none, viscoelastic_relaxation, preconditioning,
-    /// bending_stiffness, pretension, displacement_offset, instrument_compliance).
+    /// Hidden effect: a catalogue id (none, viscoelastic_relaxation, power_law_relaxation,
+    /// preconditioning, damage, bending_stiffness, pretension, displacement_offset,
+    /// instrument_compliance, load_cell_drift), or two joined by `+` for a compound case.
     #[arg(long, default_value = "none")]
     pub effect: String,
     /// Seed of the random parameters, protocol and noise.
@@ -360,9 +361,12 @@ pub struct SynthArgs {
     /// Output recording; a two-rate case writes OUT-1.csv and OUT-2.csv. The truth goes to OUT.truth.json.
     #[arg(long, required_unless_present = "evaluate")]
     pub out: Option<PathBuf>,
-    /// Run the blind evaluation on N seeded cases cycling through the catalogue and print the confusion matrix.
+    /// Run the blind evaluation on N seeded single-effect cases cycling through the catalogue and print the confusion matrix.
     #[arg(long, value_name = "N")]
     pub evaluate: Option<usize>,
+    /// With --evaluate: also M compound cases (two hidden effects at once), scored separately.
+    #[arg(long, value_name = "M", default_value_t = 0, requires = "evaluate")]
+    pub compound: usize,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,

@@ -1,5 +1,6 @@
-//! `keyhole synth`: synthetic recordings with a hidden effect and their
-//! truth file, or the blind evaluation of `diagnose` on seeded cases.
+//! `keyhole synth`: synthetic recordings with hidden effects (one, or two
+//! joined by `+`) and their truth file, or the blind evaluation of
+//! `diagnose` on seeded single and compound cases.
 
 use crate::args::SynthArgs;
 use crate::commands::shared::check_writable;
@@ -11,15 +12,20 @@ pub fn run(a: SynthArgs) -> Result<()> {
     use keyhole::identify::diagnose::hypotheses::Kind;
     use keyhole::identify::synth;
     if let Some(n) = a.evaluate {
-        if n == 0 {
+        if n + a.compound == 0 {
             bail!("--evaluate needs at least one case");
         }
-        let bar = Bar::counter(false, n as u64, "{bar:30} {pos}/{len} cases ({elapsed})", None);
+        if a.samples < 60 || a.samples > synth::MAX_SAMPLES {
+            bail!("--samples {} is outside the range 60 to {}", a.samples, synth::MAX_SAMPLES);
+        }
+        let total = (n + a.compound) as u64;
+        let bar = Bar::counter(false, total, "{bar:30} {pos}/{len} cases ({elapsed})", None);
         let started = std::time::Instant::now();
-        let ev = synth::evaluate(n, a.seed, a.samples, Some(&bar)).map_err(|e| anyhow::anyhow!(e))?;
+        let ev = synth::evaluate(n, a.compound, a.seed, a.samples, Some(&bar)).map_err(|e| anyhow::anyhow!(e))?;
         bar.finish_and_clear();
         println!(
-            "blind evaluation: {n} cases, seed {}, {} samples each, {:.1} s",
+            "blind evaluation: {n} single and {} compound cases, seed {}, {} samples each, {:.1} s",
+            a.compound,
             a.seed,
             a.samples,
             started.elapsed().as_secs_f64()
@@ -27,15 +33,17 @@ pub fn run(a: SynthArgs) -> Result<()> {
         print!("{}", ev.report());
         return Ok(());
     }
-    let kind = Kind::from_id(&a.effect).with_context(|| {
-        format!(
-            "unknown effect `{}`; the catalogue is: {}",
-            a.effect,
-            Kind::ALL.iter().map(|k| k.id()).collect::<Vec<_>>().join(", ")
-        )
-    })?;
+    let catalogue = || Kind::ALL.iter().map(|k| k.id()).collect::<Vec<_>>().join(", ");
+    let kinds: Vec<Kind> = a
+        .effect
+        .split('+')
+        .map(|id| {
+            Kind::from_id(id.trim())
+                .with_context(|| format!("unknown effect `{}` in --effect; the catalogue is: {}", id, catalogue()))
+        })
+        .collect::<Result<_>>()?;
     let out = a.out.as_ref().context("--out is required without --evaluate")?;
-    let case = synth::generate(kind, a.seed, a.samples)?;
+    let case = synth::generate_effects(&kinds, a.seed, a.samples)?;
     let stem = out.with_extension("");
     let paths: Vec<PathBuf> = if case.recordings.len() == 1 {
         vec![out.clone()]
@@ -53,6 +61,7 @@ pub fn run(a: SynthArgs) -> Result<()> {
     let t = &case.truth;
     let truth = serde_json::json!({
         "effect": t.effect.id(),
+        "effects": t.effects.iter().map(|k| k.id()).collect::<Vec<_>>(),
         "protocol": t.protocol.name(),
         "mu_N_per_mm": t.mu,
         "gamma": t.gamma,

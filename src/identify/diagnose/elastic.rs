@@ -1,0 +1,202 @@
+//! The elastic core of every catalogue model: unit-modulus Fung–Demiray
+//! indentation curves solved by [`crate::mechanics::membrane::IndentationSolver`]
+//! on a depth grid and interpolated by a natural cubic spline
+//! ([`ElasticCore`], [`Spline`]), the clamped-plate bending stiffness
+//! ([`plate_stiffness`]) and the membrane depth behind a compliant rig. This
+//! module owns these curves; it must not fit, score or choose between
+//! entries.
+
+use crate::identify::fit::FitError;
+use crate::mechanics::material::FungDemiray;
+use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolverOptions};
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::rc::Rc;
+
+/// Stiffness `k = F/w` (N/mm) of a clamped circular plate of rigidity `D`
+/// (N·mm) and radius `A`, loaded through a rigid flat punch of radius `a`
+/// bonded to it (zero slope at `r = a` and `r = A`).
+///
+/// Kirchhoff plate theory, axisymmetric bending (Timoshenko & Woinowsky-Krieger,
+/// *Theory of Plates and Shells*, 2nd ed., §§15–18): with shear `Q = F/(2πr)`
+/// the slope is `φ = C2/r + 2C3 r + k(2r ln r + r)`, `k = F/(8πD)`; the two
+/// zero-slope conditions fix `C2, C3`, and the punch deflection is
+/// `w = −∫_a^A φ dr = −[C2 ln(A/a) + C3(A² − a²) + k(A² ln A − a² ln a)]`.
+/// For `a → 0` this is the point-loaded clamped plate `w = F A²/(16πD)`.
+/// Added to the membrane force (superposition of bending and stretching),
+/// it is the small-deflection correction that seed 001 (Liu et al.) points
+/// to when its membrane model under-predicts forces below about 15 % approach.
+pub fn plate_stiffness(d_rigidity: f64, geometry: Geometry) -> f64 {
+    let big_a = geometry.clamp_radius;
+    let beta = geometry.probe_radius / big_a;
+    // Work at A = 1 (w scales as A²) with F = 1.
+    let k = 1.0 / (8.0 * PI);
+    let (a, la) = (beta, beta.ln());
+    let c3 = -k * (1.0 - a * a * (2.0 * la + 1.0)) / (2.0 * (1.0 - a * a));
+    let c2 = -2.0 * c3 - k;
+    let w_hat = -(c2 * (-la) + c3 * (1.0 - a * a) + k * (-a * a * la));
+    d_rigidity / (w_hat * big_a * big_a)
+}
+
+/// Natural cubic spline through `(x_i, y_i)`, `x` ascending.
+#[derive(Debug, Clone)]
+pub struct Spline {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    m: Vec<f64>,
+}
+
+impl Spline {
+    pub fn natural(x: Vec<f64>, y: Vec<f64>) -> Spline {
+        let n = x.len();
+        let mut m = vec![0.0; n];
+        if n > 2 {
+            // Tridiagonal system for the second derivatives (Thomas algorithm).
+            let mut c = vec![0.0; n];
+            let mut d = vec![0.0; n];
+            for i in 1..n - 1 {
+                let (h0, h1) = (x[i] - x[i - 1], x[i + 1] - x[i]);
+                let rhs = 6.0 * ((y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0);
+                let diag = 2.0 * (h0 + h1) - h0 * c[i - 1];
+                c[i] = h1 / diag;
+                d[i] = (rhs - h0 * d[i - 1]) / diag;
+            }
+            for i in (1..n - 1).rev() {
+                m[i] = d[i] - c[i] * m[i + 1];
+            }
+        }
+        Spline { x, y, m }
+    }
+
+    /// Value and slope at `t` (clamped to the node range; linear beyond it).
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        let n = self.x.len();
+        let i = match self.x.partition_point(|&v| v <= t) {
+            0 => 0,
+            k if k >= n => n - 2,
+            k => k - 1,
+        };
+        let h = self.x[i + 1] - self.x[i];
+        let (a, b) = ((self.x[i + 1] - t) / h, (t - self.x[i]) / h);
+        let (m0, m1) = (self.m[i], self.m[i + 1]);
+        let f = a * self.y[i] + b * self.y[i + 1] + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+        let df = (self.y[i + 1] - self.y[i]) / h + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+        (f, df)
+    }
+}
+
+/// Unit-modulus indentation curves `U(d; γ, λ0) = f/μ`, solved on a depth
+/// grid and cached per `(γ, λ0)`.
+///
+/// Every model is linear in `μ` (all laws scale with their modulus), so one
+/// solved unit curve per `(γ, λ0)` serves every sample: the cost of a model
+/// evaluation is one small solve (cached) plus a pass over the samples.
+#[derive(Debug)]
+pub struct ElasticCore {
+    pub geometry: Geometry,
+    grid: Vec<f64>,
+    options: SolverOptions,
+    cache: RefCell<HashMap<(u64, u64), Rc<Spline>>>,
+}
+
+/// Grid nodes of the elastic core. 97 nodes over the range keep the spline
+/// error near 1e-7 of the force, far below any realistic noise.
+const CORE_NODES: usize = 97;
+
+impl ElasticCore {
+    /// A core covering depths up to `max_depth` (plus room for a contact-point
+    /// shift of the displacement-offset entry).
+    pub fn new(geometry: Geometry, max_depth: f64) -> ElasticCore {
+        let top = (max_depth + 5.5) * 1.02;
+        let grid = (0..CORE_NODES).map(|i| top * i as f64 / (CORE_NODES - 1) as f64).collect();
+        ElasticCore { geometry, grid, options: SolverOptions::with_rtol(1e-9), cache: RefCell::new(HashMap::new()) }
+    }
+
+    pub fn unit(&self, gamma: f64, lambda0: f64) -> Result<Rc<Spline>, FitError> {
+        let key = (gamma.to_bits(), lambda0.to_bits());
+        if let Some(s) = self.cache.borrow().get(&key) {
+            return Ok(s.clone());
+        }
+        let law = FungDemiray::new(1.0, gamma)?;
+        let depths = &self.grid[1..];
+        let sols = if lambda0 == 1.0 {
+            IndentationSolver::new(&law, self.geometry, self.options)?.solve_curve(depths)?
+        } else {
+            let pre = Prestretched::new(&law, lambda0)?;
+            IndentationSolver::new(&pre, self.geometry, self.options)?.solve_curve(depths)?
+        };
+        let mut y = vec![0.0];
+        y.extend(sols.iter().map(|s| s.force));
+        let spline = Rc::new(Spline::natural(self.grid.clone(), y));
+        let mut cache = self.cache.borrow_mut();
+        if cache.len() > 64 {
+            cache.clear();
+        }
+        cache.insert(key, spline.clone());
+        Ok(spline)
+    }
+}
+
+/// `U` at depth `d` (zero force when the probe is not pushing).
+pub fn at(u: &Spline, d: f64) -> f64 {
+    if d <= 0.0 {
+        0.0
+    } else {
+        u.eval(d).0
+    }
+}
+
+/// The membrane's depth when the rig deflects: the measured depth is
+/// `d = d_m + c (μ U(d_m) + k d_m)`; `d_m` solves it by safeguarded Newton (the left
+/// side increases monotonically with `d_m`).
+pub fn membrane_depth(u: &Spline, mu: f64, k_plate: f64, c: f64, d: f64) -> f64 {
+    if d <= 0.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, d);
+    let mut x = d;
+    for _ in 0..60 {
+        let (f, df) = u.eval(x);
+        let g = x + c * (mu * f + k_plate * x) - d;
+        if g.abs() <= 1e-13 * d {
+            break;
+        }
+        if g > 0.0 {
+            hi = x;
+        } else {
+            lo = x;
+        }
+        let mut next = x - g / (1.0 + c * (mu * df + k_plate));
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        x = next;
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plate_stiffness_tends_to_the_point_load_plate() {
+        let g = Geometry::new(1e-6, 20.0).unwrap();
+        let k = plate_stiffness(1.0, g);
+        let exact = 16.0 * PI / 400.0;
+        assert!((k - exact).abs() < 1e-6 * exact, "{k} vs {exact}");
+        // A rigid punch of finite size stiffens the plate.
+        assert!(plate_stiffness(1.0, Geometry::SEED_RIG) > 16.0 * PI / 22.35f64.powi(2));
+    }
+
+    #[test]
+    fn spline_reproduces_a_cubic_inside_and_its_slope() {
+        let x: Vec<f64> = (0..41).map(|i| i as f64 * 0.25).collect();
+        let y: Vec<f64> = x.iter().map(|v| v * v * v).collect();
+        let s = Spline::natural(x, y);
+        let (f, df) = s.eval(5.1);
+        assert!((f - 5.1f64.powi(3)).abs() < 1e-4 * 132.0, "{f}");
+        assert!((df - 3.0 * 5.1 * 5.1).abs() < 1e-3 * 78.0, "{df}");
+    }
+}

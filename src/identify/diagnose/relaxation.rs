@@ -1,0 +1,123 @@
+//! Relaxation of the elastic force: Fung's quasi-linear viscoelasticity with a
+//! Prony series of any number of terms, and a power-law (fractional)
+//! relaxation written as a continuous spectrum of exponentials. This module
+//! owns the relaxation functions and their exact recursive convolution for
+//! piecewise-linear input; it sees forces and times only.
+
+/// Quasi-linear viscoelasticity (Fung, *Biomechanics*, 2nd ed., §7.6):
+/// `F(t) = ∫ G(t − s) dFe(s)` with `G = (1 − g) + g e^{−t/τ}` (normalised,
+/// `G(0) = 1`), so `F = (1 − g)Fe + gH` with `H' = Fe' − H/τ`. For `Fe`
+/// piecewise linear in time between samples the update of `H` over a step
+/// `Δ` is exact: `H ← e^{−Δ/τ}H + (ΔFe/Δ) τ (1 − e^{−Δ/τ})`. The recording is
+/// taken to start from rest (`H = Fe` at the first sample).
+pub fn qlv_recursive(time: &[f64], fe: impl Iterator<Item = f64>, g: f64, tau: f64) -> Vec<f64> {
+    let fe: Vec<f64> = fe.collect();
+    qlv_prony(time, &fe, &[(g, tau)])
+}
+
+/// The same convolution for a Prony series `G = 1 − Σg_k + Σ g_k e^{−t/τ_k}`,
+/// one history variable per term, all updated exactly per step.
+pub fn qlv_prony(time: &[f64], fe: &[f64], terms: &[(f64, f64)]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(fe.len());
+    let g_sum: f64 = terms.iter().map(|t| t.0).sum();
+    let mut h: Vec<f64> = vec![fe.first().copied().unwrap_or(0.0); terms.len()];
+    for k in 0..fe.len() {
+        if k > 0 {
+            let dt = time[k] - time[k - 1];
+            let df = fe[k] - fe[k - 1];
+            for (hj, &(_, tau)) in h.iter_mut().zip(terms) {
+                if dt > 0.0 {
+                    let x = dt / tau;
+                    // τ(1 − e^{−Δ/τ})/Δ without cancellation for small Δ/τ.
+                    let phi = if x < 1e-6 { 1.0 - 0.5 * x } else { -(-x).exp_m1() / x };
+                    *hj = (-x).exp() * *hj + df * phi;
+                } else {
+                    *hj += df;
+                }
+            }
+        }
+        let hist: f64 = h.iter().zip(terms).map(|(hj, t)| t.0 * hj).sum();
+        out.push((1.0 - g_sum) * fe[k] + hist);
+    }
+    out
+}
+
+/// Nodes of the power-law spectrum.
+const SPECTRUM_NODES: usize = 28;
+
+/// A power-law relaxation `G(t) = 1 − g + g (1 + t/t0)^{−α}` as a Prony
+/// series. The kernel is a Laplace transform,
+/// `(1 + t/t0)^{−α} = Γ(α)^{−1} ∫₀^∞ x^{α−1} e^{−x} e^{−x t/t0} dx`, so it is a
+/// continuous spectrum of exponentials with time constants `t0/x`; the
+/// integral is taken by the trapezoidal rule in `ln x` over
+/// `x ∈ [x_min, 40]` (`x_min` small enough to cover `t_max`), with the
+/// weights normalised so that `G(0) = 1` exactly.
+pub fn power_law_terms(g: f64, t0: f64, alpha: f64, t_max: f64) -> Vec<(f64, f64)> {
+    let x_hi: f64 = 40.0;
+    let x_lo = (0.02 * t0 / t_max.max(t0)).min(1e-2);
+    let (a, b) = (x_lo.ln(), x_hi.ln());
+    let h = (b - a) / (SPECTRUM_NODES - 1) as f64;
+    let mut w: Vec<(f64, f64)> = (0..SPECTRUM_NODES)
+        .map(|i| {
+            let lx = a + h * i as f64;
+            let x = lx.exp();
+            let end = if i == 0 || i + 1 == SPECTRUM_NODES { 0.5 } else { 1.0 };
+            (end * h * (alpha * lx - x).exp(), t0 / x)
+        })
+        .collect();
+    let total: f64 = w.iter().map(|t| t.0).sum();
+    for t in &mut w {
+        t.0 *= g / total;
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact recursive update against a fine explicit integration of
+    /// `H' = Fe' − H/τ` for a ramp–hold input.
+    #[test]
+    fn qlv_recursion_matches_the_ode() {
+        let time: Vec<f64> = (0..=100).map(|k| k as f64 * 0.2).collect();
+        let fe: Vec<f64> = time.iter().map(|&t| t.min(6.0) * 0.5).collect();
+        let (g, tau) = (0.3, 2.5);
+        let f = qlv_recursive(&time, fe.iter().copied(), g, tau);
+        let (mut h, mut t) = (0.0, 0.0);
+        let dt = 1e-4;
+        let mut k = 1;
+        while k < time.len() {
+            let slope = if t < 6.0 { 0.5 } else { 0.0 };
+            h += dt * (slope - h / tau);
+            t += dt;
+            if (t - time[k]).abs() < dt / 2.0 {
+                let expect = (1.0 - g) * fe[k] + g * h;
+                assert!((f[k] - expect).abs() < 1e-4, "t = {t}: {} vs {expect}", f[k]);
+                k += 1;
+            }
+        }
+        assert!((f[100] - 0.7 * 3.0).abs() < 0.3 * 3.0 * (-14.0f64 / 2.5).exp() + 1e-9);
+    }
+
+    /// The spectrum reproduces the power law it discretises, from t = 0 to
+    /// far beyond t0, and a step response is G itself.
+    #[test]
+    fn power_law_spectrum_reproduces_the_kernel() {
+        for (t0, alpha) in [(0.5, 0.3), (2.0, 1.0), (10.0, 0.1)] {
+            let terms = power_law_terms(1.0, t0, alpha, 1000.0);
+            for t in [0.0, 0.1, 1.0, 10.0, 100.0, 1000.0] {
+                let exact = (1.0 + t / t0).powf(-alpha);
+                let approx: f64 = terms.iter().map(|(w, tau)| w * (-t / tau).exp()).sum();
+                assert!((approx - exact).abs() < 2e-3, "t0 {t0} α {alpha} t {t}: {approx} vs {exact}");
+            }
+        }
+        // A step in Fe at t = 0⁺ (one short ramp) relaxes as G.
+        let time: Vec<f64> = (0..=2000).map(|k| k as f64 * 0.01).collect();
+        let fe: Vec<f64> = time.iter().map(|&t| (t / 0.01).min(1.0)).collect();
+        let terms = power_law_terms(0.4, 1.0, 0.5, 20.0);
+        let f = qlv_prony(&time, &fe, &terms);
+        let want = 0.6 + 0.4 * (1.0 + (20.0 - 0.005) / 1.0f64).powf(-0.5);
+        assert!((f[2000] - want).abs() < 3e-3, "{} vs {want}", f[2000]);
+    }
+}

@@ -1,0 +1,70 @@
+//! Hostile recordings given to `diagnose` (issue 14, the diagnosis side): a
+//! depth that never changes gives undetermined (null) uncertainties and a
+//! note, never a standard error of 0; forces of absurd magnitude are refused
+//! by name; a compression recording is refused with what is supported; and
+//! the JSON never holds NaN or infinity.
+
+mod common;
+use common::keyhole;
+use keyhole::identify::diagnose;
+use keyhole::io::recording::Recording;
+use keyhole::mechanics::membrane::Geometry;
+
+fn constant_depth(n: usize) -> Recording {
+    let depth = vec![5.0; n];
+    let force: Vec<f64> = (0..n).map(|i| 0.5 + 0.003 * ((i * 7919 % 13) as f64 - 6.0)).collect();
+    let mut r = Recording::new(Geometry::SEED_RIG.probe_radius, Geometry::SEED_RIG.clamp_radius, depth, force);
+    r.time_s = Some((0..n).map(|i| i as f64 * 0.1).collect());
+    r
+}
+
+#[test]
+fn constant_depth_gives_null_uncertainty_not_zero() {
+    let d = diagnose::diagnose(&[constant_depth(40)], &diagnose::Options::default(), None).unwrap();
+    let v = d.to_json();
+    let se = &v["extended"]["stderr"];
+    for name in ["mu", "gamma", "offset_N"] {
+        assert!(se[name].is_null() || se[name].as_f64().unwrap() > 0.0, "{name}: {se}");
+    }
+    assert!(se["mu"].is_null(), "{se}");
+    assert!(d.notes.iter().any(|n| n.contains("depth never changes")), "{:?}", d.notes);
+    assert!(!serde_json::to_string(&v).unwrap().contains("NaN"));
+}
+
+#[test]
+fn tiny_and_huge_forces_are_refused_by_name() {
+    let case = keyhole::identify::synth::generate(keyhole::identify::diagnose::hypotheses::Kind::None, 5, 200).unwrap();
+    for scale in [1e-300, 1e300] {
+        let mut r = case.recordings[0].clone();
+        r.force_n.iter_mut().for_each(|f| *f *= scale);
+        let e = diagnose::diagnose(&[r], &diagnose::Options::default(), None).unwrap_err().to_string();
+        assert!(e.contains("largest |force|") && e.contains("between"), "{e}");
+    }
+}
+
+#[test]
+fn compression_recording_says_what_is_supported() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("c.csv");
+    let o = keyhole(&[
+        "compress",
+        "--mu",
+        "0.2",
+        "--gamma",
+        "2",
+        "--out",
+        &csv.display().to_string(),
+    ]);
+    if !o.status.success() {
+        // The compression command's flags differ: build the recording by hand.
+        let mut r = Recording::new(0.0, 0.0, (0..40).map(|i| i as f64 * 0.1).collect(), vec![0.1; 40]);
+        r.rig = keyhole::io::recording::Rig::Compression { capsule_radius_mm: 1.0, prestretch: 1.0 };
+        let e = diagnose::diagnose(&[r], &diagnose::Options::default(), None).unwrap_err().to_string();
+        assert!(e.contains("compression") && e.contains("probe indentation"), "{e}");
+        return;
+    }
+    let o = keyhole(&["diagnose", &csv.display().to_string()]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("compression") && e.contains("probe indentation") && !e.contains("radius 0 mm"), "{e}");
+}

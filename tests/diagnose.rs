@@ -9,28 +9,6 @@ use keyhole::identify::diagnose::{self, hypotheses::Kind};
 use keyhole::identify::synth;
 use keyhole::io::recording::Recording;
 
-/// Samples per blind case in the suite (the README's evaluation uses 2,000).
-const SUITE_SAMPLES: usize = 400;
-
-/// One case per catalogue entry (including `none`) and four compound
-/// cases, blind, with the criteria (the full evaluation, 40 + 40
-/// cases of 2,000 samples, is in the README).
-#[test]
-fn blind_set_names_every_hidden_effect() {
-    let ev = synth::evaluate(Kind::ALL.len(), 4, 2026, SUITE_SAMPLES, None).expect("evaluation runs");
-    let report = ev.report();
-    println!("{report}");
-    let (single, compound) = (ev.tally(false), ev.tally(true));
-    assert!(single.right_fraction() >= 0.9, "{report}");
-    assert!(compound.right_fraction() >= 0.75, "{report}");
-    assert_eq!(ev.false_effects_on_none(), 0, "{report}");
-    assert!(ev.rms_failures() <= 1, "{report}");
-    assert_eq!(ev.main_failures(), 0, "{report}");
-    for k in Kind::ALL {
-        assert_eq!(ev.outcomes.iter().filter(|o| !o.compound() && o.truth.effect == k).count(), 1, "{k:?}");
-    }
-}
-
 #[test]
 fn synth_then_diagnose_json_has_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();

@@ -2,10 +2,8 @@
 //! depth that never changes gives undetermined (null) uncertainties and a
 //! note, never a standard error of 0; forces of absurd magnitude are refused
 //! by name; a compression recording is refused with what is supported; and
-//! the JSON never holds NaN or infinity.
+//! the JSON never holds NaN or infinity. No binary needed: library calls only.
 
-mod common;
-use common::keyhole;
 use keyhole::identify::diagnose;
 use keyhole::io::recording::Recording;
 use keyhole::mechanics::membrane::Geometry;
@@ -44,27 +42,8 @@ fn tiny_and_huge_forces_are_refused_by_name() {
 
 #[test]
 fn compression_recording_says_what_is_supported() {
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("c.csv");
-    let o = keyhole(&[
-        "compress",
-        "--mu",
-        "0.2",
-        "--gamma",
-        "2",
-        "--out",
-        &csv.display().to_string(),
-    ]);
-    if !o.status.success() {
-        // The compression command's flags differ: build the recording by hand.
-        let mut r = Recording::new(0.0, 0.0, (0..40).map(|i| i as f64 * 0.1).collect(), vec![0.1; 40]);
-        r.rig = keyhole::io::recording::Rig::Compression { capsule_radius_mm: 1.0, prestretch: 1.0 };
-        let e = diagnose::diagnose(&[r], &diagnose::Options::default(), None).unwrap_err().to_string();
-        assert!(e.contains("compression") && e.contains("probe indentation"), "{e}");
-        return;
-    }
-    let o = keyhole(&["diagnose", &csv.display().to_string()]);
-    assert!(!o.status.success());
-    let e = String::from_utf8_lossy(&o.stderr);
+    let mut r = Recording::new(0.0, 0.0, (0..40).map(|i| i as f64 * 0.1).collect(), vec![0.1; 40]);
+    r.rig = keyhole::io::recording::Rig::Compression { capsule_radius_mm: 1.0, prestretch: 1.0 };
+    let e = diagnose::diagnose(&[r], &diagnose::Options::default(), None).unwrap_err().to_string();
     assert!(e.contains("compression") && e.contains("probe indentation") && !e.contains("radius 0 mm"), "{e}");
 }

@@ -91,7 +91,9 @@ fn derived(m: &Model, theta: &[f64]) -> Vec<(String, f64)> {
 /// `BIC = RSS/σ² + p ln n` (Schwarz 1978).
 pub fn score(effects: &[Kind], terms: usize, s: &Samples, seeds: &[Vec<(String, f64)>], sigma: f64) -> Scored {
     let model = Model::new(effects, terms, s);
-    let keep = if model.effects.is_empty() { 3 } else { 3 };
+    // Three starts for a single entry (its optimum is what the verdict
+    // rests on), two for a combination seeded by fits already near it.
+    let keep = if model.effects.len() <= 1 { 3 } else { 2 };
     let st = starts(&model, seeds, keep);
     let n = s.len() as f64;
     let kind = model.effects.first().copied().unwrap_or(Kind::None);
@@ -220,7 +222,7 @@ pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, s
     while current.effects.len() < MAX_EFFECTS && !at_noise(&current, s.len()) {
         let candidates: Vec<Kind> = singles
             .iter()
-            .filter(|h| h.bic.is_finite() && !dropped.contains(&h.kind))
+            .filter(|h| h.kind != Kind::None && h.bic.is_finite() && !dropped.contains(&h.kind))
             .filter(|h| !current.effects.iter().any(|e| e.excludes(h.kind)))
             .map(|h| h.kind)
             .collect();

@@ -7,7 +7,8 @@
 
 fn main() {
     let arg = |i: usize, d: u64| std::env::args().nth(i).and_then(|s| s.parse().ok()).unwrap_or(d);
-    let (singles, compounds, seed, samples) = (arg(1, 40) as usize, arg(2, 40) as usize, arg(3, 7), arg(4, 2000) as usize);
+    let (singles, compounds, seed, samples) =
+        (arg(1, 40) as usize, arg(2, 40) as usize, arg(3, 7), arg(4, 2000) as usize);
     let started = std::time::Instant::now();
     let ev = keyhole::identify::synth::evaluate(singles, compounds, seed, samples, None).expect("evaluation runs");
     println!(

@@ -28,11 +28,7 @@ fn main() {
         let named: Vec<&str> = d.effects().iter().map(|k| k.id()).collect();
         println!(
             "{:<60} {:>8} {:>10.2} {:>11} {:>40}",
-            format!(
-                "{} ({})",
-                kinds.iter().map(|k| k.id()).collect::<Vec<_>>().join("+"),
-                case.truth.protocol.name()
-            ),
+            format!("{} ({})", kinds.iter().map(|k| k.id()).collect::<Vec<_>>().join("+"), case.truth.protocol.name()),
             d.samples.len(),
             t.elapsed().as_secs_f64(),
             d.hypotheses.len(),

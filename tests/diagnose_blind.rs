@@ -27,4 +27,3 @@ fn blind_set_names_every_hidden_effect() {
         assert_eq!(ev.outcomes.iter().filter(|o| !o.compound() && o.truth.effect == k).count(), 1, "{k:?}");
     }
 }
-

@@ -105,11 +105,7 @@ impl<'s> Model<'s> {
                 Kind::LoadCellDrift => slots.drift = Some(first),
             }
         }
-        let t_max = samples
-            .series
-            .iter()
-            .map(|r| samples.time[r.end - 1] - samples.time[r.start])
-            .fold(1e-9, f64::max);
+        let t_max = samples.series.iter().map(|r| samples.time[r.end - 1] - samples.time[r.start]).fold(1e-9, f64::max);
         Model {
             terms: if effects.contains(&Kind::ViscoelasticRelaxation) { terms.max(1) } else { 0 },
             effects,

@@ -237,11 +237,8 @@ impl Kind {
                     let (g, lt) = prony_names(k);
                     let centre = if terms <= 1 { 0.5 * (a + b) } else { a + (b - a) * k as f64 / (terms - 1) as f64 };
                     v.push(Extra::new(g, (0.0, 0.95), (true, false), &[0.1, 0.3], 1e-5));
-                    let starts: Vec<f64> = if terms <= 1 {
-                        (0..5).map(|i| a + (b - a) * i as f64 / 4.0).collect()
-                    } else {
-                        vec![centre]
-                    };
+                    let starts: Vec<f64> =
+                        if terms <= 1 { (0..5).map(|i| a + (b - a) * i as f64 / 4.0).collect() } else { vec![centre] };
                     v.push(Extra::new(lt, (lt_lo, lt_hi), (false, false), &starts, 1e-5));
                 }
                 v
@@ -326,7 +323,8 @@ impl Kind {
 /// keeps the one-term names `g`, `log10_tau_s`).
 pub fn prony_names(k: usize) -> (&'static str, &'static str) {
     const G: [&str; 6] = ["g", "g2", "g3", "g4", "g5", "g6"];
-    const T: [&str; 6] = ["log10_tau_s", "log10_tau2_s", "log10_tau3_s", "log10_tau4_s", "log10_tau5_s", "log10_tau6_s"];
+    const T: [&str; 6] =
+        ["log10_tau_s", "log10_tau2_s", "log10_tau3_s", "log10_tau4_s", "log10_tau5_s", "log10_tau6_s"];
     (G[k.min(5)], T[k.min(5)])
 }
 

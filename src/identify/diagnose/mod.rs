@@ -358,9 +358,8 @@ pub fn diagnose(
 /// [`DECISION_MARGIN`].
 pub fn decide(scored: &[Scored], s: &Samples) -> (Kind, Vec<Kind>) {
     let none = scored.iter().find(|h| h.kind == Kind::None).map(|h| h.bic).unwrap_or(f64::INFINITY);
-    let identified = |h: &&Scored| {
-        h.kind == Kind::None || h.fit.as_ref().is_ok_and(|f| f.identified(&h.owned(h.kind, s)))
-    };
+    let identified =
+        |h: &&Scored| h.kind == Kind::None || h.fit.as_ref().is_ok_and(|f| f.identified(&h.owned(h.kind, s)));
     let Some(best) =
         scored.iter().filter(|h| h.bic.is_finite()).filter(identified).min_by(|a, b| a.bic.total_cmp(&b.bic))
     else {

@@ -210,8 +210,7 @@ impl Evaluation {
         for t in Kind::ALL {
             let _ = write!(o, "{:<24}", t.id());
             for v in Kind::ALL {
-                let n =
-                    self.outcomes.iter().filter(|c| !c.compound() && c.truth.effect == t && c.verdict == v).count();
+                let n = self.outcomes.iter().filter(|c| !c.compound() && c.truth.effect == t && c.verdict == v).count();
                 let _ = write!(o, "{:>9}", n);
             }
             let _ = writeln!(o);

@@ -356,11 +356,8 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
         } else {
             elastic(&depth, &cycle)?
         };
-        let force: Vec<f64> = force
-            .iter()
-            .zip(&times)
-            .map(|(f, t)| f + offset + drift * t + normal.sample(&mut rng))
-            .collect();
+        let force: Vec<f64> =
+            force.iter().zip(&times).map(|(f, t)| f + offset + drift * t + normal.sample(&mut rng)).collect();
         let mut rec = Recording::new(Geometry::SEED_RIG.probe_radius, Geometry::SEED_RIG.clamp_radius, depth, force);
         rec.time_s = Some(times);
         rec.cycle = Some(cycle);

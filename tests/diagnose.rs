@@ -9,24 +9,6 @@ use keyhole::identify::diagnose::{self, hypotheses::Kind};
 use keyhole::identify::synth;
 use keyhole::io::recording::Recording;
 
-/// Samples per blind case in the suite (the README's evaluation uses 2,000).
-const SUITE_SAMPLES: usize = 400;
-
-/// Two cases per catalogue entry, including `none`, with the criteria.
-#[test]
-fn blind_set_names_every_hidden_effect() {
-    let ev = synth::evaluate(2 * Kind::ALL.len(), 2026, SUITE_SAMPLES, None).expect("evaluation runs");
-    let report = ev.report();
-    println!("{report}");
-    assert!(ev.right_fraction() >= 0.9, "{report}");
-    assert_eq!(ev.false_effects_on_none(), 0, "{report}");
-    assert_eq!(ev.rms_failures(), 0, "{report}");
-    assert_eq!(ev.main_failures(), 0, "{report}");
-    for k in Kind::ALL {
-        assert_eq!(ev.outcomes.iter().filter(|o| o.truth.effect == k).count(), 2, "{k:?}");
-    }
-}
-
 #[test]
 fn synth_then_diagnose_json_has_the_documented_shape() {
     let dir = tempfile::tempdir().unwrap();

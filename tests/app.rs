@@ -309,7 +309,11 @@ fn live_input_window_run_steers_the_instruments() {
     let seconds = 12.0;
     let mut child = Running(
         simulator_on(&x)
+            // The lattice spleen (297 capsule nodes): this test is about
+            // steering, and its physics must keep pace on a loaded 2-core
+            // machine, which the graded product mesh does not (issue 17).
             .args(["--live-input", "--seconds", &seconds.to_string(), "--width", "960", "--height", "540"])
+            .args(["--mesh", "lattice"])
             .arg("--metrics-out")
             .arg(&metrics)
             .stdout(Stdio::null())

@@ -17,9 +17,9 @@ fn poses(top: DVec3, depth: f64) -> [TrocarPose; 2] {
     [TrocarPose::above(top, depth), park]
 }
 
+/// The top of the organ the runtime builds by default (the graded spleen).
 fn organ_top() -> DVec3 {
-    let organ = keyhole::sim::spleen::OrganBody::bundled_spleen(4, 8.0, Default::default()).unwrap();
-    keyhole::sim::runtime::top_of(&organ)
+    keyhole::sim::runtime::top_of(&SceneConfig::default().build_organ().unwrap())
 }
 
 fn manual(top: DVec3) -> SceneConfig {

@@ -120,8 +120,11 @@ pub struct IndentationModel {
     cache: CurveCache,
     /// The last abscissae and their distinct values (sorting 10⁶ depths at
     /// every evaluation would cost more than the interpolated model).
-    distinct: RefCell<Option<(Vec<f64>, std::rc::Rc<Vec<f64>>)>>,
+    distinct: RefCell<Option<DistinctDepths>>,
 }
+
+/// Abscissae as given, and their distinct values in increasing order.
+type DistinctDepths = (Vec<f64>, std::rc::Rc<Vec<f64>>);
 
 impl IndentationModel {
     pub fn new(law: LawKind, geometry: Geometry, options: SolverOptions) -> Self {
@@ -521,7 +524,7 @@ fn covariance(j: &DMatrix<f64>, ssr: f64, n: usize) -> Covariance {
             (0..p)
                 .map(|b| {
                     let d = (pinv[(a, a)] * pinv[(b, b)]).sqrt();
-                    if bad(a) || bad(b) || !(d > 0.0) {
+                    if bad(a) || bad(b) || d.is_nan() || d <= 0.0 {
                         f64::NAN
                     } else {
                         (pinv[(a, b)] / d).clamp(-1.0, 1.0)

@@ -126,9 +126,18 @@ mod tests {
         let err = pacer.send(&runtime, &layout, 1).unwrap_err();
         assert!(err.contains("took 0 of 10 steps of scripted frame 1"), "{err}");
         // Steps short of the count still wait; the full count lets it go.
+        // (The hand-driven steps run on the physics thread: wait for them
+        // before asking, so a slow machine cannot make the count short.)
         runtime.send(Command::Step(MIN_STEPS_PER_FRAME as usize - 1)).unwrap();
-        assert!(pacer.send(&runtime, &layout, 1).unwrap_err().contains("took 9 of 10"));
+        let asked = std::time::Instant::now();
+        while runtime.snapshot().step < MIN_STEPS_PER_FRAME - 1 {
+            assert!(asked.elapsed() < Duration::from_secs(120), "the physics did not take 9 hand-driven steps");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let err = pacer.send(&runtime, &layout, 1).unwrap_err();
+        assert!(err.contains("took 9 of 10"), "{err}");
         runtime.send(Command::Step(1)).unwrap();
+        pacer.wait = Duration::from_secs(120);
         pacer.send(&runtime, &layout, 1).unwrap();
         assert_eq!(pacer.sent_at, Some(MIN_STEPS_PER_FRAME));
         let snap = runtime.snapshot();

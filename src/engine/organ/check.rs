@@ -44,6 +44,25 @@ pub const MAX_SURFACE_TRIANGLES: usize = 2_000_000;
 /// at a shared vertex are not detected); at most [`MAX_SURFACE_TRIANGLES`].
 /// Unreferenced vertices are allowed and ignored.
 pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
+    let report = check_topology(mesh)?;
+    const SHOWN: usize = 1000;
+    let crossing = super::intersect::self_intersections(mesh, SHOWN);
+    if let Some(&example) = crossing.first() {
+        return Err(OrganError::SelfIntersecting {
+            pairs: crossing.len(),
+            more: if crossing.len() >= SHOWN { " (or more)" } else { "" },
+            example,
+            example_nodes: example.map(|t| mesh.triangles[t]),
+        });
+    }
+    Ok(report)
+}
+
+/// Every check of [`check_surface`] but the crossing triangles: closed,
+/// manifold, consistently and outward wound, finite, not degenerate, not
+/// too large (for a mesher's own output, whose crossings are counted
+/// apart).
+pub(crate) fn check_topology(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
     if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
         return Err(OrganError::Empty { vertices: mesh.vertices.len(), triangles: mesh.triangles.len() });
     }
@@ -67,16 +86,6 @@ pub fn check_surface(mesh: &TriMesh) -> Result<SurfaceReport, OrganError> {
     let (volume, area) = volume_and_area(mesh, centre);
     if volume.is_nan() || volume <= 0.0 {
         return Err(OrganError::InsideOut { volume });
-    }
-    const SHOWN: usize = 1000;
-    let crossing = super::intersect::self_intersections(mesh, SHOWN);
-    if let Some(&example) = crossing.first() {
-        return Err(OrganError::SelfIntersecting {
-            pairs: crossing.len(),
-            more: if crossing.len() >= SHOWN { " (or more)" } else { "" },
-            example,
-            example_nodes: example.map(|t| mesh.triangles[t]),
-        });
     }
     let components = count_components(mesh, &used);
     let euler = used.len() as i64 - edges.len() as i64 + mesh.triangles.len() as i64;

@@ -251,7 +251,7 @@ mod tests {
             time,
             cycle: vec![1; n],
             phase,
-            series: vec![0..n],
+            series: std::iter::once(0..n).collect(),
         }
     }
 

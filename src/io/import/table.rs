@@ -306,8 +306,8 @@ pub fn build(
     // The data table is the longest run of data rows (a Bluehill results
     // table above the raw data is a short run); blank lines do not break a run.
     let (mut best, mut run_start, mut run_len) = ((0usize, 0usize), None, 0usize);
-    for i in 0..rows.len() {
-        if data[i] {
+    for (i, &is_data_row) in data.iter().enumerate() {
+        if is_data_row {
             let start = *run_start.get_or_insert(i);
             run_len += 1;
             if run_len > best.1 {

@@ -202,38 +202,6 @@ impl<F: ForceField> ForceField for Viscous<F> {
     }
 }
 
-/// A shared reference is the same field, so that a scene can hand the
-/// [`TissueSystem`](super::solver::TissueSystem) `&field` and still call
-/// [`Viscous::commit_step`] between steps.
-impl<F: ForceField> ForceField for &Viscous<F> {
-    fn stencils(&self) -> Vec<Vec<usize>> {
-        (**self).stencils()
-    }
-
-    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        (**self).energy(x)
-    }
-
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        (**self).accumulate(x, grad, hess)
-    }
-}
-
-/// The wrapper shared with the scene that advances its history.
-impl<F: ForceField> ForceField for std::sync::Arc<Viscous<F>> {
-    fn stencils(&self) -> Vec<Vec<usize>> {
-        (**self).stencils()
-    }
-
-    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
-        (**self).energy(x)
-    }
-
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        (**self).accumulate(x, grad, hess)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

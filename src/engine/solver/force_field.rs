@@ -185,3 +185,24 @@ pub trait ForceField {
     /// returns the energy.
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError>;
 }
+
+/// A shared reference or an `Arc` is the same field: a scene can hand the
+/// [`TissueSystem`](super::TissueSystem) `&field` (or a clone of its `Arc`)
+/// and still reach the field between steps (e.g.
+/// [`Viscous::commit_step`](crate::engine::viscous::Viscous::commit_step)).
+macro_rules! same_field {
+    ($($wrapper:ty),*) => {$(
+        impl<T: ForceField + ?Sized> ForceField for $wrapper {
+            fn stencils(&self) -> Vec<Vec<usize>> {
+                (**self).stencils()
+            }
+            fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+                (**self).energy(x)
+            }
+            fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+                (**self).accumulate(x, grad, hess)
+            }
+        }
+    )*};
+}
+same_field!(&T, std::sync::Arc<T>);

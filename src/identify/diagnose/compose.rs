@@ -9,22 +9,24 @@
 //! not choose starts or score.
 
 use super::elastic::{at, membrane_depth, plate_stiffness, ElasticCore};
-use super::hypotheses::{Kind, Samples, Stage, BASE_BOUNDS, BASE_NAMES};
+use super::hypotheses::{Extra, Kind, Samples, Stage, BASE_BOUNDS, BASE_NAMES};
 use super::relaxation::{power_law_terms, qlv_prony};
 use crate::identify::fit::FitError;
 
-/// One parameter of a combination.
+/// One parameter of a combination: the entry's own description of it
+/// (bounds, which bound is physical, starts, step) and the entry it belongs
+/// to (`Kind::None` for μ, γ, ε). It reads as its [`Extra`].
 #[derive(Debug, Clone)]
 pub struct Param {
-    pub name: String,
-    pub lo: f64,
-    pub hi: f64,
-    pub lo_physical: bool,
-    pub hi_physical: bool,
-    pub starts: Vec<f64>,
-    pub step: f64,
-    /// The entry it belongs to (`None` for μ, γ, ε).
+    pub spec: Extra,
     pub owner: Kind,
+}
+
+impl std::ops::Deref for Param {
+    type Target = Extra;
+    fn deref(&self) -> &Extra {
+        &self.spec
+    }
 }
 
 /// Positions of each entry's parameters in θ.
@@ -65,13 +67,15 @@ impl<'s> Model<'s> {
             .zip(BASE_BOUNDS)
             .enumerate()
             .map(|(i, (n, (lo, hi)))| Param {
-                name: n.to_string(),
-                lo,
-                hi,
-                lo_physical: i == 1,
-                hi_physical: false,
-                starts: vec![],
-                step: 0.0,
+                spec: Extra {
+                    name: n.to_string(),
+                    lo,
+                    hi,
+                    lo_physical: i == 1,
+                    hi_physical: false,
+                    starts: vec![],
+                    step: 0.0,
+                },
                 owner: Kind::None,
             })
             .collect();
@@ -79,16 +83,7 @@ impl<'s> Model<'s> {
         for &k in &effects {
             let first = params.len();
             for e in k.extras(terms, scales) {
-                params.push(Param {
-                    name: e.name,
-                    lo: e.lo,
-                    hi: e.hi,
-                    lo_physical: e.lo_physical,
-                    hi_physical: e.hi_physical,
-                    starts: e.starts,
-                    step: e.step,
-                    owner: k,
-                });
+                params.push(Param { spec: e, owner: k });
             }
             match k {
                 Kind::None => {}
@@ -127,8 +122,8 @@ impl<'s> Model<'s> {
 
     /// Holds the force offset at zero (a load cell tared at contact).
     pub fn fix_offset_zero(mut self) -> Self {
-        self.params[2].lo = 0.0;
-        self.params[2].hi = 0.0;
+        self.params[2].spec.lo = 0.0;
+        self.params[2].spec.hi = 0.0;
         self
     }
 

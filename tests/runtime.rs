@@ -66,8 +66,11 @@ fn thread_steps_in_real_time_reports_its_rate_and_joins() {
     assert!((s.time - s.step as f64 * config.dt).abs() < 1e-9 * s.step as f64, "{} s after {} steps", s.time, s.step);
     assert!(s.time <= wall + 0.05, "simulated time ran ahead of the wall clock: {} s in {wall} s", s.time);
     assert!(s.real_time_factor.is_finite() && s.real_time_factor <= 1.1, "real-time factor {}", s.real_time_factor);
-    // A factor well below 1 must be flagged (both ways: `behind_real_time_is_reported_both_ways`).
-    if s.real_time_factor < 0.8 {
+    // A factor well below 1 must be flagged (both ways: `behind_real_time_is_reported_both_ways`)
+    // once the thread has judged it: its meter judges over at least 0.2 s of
+    // steps, which 100 steps slower than 0.8 of real time always span (a
+    // starved thread's first snapshot, after one slow step, is not judged).
+    if s.step >= 100 && s.real_time_factor < 0.8 {
         assert!(s.behind_real_time);
     }
     assert_eq!(s.positions.len(), surface.rest.len());

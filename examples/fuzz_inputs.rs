@@ -25,7 +25,8 @@ use std::time::{Duration, Instant};
 
 const SLOW: Duration = Duration::from_secs(30);
 
-const EXTREMES: [&str; 16] = [
+/// Values a hostile file puts in a number's place.
+pub const EXTREMES: [&str; 16] = [
     "NaN",
     "inf",
     "-inf",
@@ -45,7 +46,18 @@ const EXTREMES: [&str; 16] = [
 ];
 
 /// One random mutation of `text`.
-fn mutate(text: &str, rng: &mut StdRng) -> String {
+fn random_mutation(text: &str, rng: &mut StdRng) -> String {
+    mutate(text, rng.random_range(0..MUTATIONS), rng.random_range(0..=text.len()), rng.random::<u32>() as usize)
+}
+
+/// How many kinds of mutation [`mutate`] knows.
+pub const MUTATIONS: u8 = 16;
+
+/// One mutation of `text`: kind `kind` (modulo [`MUTATIONS`]) at byte `at`,
+/// its choices (which extreme value, line, number, length) taken from
+/// `pick`. Deterministic, so that the property tests
+/// (`tests/hostile_readers.rs`) and this fuzzer share one vocabulary.
+pub fn mutate(text: &str, kind: u8, at: usize, pick: usize) -> String {
     let boundary = |s: &str, mut i: usize| {
         i = i.min(s.len());
         while !s.is_char_boundary(i) {
@@ -53,11 +65,11 @@ fn mutate(text: &str, rng: &mut StdRng) -> String {
         }
         i
     };
-    let i = boundary(text, rng.random_range(0..=text.len()));
-    let extreme = EXTREMES[rng.random_range(0..EXTREMES.len())];
+    let i = boundary(text, at % (text.len() + 1));
+    let extreme = EXTREMES[pick % EXTREMES.len()];
     let lines: Vec<&str> = text.lines().collect();
-    let line = lines.get(rng.random_range(0..lines.len().max(1))).copied().unwrap_or("");
-    match rng.random_range(0..16) {
+    let line = lines.get(pick % lines.len().max(1)).copied().unwrap_or("");
+    match kind % MUTATIONS {
         0 => text[..i].to_string(),
         1 => format!("{}{extreme}{}", &text[..i], &text[i..]),
         2 => text.replace('\n', "\r"),
@@ -65,21 +77,26 @@ fn mutate(text: &str, rng: &mut StdRng) -> String {
         4 => format!("\u{feff}{text}"),
         5 => format!("{}\u{0}{}", &text[..i], &text[i..]),
         6 | 7 => {
-            // Replace a random number by an extreme value.
+            // Replace a number by an extreme value.
             let nums: Vec<(usize, usize)> = number_spans(text);
-            match nums.get(rng.random_range(0..nums.len().max(1))) {
+            match nums.get(pick.wrapping_mul(7) % nums.len().max(1)) {
                 Some(&(a, b)) => format!("{}{extreme}{}", &text[..a], &text[b..]),
                 None => text.to_string(),
             }
         }
+        // Duplicate a line (metadata or a table header).
         8 => format!("{}\n{line}\n{}", &text[..i], &text[i..]),
-        9 => format!("{}{}{}", &text[..i], "9".repeat(rng.random_range(1..100_000)), &text[i..]),
+        // A long cell, up to the issue's 100,000 characters.
+        9 => format!("{}{}{}", &text[..i], "9".repeat(1 + pick.wrapping_mul(97) % 100_000), &text[i..]),
+        // Misspell a key by dropping one character of it.
         10 => match line.find([' ', ':', '=']) {
             Some(end) if end > 1 => text.replacen(line, &format!("{}{}", &line[..end - 1], &line[end..]), 1),
             _ => text.to_string(),
         },
         11 => {
-            let junk: String = (0..rng.random_range(1..200)).map(|_| char::from(rng.random::<u8>())).collect();
+            let junk: String = (0..1 + pick % 200)
+                .map(|k| char::from((pick.wrapping_mul(31).wrapping_add(k * 17) % 256) as u8))
+                .collect();
             format!("{}{junk}{}", &text[..i], &text[i..])
         }
         12 => {
@@ -94,7 +111,7 @@ fn mutate(text: &str, rng: &mut StdRng) -> String {
         }
         13 => {
             // Scale every number of the data by a huge or tiny factor.
-            let k = if rng.random_bool(0.5) { 1e300 } else { 1e-300 };
+            let k = if pick.is_multiple_of(2) { 1e300 } else { 1e-300 };
             let mut out = text.to_string();
             for (a, b) in number_spans(text).into_iter().rev() {
                 if let Ok(v) = text[a..b].parse::<f64>() {
@@ -103,7 +120,7 @@ fn mutate(text: &str, rng: &mut StdRng) -> String {
             }
             out
         }
-        14 => text.repeat(rng.random_range(2..50)),
+        14 => text.repeat(2 + pick % 48),
         _ => lines.iter().rev().copied().collect::<Vec<_>>().join("\n"),
     }
 }
@@ -277,7 +294,7 @@ pub fn campaign(budget: Duration, seed: u64) -> Campaign {
             _ => seed_mesh(),
         };
         for _ in 0..rng.random_range(1..4) {
-            text = mutate(&text, &mut rng);
+            text = random_mutation(&text, &mut rng);
         }
         let t0 = Instant::now();
         let result = catch_unwind(AssertUnwindSafe(|| match kind {

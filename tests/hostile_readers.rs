@@ -12,6 +12,12 @@ use keyhole::LawKind;
 use proptest::prelude::*;
 use std::path::Path;
 
+// The fuzzer's mutations, shared (one vocabulary for both).
+#[path = "../examples/fuzz_inputs.rs"]
+#[allow(dead_code)]
+mod fuzz_inputs;
+use fuzz_inputs::{mutate, MUTATIONS};
+
 fn config() -> ProptestConfig {
     ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() }
 }
@@ -32,82 +38,6 @@ fn preset_text() -> String {
     let mut p = Preset::new("hostile", LawKind::FungDemiray, &[0.174839, 2.68764], -0.137631);
     p.viscoelastic = Some(keyhole::io::preset::Viscoelastic { g: vec![0.2], tau_s: vec![1.5] });
     p.to_toml()
-}
-
-/// Values a hostile file puts in a number's place.
-const EXTREMES: [&str; 14] = [
-    "NaN",
-    "inf",
-    "-inf",
-    "1e300",
-    "-1e300",
-    "1e-300",
-    "0",
-    "-0",
-    "18446744073709551615",
-    "",
-    "1e",
-    "0x10",
-    "1,5",
-    "\u{0}",
-];
-
-/// One mutation of `text`, chosen by `kind` with parameters `at` and `pick`.
-fn mutate(text: &str, kind: u8, at: usize, pick: usize) -> String {
-    let bytes = text.as_bytes();
-    let at = at % (bytes.len() + 1);
-    let cut = |s: &str, i: usize| {
-        let mut i = i.min(s.len());
-        while !s.is_char_boundary(i) {
-            i -= 1;
-        }
-        i
-    };
-    let i = cut(text, at);
-    match kind % 12 {
-        0 => text[..i].to_string(),
-        1 => format!("{}{}{}", &text[..i], EXTREMES[pick % EXTREMES.len()], &text[i..]),
-        2 => text.replace('\n', "\r"),
-        3 => text.replace('\n', "\r\n"),
-        4 => format!("\u{feff}{text}"),
-        5 => format!("{}\u{0}{}", &text[..i], &text[i..]),
-        6 => {
-            // Replace the n-th number by an extreme value.
-            let mut out = String::new();
-            let mut n = 0;
-            for (k, tok) in text.split_inclusive([',', '\n', ' ', '=']).enumerate() {
-                let core = tok.trim_end_matches([',', '\n', ' ', '=']);
-                if core.parse::<f64>().is_ok() && k % 7 == pick % 7 && n == 0 {
-                    out.push_str(&tok.replacen(core, EXTREMES[pick % EXTREMES.len()], 1));
-                    n += 1;
-                } else {
-                    out.push_str(tok);
-                }
-            }
-            out
-        }
-        7 => {
-            // Duplicate a line (metadata or a table header).
-            let lines: Vec<&str> = text.lines().collect();
-            let l = lines[pick % lines.len()];
-            format!("{}\n{l}\n{}", &text[..i], &text[i..])
-        }
-        8 => format!("{}{}{}", &text[..i], "x".repeat(100_000), &text[i..]),
-        9 => {
-            // Misspell a key by dropping one character of it.
-            let lines: Vec<&str> = text.lines().collect();
-            let l = lines[pick % lines.len()];
-            match l.find([' ', ':', '=']) {
-                Some(end) if end > 1 => text.replacen(l, &format!("{}{}", &l[..end - 1], &l[end..]), 1),
-                _ => text.to_string(),
-            }
-        }
-        10 => {
-            let junk: String = (0..64).map(|k| char::from(((pick * 31 + k * 17) % 256) as u8)).collect();
-            format!("{}{junk}{}", &text[..i], &text[i..])
-        }
-        _ => text.repeat(2),
-    }
 }
 
 fn check_recording(text: &str) {
@@ -143,18 +73,18 @@ proptest! {
     #![proptest_config(config())]
 
     #[test]
-    fn recordings_are_read_or_refused_with_the_file_named(kind in 0u8..12, at in 0usize..2000, pick in 0usize..1000) {
+    fn recordings_are_read_or_refused_with_the_file_named(kind in 0u8..MUTATIONS, at in 0usize..2000, pick in 0usize..1000) {
         check_recording(&mutate(&recording_text(), kind, at, pick));
     }
 
     #[test]
-    fn twice_mutated_recordings_too(k1 in 0u8..12, k2 in 0u8..12, at in 0usize..2000, pick in 0usize..1000) {
+    fn twice_mutated_recordings_too(k1 in 0u8..MUTATIONS, k2 in 0u8..MUTATIONS, at in 0usize..2000, pick in 0usize..1000) {
         let once = mutate(&recording_text(), k1, at, pick);
         check_recording(&mutate(&once, k2, at / 2, pick / 3));
     }
 
     #[test]
-    fn presets_are_read_or_refused_with_the_file_named(kind in 0u8..12, at in 0usize..2000, pick in 0usize..1000) {
+    fn presets_are_read_or_refused_with_the_file_named(kind in 0u8..MUTATIONS, at in 0usize..2000, pick in 0usize..1000) {
         check_preset(&mutate(&preset_text(), kind, at, pick));
     }
 

@@ -73,9 +73,12 @@ fn decay(dt: f64, tau: f64) -> (f64, f64) {
 }
 
 /// The convolution state: last accepted elastic gradient and the Prony
-/// history vectors, and the step's constant `b` derived from them.
+/// history vectors, and the step's constant `b` derived from them; `spare`
+/// is the buffer the next accepted gradient is written into, so that
+/// advancing the history in the physics step allocates nothing.
 struct History {
     previous: Vec<V3>,
+    spare: Vec<V3>,
     h: Vec<Vec<V3>>,
     constant: Vec<V3>,
 }
@@ -110,7 +113,12 @@ impl<F: ForceField> Viscous<F> {
             dt,
             factors,
             scale,
-            history: Mutex::new(History { previous, h, constant: vec![[0.0; 3]; x0.len()] }),
+            history: Mutex::new(History {
+                previous,
+                spare: vec![[0.0; 3]; x0.len()],
+                h,
+                constant: vec![[0.0; 3]; x0.len()],
+            }),
         };
         field.update_constant(&mut field.lock());
         Ok(field)
@@ -135,7 +143,7 @@ impl<F: ForceField> Viscous<F> {
 
     /// `b = Σ g_i (e_i h_i − φ_i f_e^{prev})`.
     fn update_constant(&self, s: &mut History) {
-        let History { previous, h, constant } = s;
+        let History { previous, h, constant, .. } = s;
         constant.iter_mut().for_each(|b| *b = [0.0; 3]);
         for ((g, (e, phi)), hi) in self.prony.g.iter().zip(&self.factors).zip(h.iter()) {
             for ((b, hn), pn) in constant.iter_mut().zip(hi).zip(previous.iter()) {
@@ -156,9 +164,12 @@ impl<F: ForceField> Viscous<F> {
     /// Advances the history by one step of `dt` ending at the accepted
     /// positions `x`. Call exactly once after each accepted step.
     pub fn commit_step(&self, x: &[V3]) -> Result<(), EngineError> {
-        let fe = self.elastic_gradient(x)?;
         let mut guard = self.lock();
         let s = &mut *guard;
+        let mut fe = std::mem::take(&mut s.spare);
+        fe.clear();
+        fe.resize(x.len(), [0.0; 3]);
+        self.inner.accumulate(x, &mut fe, None)?;
         for ((e, phi), hi) in self.factors.iter().zip(s.h.iter_mut()) {
             for ((hn, f), p) in hi.iter_mut().zip(&fe).zip(&s.previous) {
                 for i in 0..3 {
@@ -166,7 +177,7 @@ impl<F: ForceField> Viscous<F> {
                 }
             }
         }
-        s.previous = fe;
+        s.spare = std::mem::replace(&mut s.previous, fe);
         self.update_constant(s);
         Ok(())
     }

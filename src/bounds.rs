@@ -42,6 +42,20 @@ pub const MAX_TIME_STEPS: usize = 20_000;
 /// below the minimum a ring is no circle; the maximum (≈ 64 × the default's
 /// 1,600 nodes) keeps the mesh within memory and a solve within minutes.
 pub const PATCH_RESOLUTION_RANGE: (usize, usize) = (6, 512);
+/// Width and height of a window or an offscreen image (px): below a few
+/// pixels nothing can be seen, above 8,192 a GPU's usual 2D texture limit
+/// (wgpu's default `max_texture_dimension_2d`) refuses the surface.
+pub const IMAGE_SIZE_RANGE_PX: (usize, usize) = (16, 8192);
+/// Threads for the tissue engine's element loops.
+pub const ENGINE_THREADS_RANGE: (usize, usize) = (1, 256);
+/// Most frames of a bounded simulator run (about two days at 60 frames a
+/// second): more is no bound.
+pub const MAX_FRAMES: usize = 10_000_000;
+/// Longest bounded simulator run (s of wall clock; about eleven days).
+pub const RUN_SECONDS_RANGE: (f64, f64) = (1e-3, 1e6);
+/// Most cases of each kind (single, compound) in one blind evaluation of
+/// the diagnosis (a case takes about a second: this is a day's run).
+pub const MAX_EVALUATION_CASES: usize = 100_000;
 /// Most samples of one synthetic recording.
 pub const MAX_SAMPLES: usize = 1_000_000;
 /// Relative tolerance of a solver: tighter than double precision cannot be

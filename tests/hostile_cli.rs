@@ -20,6 +20,9 @@ fn bounded(args: &[&str], limit: Duration) -> (Output, Duration) {
     let started = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_keyhole"))
         .args(args)
+        // No window: the simulator's flags are checked before it looks for a display.
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -183,12 +186,59 @@ fn defect_10_indent_uses_and_says_the_presets_offset() {
     assert!(stdout(&o).contains("offset 0 N"), "{}", stdout(&o));
 }
 
+/// Runs `keyhole` with each of `flags` in turn set to each hostile value
+/// (replacing the base's value, else added): a refusal naming the problem
+/// (exit 1, ours, or 2, clap's), or a success whose output has no NaN/inf;
+/// never a panic, an abort or a run past 60 s (debug build). Counts the
+/// outcomes into `outcomes` and returns the longest run.
+fn sweep(
+    base: &[&str],
+    flags: &[&str],
+    extra: &dyn Fn(&str) -> Vec<String>,
+    outcomes: &mut std::collections::BTreeMap<String, usize>,
+) -> Duration {
+    let hostile = ["0", "-1", "NaN", "inf", "-inf", "1e300", U64_MAX];
+    let mut longest = Duration::ZERO;
+    for flag in flags {
+        for v in hostile {
+            let mut args: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+            if let Some(i) = args.iter().position(|a| a == flag) {
+                args[i + 1] = v.to_string();
+            } else {
+                args.extend([flag.to_string(), v.to_string()]);
+            }
+            args.extend(extra(flag));
+            let a: Vec<&str> = args.iter().map(String::as_str).collect();
+            let (o, took) = bounded(&a, Duration::from_secs(60));
+            longest = longest.max(took);
+            let (out, err) = (stdout(&o), stderr_text(&o));
+            let code = o.status.code();
+            assert!(!err.contains("panicked"), "{}: {err}", a.join(" "));
+            match code {
+                Some(0) => {
+                    let lower = out.to_lowercase();
+                    assert!(
+                        !lower.contains("nan") && !lower.contains("inf") && !lower.contains("null"),
+                        "{}: printed\n{out}",
+                        a.join(" ")
+                    );
+                    *outcomes.entry("success".into()).or_default() += 1;
+                }
+                Some(1) | Some(2) => {
+                    assert!(err.contains("error"), "{}: {err}", a.join(" "));
+                    *outcomes.entry(format!("refused (exit {})", code.unwrap())).or_default() += 1;
+                }
+                other => panic!("{}: exit {other:?}\n{err}", a.join(" ")),
+            }
+        }
+    }
+    longest
+}
+
 /// Every number flag of `indent`, `compress` and `shear` at 0, negative,
-/// NaN, ±∞, 1e300 and 2⁶⁴−1: a refusal naming a flag, or a success whose
-/// output has no NaN/inf; never a panic, an abort or a run past 60 s (debug build).
+/// NaN, ±∞, 1e300 and 2⁶⁴−1 (see [`sweep`]).
 #[test]
 fn every_flag_at_hostile_values() {
-    let hostile = ["0", "-1", "NaN", "inf", "-inf", "1e300", U64_MAX];
     let commands: [(&[&str], &[&str]); 3] = [
         (
             &["indent", "--mu", "0.2", "--gamma", "2", "--max-depth", "2", "--step", "1"],
@@ -211,38 +261,137 @@ fn every_flag_at_hostile_values() {
         (&["shear", "--epsilon", "0.01"], &["--epsilon", "--lambda", "--psi", "--points"]),
     ];
     let mut outcomes = std::collections::BTreeMap::<String, usize>::new();
+    let mut longest = Duration::ZERO;
     for (base, flags) in commands {
-        for flag in flags {
-            for v in hostile {
-                let mut args: Vec<&str> = base.to_vec();
-                // Replace the flag where the base sets it, else add it.
-                if let Some(i) = args.iter().position(|a| a == flag) {
-                    args[i + 1] = v;
-                } else {
-                    args.extend([*flag, v]);
-                }
-                if *flag == "--gamma" && base[0] == "compress" {
-                    args.extend(["--law", "fung-demiray"]);
-                }
-                let (o, took) = bounded(&args, Duration::from_secs(60));
-                let (out, err) = (stdout(&o), stderr_text(&o));
-                let code = o.status.code();
-                assert!(!err.contains("panicked"), "{}: {err}", args.join(" "));
-                match code {
-                    Some(0) => {
-                        let lower = out.to_lowercase();
-                        assert!(!lower.contains("nan") && !lower.contains("inf"), "{}: printed\n{out}", args.join(" "));
-                        *outcomes.entry("success".into()).or_default() += 1;
-                    }
-                    Some(1) | Some(2) => {
-                        assert!(err.contains("error"), "{}: {err}", args.join(" "));
-                        *outcomes.entry(format!("refused (exit {})", code.unwrap())).or_default() += 1;
-                    }
-                    other => panic!("{}: exit {other:?}\n{err}", args.join(" ")),
-                }
-                assert!(took < Duration::from_secs(60));
+        let extra = |flag: &str| {
+            if flag == "--gamma" && base[0] == "compress" {
+                vec!["--law".to_string(), "fung-demiray".to_string()]
+            } else {
+                vec![]
             }
-        }
+        };
+        longest = longest.max(sweep(base, flags, &extra, &mut outcomes));
     }
-    eprintln!("flag sweep outcomes: {outcomes:?}");
+    eprintln!("flag sweep outcomes: {outcomes:?}; longest run {longest:?}");
+}
+
+/// The other commands' number flags at the same values: the mesh engine's
+/// and the hold's of `indent`, `fit`'s, `import`'s geometry, `synth`'s,
+/// `render`'s and the simulator's (checked before any window opens: the
+/// sweep runs with no display, so a flag that passes its check ends in a
+/// refusal for the missing display, never in a window).
+#[test]
+fn every_other_flag_at_hostile_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = reference("cap1.csv");
+    let rec = rec.to_str().unwrap();
+    let export = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/import/instron_bluehill_ramp_hold.csv");
+    let out = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let (synth_out, import_out, render_out) = (out("s.csv"), out("i.csv"), out("r.png"));
+    let mesh = ["indent", "--engine", "mesh", "--mu", "0.2", "--gamma", "2", "--max-depth", "2", "--step", "1"];
+    let hold = [
+        "indent",
+        "--engine",
+        "mesh",
+        "--mu",
+        "0.2",
+        "--gamma",
+        "2",
+        "--max-depth",
+        "2",
+        "--step",
+        "1",
+        "--hold-s",
+        "0.2",
+        "--ramp-s",
+        "0.2",
+        "--dt",
+        "0.1",
+        "--resolution",
+        "12",
+    ];
+    let commands: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (mesh.to_vec(), vec!["--resolution"]),
+        (hold.to_vec(), vec!["--hold-s", "--ramp-s", "--dt", "--cycle"]),
+        (vec!["fit", rec, "--json"], vec!["--paper-subset", "--min-depth", "--rtol"]),
+        (vec!["fit", rec, "--json", "--law", "mooney-rivlin"], vec!["--beta"]),
+        (
+            vec![
+                "import",
+                export,
+                "--geometry",
+                "indentation",
+                "--probe-radius-mm",
+                "2.25",
+                "--clamp-radius-mm",
+                "22.35",
+                "--out",
+                &import_out,
+                "--force",
+            ],
+            vec!["--probe-radius-mm", "--clamp-radius-mm"],
+        ),
+        (
+            vec![
+                "import",
+                export,
+                "--geometry",
+                "bulk-sphere",
+                "--indenter-radius-mm",
+                "2",
+                "--out",
+                &import_out,
+                "--force",
+            ],
+            vec!["--indenter-radius-mm", "--specimen-thickness-mm"],
+        ),
+        (vec!["synth", "--samples", "50", "--out", &synth_out, "--force"], vec!["--seed", "--samples"]),
+        (vec!["synth", "--evaluate", "1", "--samples", "60"], vec!["--evaluate", "--compound"]),
+        (
+            vec!["render", "--out", &render_out, "--force", "--width", "64", "--height", "48"],
+            vec!["--width", "--height", "--probe-depth"],
+        ),
+        (
+            vec!["--frames", "1", "--width", "64", "--height", "48"],
+            vec!["--frames", "--width", "--height", "--engine-threads", "--attach-radius"],
+        ),
+        (vec!["--live-input", "--seconds", "1"], vec!["--seconds"]),
+    ];
+    let mut outcomes = std::collections::BTreeMap::<String, usize>::new();
+    let mut longest = Duration::ZERO;
+    for (base, flags) in &commands {
+        let no_extra = |_: &str| vec![];
+        longest = longest.max(sweep(base, flags, &no_extra, &mut outcomes));
+    }
+    eprintln!("flag sweep outcomes: {outcomes:?}; longest run {longest:?}");
+}
+
+/// A reader that goes away before the report (`keyhole fit … --json |
+/// head -c0`) ends the run quietly with success, as ripgrep does: no
+/// "failed printing to stdout" panic (`println!`'s behaviour on a broken
+/// pipe, which `fit --json | head` hit).
+#[test]
+fn a_closed_stdout_ends_the_report_quietly() {
+    let rec = reference("cap1.csv");
+    let rec = rec.to_str().unwrap();
+    let runs: [&[&str]; 4] = [
+        &["fit", rec, "--json"],
+        &["fit", rec],
+        &["diagnose", rec, "--json"],
+        &["indent", "--mu", "0.2", "--gamma", "2", "--max-depth", "2", "--step", "0.5"],
+    ];
+    for args in runs {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_keyhole"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run keyhole");
+        // Close the read end before keyhole writes its first line.
+        drop(child.stdout.take());
+        let o = child.wait_with_output().expect("output");
+        let e = stderr_text(&o);
+        assert!(!e.contains("panicked"), "keyhole {}: {e}", args.join(" "));
+        assert_eq!(o.status.code(), Some(0), "keyhole {}: {e}", args.join(" "));
+    }
 }

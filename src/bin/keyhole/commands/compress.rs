@@ -59,16 +59,26 @@ pub fn run(a: CompressArgs) -> Result<()> {
     if a.out.is_some() && mu.is_none() {
         bail!("--out writes forces in newtons: it needs --young-mpa and --thickness-um");
     }
-    println!(
+    say!(
         "# {} law (shape {:?}), λs = {}, dimensionless: force F/(μ r0), pressure P r0/μ, tensions T/μ",
-        a.law, shape, a.prestretch
+        a.law,
+        shape,
+        a.prestretch
     );
-    println!(
+    say!(
         "{:>7} {:>12} {:>10} {:>12} {:>10} {:>10} {:>10} {:>10} {:>10}",
-        "alpha", "F/(mu r0)", "y_Liu", "P r0/mu", "Gamma_deg", "rho_c/r0", "rho_eq/r0", "T1_eq/mu", "T2_eq/mu"
+        "alpha",
+        "F/(mu r0)",
+        "y_Liu",
+        "P r0/mu",
+        "Gamma_deg",
+        "rho_c/r0",
+        "rho_eq/r0",
+        "T1_eq/mu",
+        "T2_eq/mu"
     );
     for s in &sols {
-        println!(
+        say!(
             "{:>7.3} {:>12.6} {:>10.5} {:>12.6} {:>10.3} {:>10.5} {:>10.5} {:>10.5} {:>10.5}",
             s.alpha,
             s.force,
@@ -82,10 +92,10 @@ pub fn run(a: CompressArgs) -> Result<()> {
         );
     }
     if let Some(mu) = mu {
-        println!("# dimensional, μ = {mu:.4} N/m (from E h), r0 = {} µm", a.radius_um);
-        println!("{:>7} {:>12} {:>12} {:>12} {:>12}", "alpha", "force_mN", "pressure_kPa", "T2_eq_N/cm", "contact_um");
+        say!("# dimensional, μ = {mu:.4} N/m (from E h), r0 = {} µm", a.radius_um);
+        say!("{:>7} {:>12} {:>12} {:>12} {:>12}", "alpha", "force_mN", "pressure_kPa", "T2_eq_N/cm", "contact_um");
         for s in &sols {
-            println!(
+            say!(
                 "{:>7.3} {:>12.5} {:>12.4} {:>12.5} {:>12.3}",
                 s.alpha,
                 s.force_newton(mu, r0) * 1e3,

@@ -38,10 +38,10 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
     if a.json {
         let mut v = d.to_json();
         v["seconds"] = serde_json::json!(started.elapsed().as_secs_f64());
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", diagnose::text_report(&d));
-        println!("analysed in {:.2} s", started.elapsed().as_secs_f64());
+        say_raw!("{}", diagnose::text_report(&d));
+        say!("analysed in {:.2} s", started.elapsed().as_secs_f64());
     }
     if let Some(p) = &a.plot {
         diagnosis_plot(&d, p, a.force)?;

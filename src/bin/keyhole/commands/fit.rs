@@ -67,7 +67,7 @@ pub fn run(a: FitArgs) -> Result<()> {
     let n_law = a.law.param_names().len();
 
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&json_report(a.law, &res, &a.recording, elapsed))?);
+        say!("{}", serde_json::to_string_pretty(&json_report(a.law, &res, &a.recording, elapsed))?);
     } else {
         print_report(a.law, &res, &a.recording, elapsed);
     }
@@ -181,16 +181,16 @@ fn fit_compression(a: FitArgs, rec: Recording) -> Result<()> {
         report["held_shape"] = serde_json::json!(fixed);
         report["Eh_N_per_m"] = serde_json::json!(finite_or_null(mu * eh_per_mu));
         report["Eh_stderr_N_per_m"] = serde_json::json!(finite_or_null(res.stderr[0] * eh_per_mu));
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        say!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!(
+        say!(
             "compression: capsule r0 = {capsule_radius_mm} mm, λs = {prestretch}, {} of {} points at α >= {min_alpha}{}",
             used.len(),
             alpha.len(),
             fixed.as_ref().map(|s| format!(", shape held at {s:?}")).unwrap_or_default()
         );
         print_report(a.law, &res, &a.recording, elapsed);
-        println!(
+        say!(
             "modulus μ = {mu:.6} N/m (C1 h = μ/2 = {:.6} N/m), small-strain E h = {:.6} ± {:.2e} N/m",
             mu / 2.0,
             mu * eh_per_mu,
@@ -307,26 +307,30 @@ fn finite_or_null(v: f64) -> Option<f64> {
 }
 
 fn print_report(law: LawKind, res: &FitResult, recording: &Path, elapsed: f64) {
-    println!("{}: {} law fitted to {} points in {:.2} s", recording.display(), law, res.n_points, elapsed);
-    println!("{:>10} {:>14} {:>12} {:>28}", "parameter", "value", "std. error", "95% interval");
+    say!("{}: {} law fitted to {} points in {:.2} s", recording.display(), law, res.n_points, elapsed);
+    say!("{:>10} {:>14} {:>12} {:>28}", "parameter", "value", "std. error", "95% interval");
     for i in 0..res.names.len() {
         if res.stderr[i].is_finite() {
-            println!(
+            say!(
                 "{:>10} {:>14.6} {:>12.2e} [{:>12.6}, {:>12.6}]",
-                res.names[i], res.values[i], res.stderr[i], res.ci95[i].0, res.ci95[i].1
+                res.names[i],
+                res.values[i],
+                res.stderr[i],
+                res.ci95[i].0,
+                res.ci95[i].1
             );
         } else {
-            println!("{:>10} {:>14.6} {:>12} {:>28}", res.names[i], res.values[i], "undetermined", "-");
+            say!("{:>10} {:>14.6} {:>12} {:>28}", res.names[i], res.values[i], "undetermined", "-");
         }
     }
-    println!("correlation:");
+    say!("correlation:");
     for (i, row) in res.correlation.iter().enumerate() {
         let cells: Vec<String> =
             row.iter().map(|v| if v.is_finite() { format!("{v:>8.4}") } else { format!("{:>8}", "-") }).collect();
-        println!("{:>10} {}", res.names[i], cells.join(" "));
+        say!("{:>10} {}", res.names[i], cells.join(" "));
     }
-    println!("rms residual {:.4e} N", res.rms);
+    say!("rms residual {:.4e} N", res.rms);
     for n in &res.notes {
-        println!("note: {n}");
+        say!("note: {n}");
     }
 }

@@ -42,9 +42,9 @@ pub fn run(a: &FitArgs, rec: &Recording) -> Result<()> {
             "small_depth_power": power,
             "seconds": elapsed,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        say!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!(
+        say!(
             "{}: {} (R = {} mm, {}, {} base) fitted to {} loading points in {:.3} s",
             a.recording.display(),
             rig.shape.id(),
@@ -54,12 +54,12 @@ pub fn run(a: &FitArgs, rec: &Recording) -> Result<()> {
             fit.n_points,
             elapsed
         );
-        println!("{:>10} {:>14} {:>12}", "parameter", "value", "std. error");
-        println!("{:>10} {:>14.6} {:>12.2e}", "E_MPa", fit.e_mpa, fit.e_stderr_mpa);
-        println!("{:>10} {:>14.6} {:>12.2e}", "offset_N", fit.offset_n, fit.offset_stderr_n);
-        println!("rms residual {:.4e} N; largest thickness ratio chi {:.3}", fit.rms_n, fit.chi_max);
+        say!("{:>10} {:>14} {:>12}", "parameter", "value", "std. error");
+        say!("{:>10} {:>14.6} {:>12.2e}", "E_MPa", fit.e_mpa, fit.e_stderr_mpa);
+        say!("{:>10} {:>14.6} {:>12.2e}", "offset_N", fit.offset_n, fit.offset_stderr_n);
+        say!("rms residual {:.4e} N; largest thickness ratio chi {:.3}", fit.rms_n, fit.chi_max);
         if let Some(p) = power {
-            println!("force ~ depth^{p:.2} at small depth (sphere 1.5, punch 1, membrane 3)");
+            say!("force ~ depth^{p:.2} at small depth (sphere 1.5, punch 1, membrane 3)");
         }
     }
     if let Some(path) = &a.plot {

@@ -190,7 +190,7 @@ pub fn run(a: ImportArgs) -> Result<()> {
             eprintln!("keyhole: {note}");
         }
         one.recording.write(&out, a.force).with_context(|| format!("importing {}", a.export.display()))?;
-        println!(
+        say!(
             "wrote {} ({} rows from {}{})",
             out.display(),
             one.recording.len(),

@@ -90,7 +90,7 @@ pub fn run(a: IndentArgs) -> Result<()> {
     }
     let sols = solver.solve_curve(&depths)?;
 
-    println!(
+    say!(
         "# {} law, params {:?}, offset {} N, a = {} mm, A = {} mm",
         law.name(),
         params,
@@ -98,12 +98,18 @@ pub fn run(a: IndentArgs) -> Result<()> {
         geometry.probe_radius,
         geometry.clamp_radius
     );
-    println!(
+    say!(
         "{:>10} {:>16} {:>16} {:>14} {:>12} {:>12} {:>6}",
-        "d_mm", "force_N", "membrane_N", "Lambda_N", "eta_probe", "lambda1", "newton"
+        "d_mm",
+        "force_N",
+        "membrane_N",
+        "Lambda_N",
+        "eta_probe",
+        "lambda1",
+        "newton"
     );
     for s in &sols {
-        println!(
+        say!(
             "{:>10.4} {:>16.10} {:>16.10} {:>14.8} {:>12.8} {:>12.8} {:>6}",
             s.depth,
             s.force + a.offset(),
@@ -204,13 +210,13 @@ fn indent_hold(
     };
     let protocol = HoldProtocol { depth: a.max_depth, ramp_s: a.ramp_s, hold_s, dt: a.dt };
     let run = keyhole::rigs::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
-    println!(
+    say!(
         "# mesh engine hold ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N, Prony g {:?} tau_s {:?}, cycle {}",
         run.nodes, run.elements, kind, params, a.offset(), prony.g, prony.tau, a.cycle
     );
-    println!("{:>10} {:>10} {:>16} {:>16}", "t_s", "d_mm", "force_N", "elastic_N");
+    say!("{:>10} {:>10} {:>16} {:>16}", "t_s", "d_mm", "force_N", "elastic_N");
     for s in &run.samples {
-        println!("{:>10.4} {:>10.4} {:>16.10} {:>16.10}", s.time, s.depth, s.force + a.offset(), s.elastic_force);
+        say!("{:>10.4} {:>10.4} {:>16.10} {:>16.10}", s.time, s.depth, s.force + a.offset(), s.elastic_force);
     }
     write_recording(
         a,
@@ -247,7 +253,7 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         Contact::Sliding => "sliding",
     };
     let reference = IndentationSolver::new(&law, geometry, SolverOptions::default())?.solve_curve(depths)?;
-    println!(
+    say!(
         "# mesh engine ({} nodes, {} triangles, {contact} contact), {} law, params {:?}, offset {} N",
         run.mesh.vertices.len(),
         run.mesh.triangles.len(),
@@ -255,12 +261,17 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
         params,
         a.offset()
     );
-    println!(
+    say!(
         "{:>10} {:>16} {:>16} {:>16} {:>12} {:>6}",
-        "d_mm", "force_N", "membrane_N", "axisym_N", "rel_error", "newton"
+        "d_mm",
+        "force_N",
+        "membrane_N",
+        "axisym_N",
+        "rel_error",
+        "newton"
     );
     for (p, r) in run.points.iter().zip(&reference) {
-        println!(
+        say!(
             "{:>10.4} {:>16.10} {:>16.10} {:>16.10} {:>12.3e} {:>6}",
             p.depth,
             p.force + a.offset(),

@@ -7,6 +7,8 @@ use anyhow::{Context, Result};
 pub fn run(a: RenderArgs) -> Result<()> {
     use keyhole::render::offscreen::{render_default_scene, RenderRequest};
     use keyhole::render::Shading;
+    crate::commands::simulator::check_image_size(a.width, a.height)?;
+    keyhole::bounds::in_range("--probe-depth (mm)", a.probe_depth, (-100.0, 100.0))?;
     check_writable(&Some(a.out.clone()), a.force)?;
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
     let (organ, attach_radius) = a.organ.source()?;

@@ -18,18 +18,18 @@ pub fn run(a: ShearArgs) -> Result<()> {
     bounds::count_in_range("--points", a.points, (4, bounds::MAX_CURVE_POINTS))?;
     let c = ShearCapsule::checked(a.epsilon, a.lambda, a.psi)?;
     let r = c.result();
-    println!("capsule in simple shear: ε = {}, λ = {}, Ψ′ = {}", a.epsilon, a.lambda, a.psi);
-    println!("Taylor deformation D = {:.6} (first order 25ε/4 = {:.6})", r.deformation, r.deformation_first_order);
-    println!(
+    say!("capsule in simple shear: ε = {}, λ = {}, Ψ′ = {}", a.epsilon, a.lambda, a.psi);
+    say!("Taylor deformation D = {:.6} (first order 25ε/4 = {:.6})", r.deformation, r.deformation_first_order);
+    say!(
         "orientation {:.4}° (analytic), {:.4}° (profile)",
         r.orientation.to_degrees(),
         r.orientation_numeric.to_degrees()
     );
-    println!("vorticity semi-axis {:.6}, tank-treading rate {} G", r.vorticity_axis, r.tank_treading_rate);
+    say!("vorticity semi-axis {:.6}, tank-treading rate {} G", r.vorticity_axis, r.tank_treading_rate);
     let profile = c.profile(a.points);
-    println!("{:>10} {:>10} {:>10} {:>10}", "theta_deg", "x1", "x2", "r");
+    say!("{:>10} {:>10} {:>10} {:>10}", "theta_deg", "x1", "x2", "r");
     for p in &profile {
-        println!("{:>10.2} {:>10.6} {:>10.6} {:>10.6}", p.theta.to_degrees(), p.x1, p.x2, p.r);
+        say!("{:>10.2} {:>10.6} {:>10.6} {:>10.6}", p.theta.to_degrees(), p.x1, p.x2, p.r);
     }
     if let Some(path) = &a.plot {
         let fine = c.profile(361);

@@ -66,6 +66,15 @@ impl OrganArgs {
             if !(r.is_finite() && r > 0.0) {
                 bail!("--attach-radius {r} mm must be a positive length");
             }
+            keyhole::bounds::in_range("--attach-radius (mm)", r, keyhole::bounds::LENGTH_RANGE_MM)?;
+        }
+        if let Some(l) = self.length_mm {
+            keyhole::bounds::in_range("--length-mm", l, keyhole::bounds::LENGTH_RANGE_MM)?;
+        }
+        if let Some(p) = self.attach {
+            for (axis, v) in ["x", "y", "z"].iter().zip(p) {
+                keyhole::bounds::finite(&format!("--attach ({axis}, mm)"), v)?;
+            }
         }
         if self.organ.is_none() && (self.part.is_some() || self.attach.is_some() || self.length_mm.is_some()) {
             bail!("--part, --attach and --length-mm apply to a loaded organ: give --organ FILE");
@@ -90,7 +99,27 @@ impl OrganArgs {
     }
 }
 
+/// `--width` and `--height` of a window or an image, in
+/// [`keyhole::bounds::IMAGE_SIZE_RANGE_PX`].
+pub fn check_image_size(width: u32, height: u32) -> Result<()> {
+    use keyhole::bounds::{count_in_range, IMAGE_SIZE_RANGE_PX};
+    count_in_range("--width (px)", width as usize, IMAGE_SIZE_RANGE_PX)?;
+    count_in_range("--height (px)", height as usize, IMAGE_SIZE_RANGE_PX)?;
+    Ok(())
+}
+
 pub fn run(a: SimulatorArgs) -> Result<()> {
+    use keyhole::bounds;
+    check_image_size(a.width, a.height)?;
+    if let Some(n) = a.frames {
+        bounds::count_in_range("--frames", usize::try_from(n).unwrap_or(usize::MAX), (1, bounds::MAX_FRAMES))?;
+    }
+    if let Some(s) = a.seconds {
+        bounds::in_range("--seconds", s, bounds::RUN_SECONDS_RANGE)?;
+    }
+    if let Some(n) = a.engine_threads {
+        bounds::count_in_range("--engine-threads", n, bounds::ENGINE_THREADS_RANGE)?;
+    }
     let preset = a.preset.as_deref().map(keyhole::render::offscreen::resolve_preset).transpose()?;
     let (organ, attach_radius) = a.organ.source()?;
     let opts = keyhole::ui::AppOptions {

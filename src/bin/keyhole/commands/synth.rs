@@ -12,6 +12,9 @@ pub fn run(a: SynthArgs) -> Result<()> {
     use keyhole::identify::diagnose::hypotheses::Kind;
     use keyhole::identify::synth;
     if let Some(n) = a.evaluate {
+        use keyhole::bounds::{count_at_most, MAX_EVALUATION_CASES};
+        count_at_most("--evaluate", n, MAX_EVALUATION_CASES)?;
+        count_at_most("--compound", a.compound, MAX_EVALUATION_CASES)?;
         if n + a.compound == 0 {
             bail!("--evaluate needs at least one case");
         }
@@ -23,14 +26,14 @@ pub fn run(a: SynthArgs) -> Result<()> {
         let started = std::time::Instant::now();
         let ev = synth::evaluate(n, a.compound, a.seed, a.samples, Some(&bar)).map_err(|e| anyhow::anyhow!(e))?;
         bar.finish_and_clear();
-        println!(
+        say!(
             "blind evaluation: {n} single and {} compound cases, seed {}, {} samples each, {:.1} s",
             a.compound,
             a.seed,
             a.samples,
             started.elapsed().as_secs_f64()
         );
-        print!("{}", ev.report());
+        say_raw!("{}", ev.report());
         return Ok(());
     }
     let catalogue = || Kind::ALL.iter().map(|k| k.id()).collect::<Vec<_>>().join(", ");

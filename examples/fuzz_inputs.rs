@@ -1,17 +1,22 @@
 //! A long-running fuzzer of keyhole's inputs (issue 14): mutates recordings,
+//! testing-machine exports (the vendor fixtures of `tests/fixtures/import`),
 //! presets and organ meshes for a given time and feeds them through the
-//! readers and, when read, the fit (recordings), the indentation solver
-//! (presets) and the surface check and tetrahedralisation (meshes). Every
-//! case is one outcome: read and solved with finite numbers, refused with an
-//! error naming the file, or a defect — a panic, a success carrying a
-//! non-finite number, or a case over 30 s. Prints the counts per outcome and
-//! the first few defects; exits 1 if there was any.
+//! readers and, when read, the fit and the diagnosis (recordings and
+//! imported exports, as `fit --json` and `diagnose --json` do), the
+//! indentation solver (presets) and the surface check and
+//! tetrahedralisation (meshes). Every case is one outcome: read and solved
+//! with finite numbers, refused with an error naming the file, or a defect —
+//! a panic, a success carrying a non-finite or null number, or a case over
+//! 30 s. Prints the counts per outcome and the first few defects; exits 1 if
+//! there was any.
 //!
 //! `cargo run --release --example fuzz_inputs -- 3600` for an hour before a
 //! release (`-- SECONDS [SEED]`; default 60 s).
 
 use keyhole::engine::organ::{load_checked_surface, tetrahedralize};
+use keyhole::identify::diagnose;
 use keyhole::identify::fit::{fit_indentation, Subset};
+use keyhole::io::import::{self, ImportOptions, Setup};
 use keyhole::io::preset::Preset;
 use keyhole::io::recording::Recording;
 use keyhole::mechanics::membrane::{Geometry, IndentationSolver, SolverOptions};
@@ -159,6 +164,43 @@ fn seed_recording(rng: &mut StdRng) -> String {
     t
 }
 
+/// The vendor fixtures (Instron Bluehill, ZwickRoell testXpert in German
+/// and Latin-1, Mach-1, CellScale, a home-made TSV), from the formats'
+/// documentation.
+const EXPORTS: [&[u8]; 5] = [
+    include_bytes!("../tests/fixtures/import/instron_bluehill_ramp_hold.csv"),
+    include_bytes!("../tests/fixtures/import/zwick_testxpert_de.txt"),
+    include_bytes!("../tests/fixtures/import/mach1_sphere.txt"),
+    include_bytes!("../tests/fixtures/import/cellscale_microsquisher.csv"),
+    include_bytes!("../tests/fixtures/import/generic_home_made.tsv"),
+];
+
+/// An export as text to mutate, and whether it is Latin-1 (each byte one
+/// character) rather than UTF-8.
+fn seed_export(rng: &mut StdRng) -> (String, bool) {
+    let bytes = EXPORTS[rng.random_range(0..EXPORTS.len())];
+    match std::str::from_utf8(bytes) {
+        Ok(t) => (t.to_string(), false),
+        Err(_) => (bytes.iter().map(|&b| char::from(b)).collect(), true),
+    }
+}
+
+/// The mutated text back in its file's encoding (a character beyond
+/// Latin-1 in a Latin-1 file is written as UTF-8: mixed encodings happen).
+fn encode(text: &str, latin1: bool) -> Vec<u8> {
+    if !latin1 {
+        return text.as_bytes().to_vec();
+    }
+    let mut out = Vec::with_capacity(text.len());
+    for c in text.chars() {
+        match u8::try_from(u32::from(c)) {
+            Ok(b) => out.push(b),
+            Err(_) => out.extend(c.to_string().as_bytes()),
+        }
+    }
+    out
+}
+
 fn seed_preset(rng: &mut StdRng) -> String {
     let mut p = Preset::new("fuzz", LawKind::FungDemiray, &[0.174839, 2.68764], -0.137631);
     if rng.random_bool(0.5) {
@@ -204,8 +246,41 @@ fn recording_case(text: &str) -> Outcome {
             };
         }
     };
+    analyse(&rec, "recording")
+}
+
+fn export_case(bytes: &[u8]) -> Outcome {
+    let options = ImportOptions {
+        format: import::Format::Auto,
+        sheet: None,
+        columns: Default::default(),
+        invert: Default::default(),
+        contact: Default::default(),
+        decimal: None,
+        setup: Setup::Indentation { probe_radius_mm: 2.25, clamp_radius_mm: 22.35 },
+    };
+    match import::import_bytes(bytes, "fuzz-export.csv", &options) {
+        Ok(imported) => match imported.first() {
+            Some(one) => analyse(&one.recording, "export"),
+            None => Outcome::Defect("an import succeeded with no recording".into()),
+        },
+        Err(e) => {
+            let m = e.to_string();
+            if m.contains("fuzz-export.csv") && m.len() < 2000 {
+                Outcome::Ok("export refused by the importer")
+            } else {
+                Outcome::Defect(format!("import message without the file or too long ({} chars): {m:.300}", m.len()))
+            }
+        }
+    }
+}
+
+/// The fit and the diagnosis of a recording that was read, as `fit --json`
+/// and `diagnose --json` run them: a success must carry finite numbers and
+/// a stated reason for every undetermined uncertainty.
+fn analyse(rec: &Recording, kind: &'static str) -> Outcome {
     let Ok(geometry) = Geometry::new(rec.probe_radius_mm, rec.clamp_radius_mm) else {
-        return Outcome::Ok("recording refused: geometry");
+        return Outcome::Ok(if kind == "export" { "export refused: geometry" } else { "recording refused: geometry" });
     };
     let fit = fit_indentation(
         LawKind::FungDemiray,
@@ -216,17 +291,51 @@ fn recording_case(text: &str) -> Outcome {
         SolverOptions::with_rtol(1e-8),
         None,
     );
-    match fit {
+    let fitted = match fit {
         Ok((r, _)) => {
             let determined = r.stderr.iter().zip(&r.names).all(|(s, n)| s.is_finite() || r.undetermined.contains(n));
-            if r.values.iter().all(|v| v.is_finite()) && r.rms.is_finite() && determined {
-                Outcome::Ok("recording read and fitted, all numbers finite")
-            } else {
-                Outcome::Defect(format!("fit success with non-finite numbers: {:?} ± {:?}", r.values, r.stderr))
+            if !(r.values.iter().all(|v| v.is_finite()) && r.rms.is_finite() && determined) {
+                return Outcome::Defect(format!(
+                    "fit success with non-finite numbers: {:?} ± {:?}",
+                    r.values, r.stderr
+                ));
             }
+            true
         }
-        Err(_) => Outcome::Ok("recording read, fit refused with a message"),
+        Err(_) => false,
+    };
+    let diagnosed =
+        match diagnose::diagnose(std::slice::from_ref(rec), &diagnose::Options { preset: None, only: None }, None) {
+            Ok(d) => {
+                let v = d.to_json();
+                if let Some(bad) = bad_diagnosis_number(&v) {
+                    return Outcome::Defect(format!("diagnosis success with {bad}"));
+                }
+                true
+            }
+            Err(_) => false,
+        };
+    match (kind, fitted, diagnosed) {
+        ("export", true, true) => Outcome::Ok("export imported, fitted and diagnosed, all numbers finite"),
+        ("export", _, _) => Outcome::Ok("export imported, fit or diagnosis refused with a message"),
+        (_, true, true) => Outcome::Ok("recording read, fitted and diagnosed, all numbers finite"),
+        (_, true, false) => Outcome::Ok("recording read and fitted; diagnosis refused with a message"),
+        (_, false, true) => Outcome::Ok("recording read and diagnosed; fit refused with a message"),
+        _ => Outcome::Ok("recording read, fit and diagnosis refused with a message"),
     }
+}
+
+/// The first headline number of a `diagnose --json` report that is not a
+/// finite number (a hypothesis that failed carries its error instead, and
+/// an undetermined uncertainty is null with a note: those are allowed).
+fn bad_diagnosis_number(v: &serde_json::Value) -> Option<String> {
+    for path in ["/noise_N", "/baseline/rms_N", "/baseline/chi2_red", "/extended/rms_N", "/extended/chi2_red"] {
+        if !v.pointer(path).is_some_and(|x| x.as_f64().is_some_and(f64::is_finite)) {
+            return Some(format!("{path} = {:?}", v.pointer(path)));
+        }
+    }
+    let params = v.pointer("/extended/params").and_then(|p| p.as_object())?;
+    params.iter().find(|(_, x)| !x.as_f64().is_some_and(f64::is_finite)).map(|(n, x)| format!("extended {n} = {x}"))
 }
 
 fn preset_case(text: &str) -> Outcome {
@@ -287,11 +396,12 @@ pub fn campaign(budget: Duration, seed: u64) -> Campaign {
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     while started.elapsed() < budget {
-        let kind = ["recording", "recording", "recording", "recording", "preset", "mesh"][k % 6];
-        let mut text = match kind {
-            "recording" => seed_recording(&mut rng),
-            "preset" => seed_preset(&mut rng),
-            _ => seed_mesh(),
+        let kind = ["recording", "preset", "recording", "export", "recording", "mesh", "recording", "preset"][k % 8];
+        let (mut text, latin1) = match kind {
+            "recording" => (seed_recording(&mut rng), false),
+            "export" => seed_export(&mut rng),
+            "preset" => (seed_preset(&mut rng), false),
+            _ => (seed_mesh(), false),
         };
         for _ in 0..rng.random_range(1..4) {
             text = random_mutation(&text, &mut rng);
@@ -299,6 +409,7 @@ pub fn campaign(budget: Duration, seed: u64) -> Campaign {
         let t0 = Instant::now();
         let result = catch_unwind(AssertUnwindSafe(|| match kind {
             "recording" => recording_case(&text),
+            "export" => export_case(&encode(&text, latin1)),
             "preset" => preset_case(&text),
             _ => mesh_case(&text, &dir, k),
         }));

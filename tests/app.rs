@@ -253,6 +253,18 @@ impl Driver {
         None
     }
 
+    /// Asks window `w` to close, as a window manager's close button does
+    /// (a `WM_DELETE_WINDOW` client message; no window manager runs on Xvfb).
+    fn close(&self, w: u32) {
+        use x11rb::connection::Connection;
+        use x11rb::protocol::xproto::{ClientMessageEvent, ConnectionExt, EventMask};
+        let atom = |name: &[u8]| self.conn.intern_atom(false, name).unwrap().reply().unwrap().atom;
+        let (protocols, delete) = (atom(b"WM_PROTOCOLS"), atom(b"WM_DELETE_WINDOW"));
+        let message = ClientMessageEvent::new(32, w, protocols, [delete, x11rb::CURRENT_TIME, 0, 0, 0]);
+        self.conn.send_event(false, w, EventMask::NO_EVENT, message).unwrap();
+        self.conn.flush().unwrap();
+    }
+
     /// Gives the window the keyboard focus (no window manager runs on Xvfb).
     fn focus(&self, w: u32) {
         use x11rb::connection::Connection;
@@ -294,6 +306,99 @@ fn sleep(seconds: f64) {
     std::thread::sleep(Duration::from_secs_f64(seconds));
 }
 
+/// The physics' clock of a bounded live run and where its controls have put
+/// the instruments, read from its stderr reports ("live input: frame F,
+/// physics at T s, step N, insertion P G mm, grasper holds H", one a frame): the test waits on them
+/// instead of the wall clock, so every phase of the input gets the
+/// simulated time and the motion it would get in real time, however slowly
+/// a loaded machine runs the physics and draws the frames (the controls
+/// move an instrument by its rate times the frame interval, clamped at
+/// 0.25 s, so a key held for a wall-clock time moves it less when frames
+/// are slower than that).
+struct PhysicsClock {
+    lines: std::sync::mpsc::Receiver<String>,
+    /// Frames shown.
+    frame: u64,
+    time: f64,
+    /// Insertion of the probe and of the grasper (mm).
+    insertion: [f64; 2],
+    held: u64,
+}
+
+/// How long a phase may wait for the simulator's reports.
+const PHASE_LIMIT: Duration = Duration::from_secs(120);
+
+impl PhysicsClock {
+    fn read(&mut self, line: &str) {
+        let Some(rest) = line.strip_prefix("live input: frame ") else { return };
+        let words: Vec<&str> = rest.split([' ', ',']).filter(|w| !w.is_empty()).collect();
+        let after = |key: &str, k: usize| {
+            let i = words.iter().position(|w| *w == key)?;
+            words.get(i + k).and_then(|w| w.parse::<f64>().ok())
+        };
+        if let (Some(f), Some(t), Some(p), Some(g), Some(h)) = (
+            words.first().and_then(|w| w.parse().ok()),
+            after("at", 1),
+            after("insertion", 1),
+            after("insertion", 2),
+            words.last().and_then(|w| w.parse().ok()),
+        ) {
+            (self.frame, self.time, self.insertion, self.held) = (f, t, [p, g], h);
+        }
+    }
+
+    /// Reads reports until `done` holds (at most [`PHASE_LIMIT`]).
+    fn wait_for(&mut self, what: &str, done: impl Fn(&PhysicsClock) -> bool) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.read(&line);
+        }
+        let started = Instant::now();
+        while !done(self) {
+            match self.lines.recv_timeout(PHASE_LIMIT.saturating_sub(started.elapsed())) {
+                Ok(line) => self.read(&line),
+                Err(e) => panic!(
+                    "{what}: not reached within {PHASE_LIMIT:?} (physics at {:.3} s, insertions {:?} mm): {e}",
+                    self.time, self.insertion
+                ),
+            }
+        }
+    }
+
+    /// Waits until the physics has run `seconds` of simulated time past
+    /// its last report.
+    fn settle(&mut self, seconds: f64) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.read(&line);
+        }
+        let until = self.time + seconds;
+        self.wait_for(&format!("{seconds} s of physics"), |c| c.time >= until);
+    }
+
+    /// Waits until `n` more frames have been shown (input sent before it
+    /// has been seen by a frame: a drag spans frames however slow they are).
+    fn frames(&mut self, n: u64) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.read(&line);
+        }
+        let until = self.frame + n;
+        self.wait_for(&format!("{n} frames"), |c| c.frame >= until);
+    }
+
+    /// Holds `key` until instrument `which`'s insertion has changed by
+    /// `mm` (negative: withdrawn) from its last report.
+    fn hold_until_moved(&mut self, drive: &Driver, key: u32, which: usize, mm: f64) {
+        while let Ok(line) = self.lines.try_recv() {
+            self.read(&line);
+        }
+        let from = self.insertion[which];
+        drive.key(key, true);
+        self.wait_for(&format!("instrument {which} moved {mm} mm"), |c| {
+            (c.insertion[which] - from) * mm.signum() >= mm.abs()
+        });
+        drive.key(key, false);
+    }
+}
+
 /// The simulator window under live input: real X key and pointer events
 /// (XTest) press the probe into the spleen and have the grasper take hold
 /// of the capsule and lift it; the metrics the run writes must show it, and
@@ -305,13 +410,16 @@ fn live_input_window_run_steers_the_instruments() {
     let Some(x) = display() else { return };
     let dir = tempfile::tempdir().unwrap();
     let metrics = dir.path().join("metrics.json");
-    // Long enough for the sequence below (about 8 s) after the first frame.
-    let seconds = 12.0;
+    // The test closes the window when its input is done (about 6 s of
+    // simulated time; at a tenth of real time a minute of wall clock);
+    // `--seconds` only bounds a run whose close went astray.
+    let seconds = 600.0;
     let mut child = Running(
         simulator_on(&x)
             // The lattice spleen (297 capsule nodes): this test is about
-            // steering, and its physics must keep pace on a loaded 2-core
-            // machine, which the graded product mesh does not (issue 17).
+            // steering, and the lattice's faster physics keeps the run short
+            // (the graded product mesh runs at a fraction of real time on a
+            // loaded 2-core machine, issue 17; the clock would wait for it).
             .args(["--live-input", "--seconds", &seconds.to_string(), "--width", "960", "--height", "540"])
             .args(["--mesh", "lattice"])
             .arg("--metrics-out")
@@ -335,6 +443,8 @@ fn live_input_window_run_steers_the_instruments() {
     });
     let started = Instant::now();
     let drive = Driver::connect(&x.display);
+    // The physics' clock, from the reports that follow the first frame.
+    let mut clock = PhysicsClock { lines: rx, frame: 0, time: 0.0, insertion: [0.0; 2], held: 0 };
     let (win, wx, wy, ww, wh) = loop {
         if let Some(w) = drive.simulator_window(child.0.id()) {
             break w;
@@ -348,7 +458,7 @@ fn live_input_window_run_steers_the_instruments() {
     eprintln!("window {win:#x} at ({wx}, {wy}), {ww}x{wh}");
     // The first frame says where the panels leave the 3D view.
     let view = loop {
-        match rx.recv_timeout(Duration::from_secs(60)) {
+        match clock.lines.recv_timeout(Duration::from_secs(60)) {
             Ok(line) if line.starts_with("live input: first frame") => break view_rect(&line),
             Ok(_) => {}
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
@@ -367,46 +477,56 @@ fn live_input_window_run_steers_the_instruments() {
     drive.focus(win);
     let t0 = Instant::now();
 
-    // A held key moves at its rate times the frame intervals that saw it
-    // held: the hold time to within one frame (the controls clamp a frame's
-    // dt at 0.25 s, so on frames slower than that it moves less; here they
-    // take 0.08-0.25 s). The depths below hold over that spread.
+    // A key is held until the controls report the instrument moved the
+    // distance wanted (the release comes up to a frame late: at most
+    // 7.5 mm more, 30 mm/s times the 0.25 s clamp of a frame's dt). The
+    // depths below hold over that spread.
     //
     // The probe (active at the start, tip 15 mm short of the organ's top):
-    // R inserts it at 30 mm/s, about 12 mm into the capsule (5-20 mm;
+    // R inserts it 25 mm at 30 mm/s, 10 mm into the capsule (5-20 mm;
     // 12 mm in, 3 mm short, it touches nothing); held; F takes it out.
-    sleep(0.5);
-    drive.hold(XK_R, 0.9);
-    sleep(1.0);
-    drive.hold(XK_F, 0.9);
-    // The grasper: 2 selects it, Space opens the jaws, R inserts it about
-    // 8 mm past the organ's top (0-15 mm; it takes hold from 4 mm short),
+    clock.settle(0.5);
+    clock.hold_until_moved(&drive, XK_R, 0, 25.0);
+    clock.settle(1.0);
+    clock.hold_until_moved(&drive, XK_F, 0, -25.0);
+    // The grasper: 2 selects it, Space opens the jaws, R inserts it 21 mm,
+    // 6 mm past the organ's top (0-15 mm; it takes hold from 4 mm short),
     // Space closes the jaws on the capsule, a left drag down on the view
     // moves the handle down and so the tip up, lifting what it holds.
+    //
+    // Each phase waits for its simulated time, so the tip has arrived and
+    // the tissue settled where it would have in real time before the next.
+    clock.settle(1.0);
     drive.tap(XK_2);
     drive.tap(XK_SPACE);
-    sleep(0.6);
-    drive.hold(XK_R, 0.75);
-    sleep(0.5);
+    clock.settle(0.6);
+    clock.hold_until_moved(&drive, XK_R, 1, 21.0);
+    clock.settle(1.0);
     drive.tap(XK_SPACE);
-    sleep(1.0);
+    clock.settle(1.0);
+    let held_before_lift = clock.held;
     drive.button(1, true);
+    clock.frames(2);
     for step in 1..=10 {
-        sleep(0.06);
         drive.move_to(cx, cy + 4 * step);
+        clock.frames(1);
     }
-    sleep(0.2);
+    clock.frames(1);
     drive.button(1, false);
-    eprintln!("input sent in {:.1} s", t0.elapsed().as_secs_f64());
+    clock.settle(1.0);
+    eprintln!(
+        "input sent in {:.1} s of wall clock, {:.2} s of physics; the grasper held {held_before_lift} nodes before the lift",
+        t0.elapsed().as_secs_f64(),
+        clock.time
+    );
+    drive.close(win);
+    let closed = Instant::now();
 
     let status = loop {
         if let Some(status) = child.0.try_wait().unwrap() {
             break status;
         }
-        assert!(
-            t0.elapsed() < Duration::from_secs_f64(seconds + 60.0),
-            "the simulator did not exit after its --seconds"
-        );
+        assert!(closed.elapsed() < Duration::from_secs(60), "the simulator did not close when asked");
         sleep(0.1);
     };
     let err = reader.join().unwrap();
@@ -419,24 +539,18 @@ fn live_input_window_run_steers_the_instruments() {
     assert_eq!(probe["name"], "probe");
     assert_eq!(grasper["name"], "grasper");
     let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
-    // The probe went in and out (about 2 × 27 mm) and pressed on the organ.
+    // The probe went in and out (2 × 25 mm or a little more) and pressed on the organ.
     assert!(num(&probe["path_length_mm"]) > 30.0, "the probe did not move: {m}");
     assert!(num(&probe["max_force_n"]) > 0.2, "the probe never pressed on the organ: {m}");
     // The grasper went in, closed on the capsule and lifted it.
     assert!(num(&grasper["path_length_mm"]) > 15.0, "the grasper did not move: {m}");
     assert!(num(&grasper["max_force_n"]) > 0.2, "the grasper never touched the organ: {m}");
-    // Whether closing jaws catch a node depends on where the contact has
-    // pushed the capsule by then (the jaws' reach is the contact ball's
-    // radius): with the physics starved of CPU (a tenth of real time on a
-    // loaded machine) the grasper arrives in a few large steps and may catch
-    // nothing. At a fair pace it caught 1-3 nodes in every run here (node
-    // contact; the lattice's triangle points now give it more to catch).
-    let rtf = num(&m["real_time_factor"]);
-    if rtf >= 0.15 {
-        assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the grasper never took hold: {m}");
-    } else {
-        eprintln!("note: the grasp is not checked: the physics ran at {rtf:.2}x real time (the machine is loaded)");
-    }
+    // The jaws closed on the capsule and caught nodes (1-3 at a fair pace
+    // with node contact; the lattice's triangle points give more to catch):
+    // the clock above gave them the simulated time of a real-time run, so
+    // this holds however loaded the machine is.
+    assert!(held_before_lift > 0, "the grasper held nothing when the lift began: {m}");
+    assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the grasper never took hold: {m}");
     let (start, end) = (&m["controls_start"], &m["controls_end"]);
     assert_eq!(start["active"], 0);
     assert_eq!(end["active"], 1, "2 did not select the grasper: {m}");

@@ -166,7 +166,7 @@ impl ControlsState {
         };
         let cam = &c.camera;
         ControlsState {
-            active: c.active,
+            active: c.active.index(),
             instruments: InstrumentRole::ALL.map(pose),
             camera_eye_mm: cam.eye().to_array(),
             camera_view: cam.view_direction().to_array(),
@@ -549,7 +549,19 @@ impl Running {
         if snap.behind_real_time {
             self.behind_frames += 1;
         }
-        self.grasper_held_max = self.grasper_held_max.max(snap.instruments[InstrumentRole::Grasper].held);
+        let held = snap.instruments[InstrumentRole::Grasper].held;
+        self.grasper_held_max = self.grasper_held_max.max(held);
+        if self.bounded && self.scripted.is_none() && self.frames > 0 {
+            // A driver of a bounded live run (the XTest window test) paces
+            // its input by the physics' own clock and by where the controls
+            // have put the instruments, so that each phase gets the same
+            // simulated time and motion however loaded the machine is.
+            let [probe, grasper] = self.controls.handles.each_ref().map(|h| h.insertion);
+            eprintln!(
+                "live input: frame {}, physics at {:.3} s, step {}, insertion {probe:.2} {grasper:.2} mm, grasper holds {held}",
+                self.frames, snap.time, snap.step
+            );
+        }
         if self.first_step.is_none() && snap.step > 0 {
             self.first_step = Some((snap.time, Instant::now()));
         }

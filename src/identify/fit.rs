@@ -9,12 +9,13 @@
 //! Jacobian at the optimum); it solves through the mechanics and must not read
 //! or write files, print, or draw.
 
+use crate::identify::least_squares::Bounded;
 use crate::identify::progress::Progress;
 use crate::math::linear_fit;
 use crate::mechanics::material::{LawKind, MembraneLaw};
 use crate::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned};
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::DMatrix;
 use std::cell::RefCell;
 
 /// Why a fit failed.
@@ -355,48 +356,6 @@ impl FitResult {
     }
 }
 
-struct Problem<'m, M: ForwardModel> {
-    model: &'m M,
-    x: &'m [f64],
-    y: &'m [f64],
-    theta: DVector<f64>,
-    progress: Option<&'m dyn Progress>,
-    /// Why the model last failed to evaluate (reported instead of the
-    /// crate's bare `User("residuals")`).
-    failure: RefCell<Option<String>>,
-}
-
-impl<M: ForwardModel> Problem<'_, M> {
-    fn keep<T>(&self, r: Result<T, FitError>) -> Option<T> {
-        r.map_err(|e| *self.failure.borrow_mut() = Some(e.to_string())).ok()
-    }
-}
-
-impl<M: ForwardModel> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        let mut t: Vec<f64> = x.iter().copied().collect();
-        self.model.project(&mut t);
-        self.theta = DVector::from_vec(t);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.theta.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        if let Some(p) = self.progress {
-            p.advance(1);
-        }
-        let pred = self.keep(self.model.predict(self.theta.as_slice(), self.x))?;
-        Some(DVector::from_iterator(self.x.len(), pred.iter().zip(self.y).map(|(p, y)| p - y)))
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        self.keep(self.model.jacobian(self.theta.as_slice(), self.x))
-    }
-}
-
 /// Fits any [`ForwardModel`] to `(x, y)` from its own robust starts.
 pub fn fit_model<M: ForwardModel>(
     model: &M,
@@ -423,27 +382,32 @@ pub fn fit_model<M: ForwardModel>(
     crate::bounds::in_range("largest |force| of the data (N)", scale, crate::bounds::FORCE_SCALE_RANGE_N)?;
     let starts = model.starts(x, y)?;
     let lm = LevenbergMarquardt::new().with_patience(LM_PATIENCE).with_tol(1e-12);
-    let mut best: Option<(f64, DVector<f64>, usize)> = None;
+    let mut best: Option<(f64, Vec<f64>, usize)> = None;
     let mut last_reason = String::new();
     // The best grid start nearly always wins; the runner-up guards against a
     // start in the wrong valley of a multi-modal objective.
+    let project = |t: &mut [f64]| model.project(t);
+    let residuals = |t: &[f64]| {
+        if let Some(p) = progress {
+            p.advance(1);
+        }
+        Ok(model.predict(t, x)?.iter().zip(y).map(|(p, y)| p - y).collect())
+    };
+    let jacobian = |t: &[f64]| model.jacobian(t, x);
     for start in starts.iter().take(2) {
-        let problem =
-            Problem { model, x, y, theta: DVector::from_vec(start.clone()), progress, failure: RefCell::new(None) };
-        let (problem, report) = lm.minimize(problem);
+        let (problem, report) = lm.minimize(Bounded::new(start, &project, &residuals, &jacobian));
         if !report.termination.was_successful()
             && !matches!(report.termination, levenberg_marquardt::TerminationReason::LostPatience)
         {
-            last_reason = termination_words(&report.termination, problem.failure.borrow().as_deref());
+            last_reason = termination_words(&report.termination, problem.failure().as_deref());
             continue;
         }
         let ssr = 2.0 * report.objective_function;
         if best.as_ref().is_none_or(|b| ssr < b.0) {
-            best = Some((ssr, problem.theta.clone(), report.number_of_evaluations));
+            best = Some((ssr, problem.theta().to_vec(), report.number_of_evaluations));
         }
     }
     let (ssr, theta, evaluations) = best.ok_or(FitError::NoConvergence(last_reason))?;
-    let theta: Vec<f64> = theta.iter().copied().collect();
     let pred = model.predict(&theta, x)?;
     let residuals: Vec<f64> = pred.iter().zip(y).map(|(p, y)| p - y).collect();
     let jac = model.jacobian(&theta, x)?;

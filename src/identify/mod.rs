@@ -2,7 +2,8 @@
 //! parameters, and from a misfit to the physics that was left out.
 //!
 //! This room owns the least-squares fit of a law to a recording with its
-//! uncertainty ([`fit`]; the modulus of a bulk-indentation recording in
+//! uncertainty ([`fit`], minimised through the one bounded
+//! Levenberg–Marquardt bridge of [`least_squares`]; the modulus of a bulk-indentation recording in
 //! [`bulk_fit`]), the mismatch diagnosis that scores a catalogue of
 //! left-out effects ([`diagnose`]), the blind generator that tests it
 //! ([`synth`]) and the [`Progress`] those long computations tick. It reads recordings and calls the mechanics; it draws no
@@ -11,6 +12,7 @@
 pub mod bulk_fit;
 pub mod diagnose;
 pub mod fit;
+pub mod least_squares;
 pub mod progress;
 pub mod synth;
 

@@ -8,9 +8,10 @@
 //! of one [`Model`] ([`fit`], [`Fitted`]); it must not choose between models.
 
 use super::compose::Model;
+use crate::identify::least_squares::Bounded;
 use crate::math::linear_fit;
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, SymmetricEigen};
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::{DMatrix, SymmetricEigen};
 
 /// A fitted combination.
 #[derive(Debug, Clone)]
@@ -42,35 +43,6 @@ impl Fitted {
     /// sits inside its bounds.
     pub fn identified(&self, names: &[String]) -> bool {
         names.iter().all(|n| self.error(n).is_some_and(f64::is_finite) && !self.on_bound.iter().any(|(b, _)| b == n))
-    }
-}
-
-struct Problem<'m, 's> {
-    model: &'m Model<'s>,
-    y: &'m [f64],
-    sigma: f64,
-    theta: DVector<f64>,
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, '_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        let mut t: Vec<f64> = x.iter().copied().collect();
-        self.model.project(&mut t);
-        self.theta = DVector::from_vec(t);
-    }
-    fn params(&self) -> DVector<f64> {
-        self.theta.clone()
-    }
-    fn residuals(&self) -> Option<DVector<f64>> {
-        let p = self.model.predict_all(self.theta.as_slice()).ok()?;
-        Some(DVector::from_iterator(p.len(), p.iter().zip(self.y).map(|(p, y)| (p - y) / self.sigma)))
-    }
-    fn jacobian(&self) -> Option<DMatrix<f64>> {
-        jacobian(self.model, self.theta.as_slice()).ok().map(|j| j / self.sigma)
     }
 }
 
@@ -173,9 +145,11 @@ pub fn fit(model: &Model, starts: &[Vec<f64>], sigma: f64) -> Result<Fitted, Str
     let mut best: Option<(f64, Vec<f64>, usize)> = None;
     let mut evaluations = 0;
     let mut last = String::new();
+    let project = |t: &mut [f64]| model.project(t);
+    let residuals = |t: &[f64]| Ok(model.predict_all(t)?.iter().zip(y).map(|(p, y)| (p - y) / sigma).collect());
+    let scaled_jacobian = |t: &[f64]| Ok(jacobian(model, t)? / sigma);
     for s in starts {
-        let problem = Problem { model, y, sigma, theta: DVector::from_vec(s.clone()) };
-        let (problem, report) = lm.minimize(problem);
+        let (problem, report) = lm.minimize(Bounded::new(s, &project, &residuals, &scaled_jacobian));
         evaluations += report.number_of_evaluations;
         if !report.objective_function.is_finite() {
             last = format!("{:?}", report.termination);
@@ -183,7 +157,7 @@ pub fn fit(model: &Model, starts: &[Vec<f64>], sigma: f64) -> Result<Fitted, Str
         }
         let chi2 = 2.0 * report.objective_function;
         if best.as_ref().is_none_or(|b| chi2 < b.0) {
-            best = Some((chi2, problem.theta.iter().copied().collect(), 0));
+            best = Some((chi2, problem.theta().to_vec(), 0));
         }
     }
     let (_, theta, _) = best.ok_or_else(|| format!("Levenberg–Marquardt failed from every start ({last})"))?;

@@ -13,7 +13,7 @@ use keyhole::engine::interior::Demiray3d;
 use keyhole::math::tet_volume_of;
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
-use keyhole::sim::spleen::{Attachment, OrganBody, Simulation};
+use keyhole::sim::spleen::{Attachment, OrganBody, SceneSetup, Simulation};
 use rand::{Rng, SeedableRng};
 
 /// What a soak saw.
@@ -59,9 +59,7 @@ pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
         organ,
         &capsule,
         Demiray3d::spleen_default(),
-        Attachment::default(),
-        vec![probe, second],
-        false,
+        SceneSetup::elastic(Attachment::default(), vec![probe, second], false),
     )
     .expect("scene");
     sim.damping = 20.0;

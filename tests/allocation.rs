@@ -19,7 +19,7 @@ use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
-use keyhole::sim::spleen::{Attachment, OrganBody, Simulation, StepReport};
+use keyhole::sim::spleen::{Attachment, OrganBody, SceneSetup, Simulation, StepReport};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -76,8 +76,13 @@ fn scene(law: &FungDemiray) -> (Simulation<'_>, impl Fn(f64) -> TrocarPose) {
     let p = DVec3::from_array(organ.tets.vertices[top]);
     let pose = move |depth: f64| TrocarPose::above(p, depth);
     let probe = Instrument { shape: TipShape::BallProbe { radius: 10.0 }, pose: pose(0.0) };
-    let sim =
-        Simulation::new(organ, law, Demiray3d::spleen_default(), Attachment::default(), vec![probe], true).unwrap();
+    let sim = Simulation::new(
+        organ,
+        law,
+        Demiray3d::spleen_default(),
+        SceneSetup::elastic(Attachment::default(), vec![probe], true),
+    )
+    .unwrap();
     (sim, pose)
 }
 

@@ -8,7 +8,7 @@ use glam::DVec3;
 use keyhole::sim::instrument::{Instrument, TrocarPose};
 use keyhole::sim::organ_source::MeshKind;
 use keyhole::sim::runtime::SceneConfig;
-use keyhole::sim::spleen::{encloses, ContactSampling, OrganBody, Simulation};
+use keyhole::sim::spleen::{encloses, ContactSampling, OrganBody, SceneSetup, Simulation};
 
 /// Presses the probe `depth_mm` past the organ's top along a shaft tilted
 /// `tilt_deg` from vertical at 40 mm/s in the stepped scene of `config`
@@ -30,7 +30,9 @@ fn press(config: &SceneConfig, tilt_deg: f64, depth_mm: usize) -> Vec<(usize, bo
     };
     let probe = Instrument { shape: config.probe, pose: pose(-1.0) };
     let boundary = organ.tets.boundary.clone();
-    let mut sim = Simulation::new(organ, &law, interior, config.attachment, vec![probe], config.cavity).unwrap();
+    let mut sim =
+        Simulation::new(organ, &law, interior, SceneSetup::elastic(config.attachment, vec![probe], config.cavity))
+            .unwrap();
     sim.dt = config.dt;
     sim.damping = config.damping;
     sim.newton = config.newton;

@@ -12,7 +12,7 @@ use keyhole::engine::organ::{check_surface, volume_of, MAX_SURFACE_TRIANGLES};
 use keyhole::sim::instrument::{Instrument, TipShape, TrocarPose};
 use keyhole::sim::organ_source::{MeshKind, OrganSource, Units};
 use keyhole::sim::runtime::SceneConfig;
-use keyhole::sim::spleen::{Attachment, ContactSampling, Simulation};
+use keyhole::sim::spleen::{Attachment, ContactSampling, SceneSetup, Simulation};
 
 fn spleen(file: &str) -> PathBuf {
     Path::new("../shared/assets/spleen").join(file)
@@ -75,9 +75,7 @@ fn both_reference_spleens_mesh_graded_and_step_with_a_probe_in_contact() {
             organ,
             &law,
             config.preset.interior().unwrap(),
-            Attachment::default(),
-            vec![probe(-1.0)],
-            false,
+            SceneSetup::elastic(Attachment::default(), vec![probe(-1.0)], false),
         )
         .unwrap();
         assert_eq!(sim.dt, 0.002);

@@ -5,7 +5,7 @@
 
 use glam::DVec3;
 use keyhole::io::preset::bundled::Parameter;
-use keyhole::sim::instrument::TrocarPose;
+use keyhole::sim::instrument::{InstrumentRole, TrocarPose};
 use keyhole::sim::runtime::{Command, Pacing, Physics, Runtime, SceneConfig, Script, Snapshot};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -199,7 +199,7 @@ fn grasper_takes_hold_on_closing_and_lets_go_on_opening() {
     assert_eq!(p.snapshot(1.0, false, false).instruments[1].held, 0);
     // Close, then lift 5 mm over 0.25 s: tissue comes along.
     let closed = TrocarPose { jaw: 0.0, ..open };
-    p.apply(Command::SetPose { index: 1, pose: closed }).unwrap();
+    p.apply(Command::SetPose { role: InstrumentRole::Grasper, pose: closed }).unwrap();
     p.step().unwrap();
     let held = p.snapshot(1.0, false, false).instruments[1].held;
     assert!(held > 0, "closing jaws on the capsule caught nothing");
@@ -223,7 +223,7 @@ fn grasper_takes_hold_on_closing_and_lets_go_on_opening() {
     assert!(s.instruments[1].force.z < -0.01, "held tissue pulls the jaws down: {}", s.instruments[1].force);
     // Open: released, the pull goes.
     p.apply(Command::StopScript).unwrap();
-    p.apply(Command::SetPose { index: 1, pose: TrocarPose { jaw: 0.8, ..lifted } }).unwrap();
+    p.apply(Command::SetPose { role: InstrumentRole::Grasper, pose: TrocarPose { jaw: 0.8, ..lifted } }).unwrap();
     for _ in 0..5 {
         p.step().unwrap();
     }
@@ -247,8 +247,9 @@ fn reset_returns_to_rest_and_a_new_exercise() {
     assert_eq!(s.metrics.elapsed_s, 0.0);
     // Bad poses are refused.
     let bad = TrocarPose { direction: DVec3::ZERO, ..poses(top, 0.0)[0] };
-    assert!(p.apply(Command::SetPose { index: 0, pose: bad }).is_err());
-    assert!(p.apply(Command::SetPose { index: 2, pose: poses(top, 0.0)[0] }).is_err());
+    assert!(p.apply(Command::SetPose { role: InstrumentRole::Probe, pose: bad }).is_err());
+    let bad_jaw = Command::SetJaw { role: InstrumentRole::Grasper, jaw: f64::NAN };
+    assert!(p.apply(bad_jaw).is_err());
 }
 
 /// The over-stress metric on the real scene: with the damage tension set

@@ -7,10 +7,10 @@ use keyhole::engine::interior::Demiray3d;
 use keyhole::engine::viscous::Prony;
 use keyhole::io::preset::{Preconditioning, Viscoelastic};
 use keyhole::mechanics::material::{MembraneLaw, NeoHookean};
-use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
+use keyhole::sim::instrument::{Grasper, Instrument, InstrumentRole, TipShape, TrocarPose};
 use keyhole::sim::organ_source::MeshKind;
 use keyhole::sim::runtime::{Command, Pacing, Physics, SceneConfig};
-use keyhole::sim::spleen::{Attachment, OrganBody, Simulation};
+use keyhole::sim::spleen::{Attachment, OrganBody, SceneSetup, Simulation};
 
 const TAU: f64 = 0.1;
 const G: f64 = 0.4;
@@ -28,15 +28,11 @@ fn grasp_and_hold(mu: f64, relaxation: Option<Prony>) -> Vec<f64> {
         shape: TipShape::BallProbe { radius: 5.0 },
         pose: TrocarPose::above(top + DVec3::X * 80.0, -40.0),
     };
-    let mut sim = Simulation::new_viscoelastic(
+    let mut sim = Simulation::new(
         organ,
         &law,
         Demiray3d::spleen_default(),
-        Attachment::default(),
-        vec![park],
-        false,
-        relaxation,
-        0.002,
+        SceneSetup { relaxation, ..SceneSetup::elastic(Attachment::default(), vec![park], false) },
     )
     .unwrap();
     sim.damping = 50.0;
@@ -113,7 +109,7 @@ fn the_runtime_takes_the_presets_viscoelastic_and_preconditioning_tables() {
     let want = |cycle: usize| mu * config.preset.preconditioning.unwrap().modulus_factor(cycle);
     for cycle in 1..=2 {
         for (depth, steps) in [(2.0, 40), (-3.0, 40)] {
-            physics.apply(Command::SetPose { index: 0, pose: probe(depth) }).unwrap();
+            physics.apply(Command::SetPose { role: InstrumentRole::Probe, pose: probe(depth) }).unwrap();
             physics.apply(Command::Step(steps)).unwrap();
         }
         assert_eq!(physics.loading_cycle(), cycle);

@@ -19,7 +19,7 @@ const TRACE_POINTS: usize = 20_000;
 
 /// What the status line shows.
 pub struct Status {
-    pub active: usize,
+    pub active: crate::sim::instrument::InstrumentRole,
     pub optics: Optics,
     pub frame_ms: f64,
     pub scripted: bool,
@@ -163,7 +163,7 @@ impl Panels {
             } else {
                 String::new()
             };
-            gauge(ui, &format!("{name}{held}"), i.force.length(), &t, status.active == role.index());
+            gauge(ui, &format!("{name}{held}"), i.force.length(), &t, status.active == role);
         }
         let rtf = format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms);
         if s.behind_real_time {

@@ -75,9 +75,14 @@ pub fn stepped<'l>(
     cavity: bool,
 ) -> keyhole::sim::spleen::Simulation<'l> {
     use keyhole::engine::interior::Demiray3d;
-    use keyhole::sim::spleen::{Attachment, Simulation};
-    Simulation::new(organ, capsule, Demiray3d::spleen_default(), Attachment::default(), tools, cavity)
-        .expect("the stepped scene builds")
+    use keyhole::sim::spleen::{Attachment, SceneSetup, Simulation};
+    Simulation::new(
+        organ,
+        capsule,
+        Demiray3d::spleen_default(),
+        SceneSetup::elastic(Attachment::default(), tools, cavity),
+    )
+    .expect("the stepped scene builds")
 }
 
 /// Reads a `# key: value` + CSV file into (metadata, header, rows).

@@ -34,7 +34,7 @@ pub use handle::{Handle, PortLimits, DEFAULT_LEVER};
 pub use input::{Gamepad, InputState, Key, KeySet, MouseButton, PadAxis, PadButton};
 pub use laparoscope::{Laparoscope, Optics};
 
-use crate::sim::instrument::{PerInstrument, TrocarPose, INSTRUMENTS};
+use crate::sim::instrument::{InstrumentRole, PerInstrument, TrocarPose, INSTRUMENTS};
 use glam::DVec3;
 
 /// Speeds of the controls.
@@ -92,7 +92,8 @@ pub struct Events {
 pub struct Frame {
     /// Target poses of the instruments, by role (probe left, grasper right).
     pub poses: PerInstrument<TrocarPose>,
-    pub active: usize,
+    /// The instrument the trainee's input steers.
+    pub active: InstrumentRole,
     pub camera: Laparoscope,
     pub events: Events,
 }
@@ -103,7 +104,8 @@ pub struct Controls {
     /// One handle per [`crate::sim::instrument::InstrumentRole`].
     pub handles: PerInstrument<Handle>,
     pub camera: Laparoscope,
-    pub active: usize,
+    /// The instrument the trainee's input steers.
+    pub active: InstrumentRole,
     pub rates: Rates,
     /// Jaw opening each handle is moving towards (rad).
     pub jaw_target: PerInstrument<f64>,
@@ -111,7 +113,7 @@ pub struct Controls {
 
 impl Controls {
     pub fn new(handles: PerInstrument<Handle>, camera: Laparoscope) -> Self {
-        Self { handles, camera, active: 0, rates: Rates::default(), jaw_target: [0.0; INSTRUMENTS] }
+        Self { handles, camera, active: InstrumentRole::Probe, rates: Rates::default(), jaw_target: [0.0; INSTRUMENTS] }
     }
 
     /// The standard layout around `target` (e.g. the top of the organ): the
@@ -163,10 +165,10 @@ impl Controls {
 
         // Active instrument.
         if pressed(Key::Tab) || pad_pressed(PadButton::North) {
-            self.active = (self.active + 1) % INSTRUMENTS;
+            self.active = InstrumentRole::ALL[(self.active.index() + 1) % INSTRUMENTS];
             events.switched = true;
         }
-        for (k, i) in [(Key::Digit1, 0), (Key::Digit2, 1)] {
+        for (k, i) in [(Key::Digit1, InstrumentRole::Probe), (Key::Digit2, InstrumentRole::Grasper)] {
             if pressed(k) && self.active != i {
                 self.active = i;
                 events.switched = true;

@@ -79,15 +79,15 @@ fn limits_hold_however_long_the_input() {
 fn switching_and_toggles() {
     let mut c = controls();
     let f = c.update(&InputState { pressed: keys(&[Key::Tab]), ..Default::default() }, 0.01);
-    assert_eq!(f.active, 1);
+    assert_eq!(f.active, InstrumentRole::Grasper);
     assert!(f.events.switched);
     let f = c.update(&InputState { pressed: keys(&[Key::Digit2]), ..Default::default() }, 0.01);
-    assert!(!f.events.switched && f.active == 1);
+    assert!(!f.events.switched && f.active == InstrumentRole::Grasper);
     let f = c.update(
         &InputState { pressed: keys(&[Key::Digit1, Key::H, Key::P, Key::T, Key::O]), ..Default::default() },
         0.01,
     );
-    assert_eq!(f.active, 0);
+    assert_eq!(f.active, InstrumentRole::Probe);
     assert!(f.events.toggle_help && f.events.toggle_pause && f.events.toggle_tension_colours);
     assert_eq!(f.camera.optics, Optics::Thirty);
     // Holding a toggle key does not repeat it.
@@ -123,7 +123,7 @@ fn gamepad_bindings_act_and_triggers_rest() {
             _ => continue,
         }
         let mut c = controls();
-        c.active = 1;
+        c.active = InstrumentRole::Grasper;
         c.handles[1].insertion = 100.0;
         c.camera.insertion = 100.0;
         let before = c.clone();
@@ -213,7 +213,7 @@ fn bindings_are_complete_and_unambiguous() {
         let (Trigger::KeyHeld(k) | Trigger::KeyPressed(k)) = b.trigger else { unreachable!() };
         let mut c = controls();
         if k == Key::Digit1 {
-            c.active = 1;
+            c.active = InstrumentRole::Grasper;
         }
         c.handles[0].insertion = 100.0;
         c.camera.insertion = 100.0;

@@ -5,7 +5,7 @@ use super::{RuntimeError, Script, DEFAULT_STANDOFF};
 use crate::io::preset::bundled::Parameter;
 use crate::io::preset::Preset;
 use crate::sim::controls::Controls;
-use crate::sim::instrument::{Grasper, PerInstrument, TipShape, TrocarPose};
+use crate::sim::instrument::{Grasper, InstrumentRole, PerInstrument, TipShape, TrocarPose};
 use crate::sim::metrics::{Exercise, Report, Thresholds};
 use crate::sim::spleen::StepReport;
 use glam::DVec3;
@@ -59,18 +59,16 @@ pub struct Snapshot {
 /// What the UI can ask of the physics.
 #[derive(Debug, Clone)]
 pub enum Command {
-    /// Target pose of instrument `index`
-    /// ([`crate::sim::instrument::InstrumentRole::index`]: 0 probe, 1
-    /// grasper); jaw included.
+    /// Target pose of the instrument playing `role`; jaw included.
     SetPose {
-        index: usize,
+        role: InstrumentRole,
         pose: TrocarPose,
     },
     SetPoses(PerInstrument<TrocarPose>),
-    /// Jaw opening of instrument `index` (rad; at or below the grasper's
-    /// `closed_below` the jaws are closed and take hold).
+    /// Jaw opening of the instrument playing `role` (rad; at or below the
+    /// grasper's `closed_below` the jaws are closed and take hold).
     SetJaw {
-        index: usize,
+        role: InstrumentRole,
         jaw: f64,
     },
     /// Live edit of one tissue parameter.

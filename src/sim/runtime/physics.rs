@@ -14,7 +14,7 @@ use crate::mechanics::material::LawKind;
 use crate::sim::controls::{Controls, Handle};
 use crate::sim::instrument::{Grasper, Instrument, InstrumentRole, PerInstrument, TrocarPose};
 use crate::sim::metrics::{Exercise, Sample, Thresholds};
-use crate::sim::spleen::{OrganBody, Simulation, StepReport};
+use crate::sim::spleen::{OrganBody, SceneSetup, Simulation, StepReport};
 use glam::DVec3;
 use std::time::{Duration, Instant};
 
@@ -193,16 +193,12 @@ impl<'l> Physics<'l> {
             .map(Prony::from_preset)
             .transpose()
             .map_err(|e| RuntimeError::BadCommand(format!("preset [viscoelastic]: {e}")))?;
-        let mut sim = Simulation::new_viscoelastic(
-            organ,
-            law,
-            interior,
-            config.attachment,
-            instruments,
-            config.cavity,
+        let setup = SceneSetup {
             relaxation,
-            config.dt,
-        )?;
+            dt: config.dt,
+            ..SceneSetup::elastic(config.attachment, instruments, config.cavity)
+        };
+        let mut sim = Simulation::new(organ, law, interior, setup)?;
         sim.damping = config.damping;
         sim.newton = config.newton;
         Ok(sim)
@@ -262,23 +258,15 @@ impl<'l> Physics<'l> {
     /// reported.
     pub fn apply(&mut self, command: Command) -> Result<(), RuntimeError> {
         match command {
-            Command::SetPose { index, pose } => {
-                let slot = self
-                    .targets
-                    .get_mut(index)
-                    .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
+            Command::SetPose { role, pose } => {
                 check_pose(&pose)?;
-                *slot = pose;
+                self.targets[role] = pose;
             }
-            Command::SetJaw { index, jaw } => {
-                let slot = self
-                    .targets
-                    .get_mut(index)
-                    .ok_or_else(|| RuntimeError::BadCommand(format!("no instrument {index} (0 probe, 1 grasper)")))?;
+            Command::SetJaw { role, jaw } => {
                 if !jaw.is_finite() || jaw < 0.0 {
                     return Err(RuntimeError::BadCommand(format!("jaw opening must be finite and ≥ 0, got {jaw} rad")));
                 }
-                slot.jaw = jaw;
+                self.targets[role].jaw = jaw;
             }
             Command::SetPoses(poses) => {
                 poses.iter().try_for_each(check_pose)?;

@@ -19,7 +19,7 @@ use crate::sim::instrument::{
 use glam::DVec3;
 
 mod simulation;
-pub use simulation::{CommitStep, Simulation, StepReport};
+pub use simulation::{CommitStep, SceneSetup, Simulation, StepReport};
 
 /// Density of spleen tissue (kg/mm³), ≈ 1.05 g/cm³.
 pub const DENSITY: f64 = 1.05e-6;

@@ -79,38 +79,46 @@ pub struct Simulation<'l> {
     target_poses: Vec<Instrument>,
 }
 
+/// What a [`Simulation`] is built with besides the organ and its laws.
+#[derive(Debug, Clone)]
+pub struct SceneSetup {
+    /// How the organ is held at its hilum.
+    pub attachment: Attachment,
+    /// The instruments, in [`crate::sim::instrument::InstrumentRole`] order.
+    pub instruments: Vec<Instrument>,
+    /// The organ also rests against the static surroundings of
+    /// [`crate::sim::world::RigidWorld::abdominal_cavity`].
+    pub cavity: bool,
+    /// The capsule's quasi-linear viscoelastic relaxation (a preset's
+    /// `[viscoelastic]` table, [`Prony::from_preset`]): its force relaxes
+    /// under a held deformation as `G(t) = 1 − Σ gᵢ (1 − e^{−t/τᵢ})` (Fung's
+    /// QLV; [`Viscous`]). The history advances once per step (sub-steps
+    /// within a step share it, as the wrapper's piecewise-linear history
+    /// assumes). `None`: elastic.
+    pub relaxation: Option<Prony>,
+    /// Time step (s), which the scene keeps (a relaxation's history is made
+    /// for it).
+    pub dt: f64,
+}
+
+impl SceneSetup {
+    /// An elastic capsule stepped at 2 ms.
+    pub fn elastic(attachment: Attachment, instruments: Vec<Instrument>, cavity: bool) -> Self {
+        SceneSetup { attachment, instruments, cavity, relaxation: None, dt: 0.002 }
+    }
+}
+
 impl<'l> Simulation<'l> {
-    /// The organ with its instruments; with `cavity` the organ also rests
-    /// against the static surroundings of [`crate::sim::world::RigidWorld::abdominal_cavity`].
+    /// The organ with its instruments, its capsule following `capsule_law`
+    /// (viscoelastic by `setup.relaxation` if given) and its interior
+    /// `interior`.
     pub fn new<L: MembraneLaw + ?Sized>(
         organ: OrganBody,
         capsule_law: &'l L,
         interior: Demiray3d,
-        attachment: Attachment,
-        instruments: Vec<Instrument>,
-        cavity: bool,
+        setup: SceneSetup,
     ) -> Result<Self, SceneError> {
-        Self::new_viscoelastic(organ, capsule_law, interior, attachment, instruments, cavity, None, 0.002)
-    }
-
-    /// [`Simulation::new`] with the capsule quasi-linearly viscoelastic
-    /// by `relaxation` (a preset's `[viscoelastic]` table,
-    /// [`Prony::from_preset`]) at time step `dt` (s), which the scene then
-    /// keeps: the capsule's force relaxes under a held deformation as
-    /// `G(t) = 1 − Σ gᵢ (1 − e^{−t/τᵢ})` (Fung's QLV; [`Viscous`]). The
-    /// history advances once per step (sub-steps within a step share it,
-    /// as the wrapper's piecewise-linear history assumes). `None`: elastic.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new_viscoelastic<L: MembraneLaw + ?Sized>(
-        organ: OrganBody,
-        capsule_law: &'l L,
-        interior: Demiray3d,
-        attachment: Attachment,
-        instruments: Vec<Instrument>,
-        cavity: bool,
-        relaxation: Option<Prony>,
-        dt: f64,
-    ) -> Result<Self, SceneError> {
+        let SceneSetup { attachment, instruments, cavity, relaxation, dt } = setup;
         let k = contact_stiffness(capsule_law);
         let mut world = crate::sim::world::RigidWorld::new();
         let instrument_bodies = instruments.iter().map(|i| world.add_instrument(i)).collect();

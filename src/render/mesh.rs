@@ -36,6 +36,18 @@ impl DrawMesh {
         self.indices.extend(other.indices.into_iter().map(|i| i + base));
     }
 
+    /// The same surface seen from inside: normals reversed and every
+    /// triangle wound the other way (a room's walls from a closed solid).
+    pub fn turned_inside_out(mut self) -> DrawMesh {
+        for v in &mut self.vertices {
+            v.normal = v.normal.map(|c| -c);
+        }
+        for t in self.indices.chunks_exact_mut(3) {
+            t.swap(1, 2);
+        }
+        self
+    }
+
     fn push(&mut self, p: DVec3, n: DVec3, color: [f32; 4], material: [f32; 4]) -> u32 {
         self.vertices.push(Vertex {
             position: p.as_vec3().to_array(),
@@ -118,15 +130,8 @@ fn perpendicular(d: DVec3) -> DVec3 {
     d.cross(other).normalize()
 }
 
-/// A UV sphere; `inward` flips the normals (seen from inside).
-pub fn sphere(
-    centre: DVec3,
-    radii: DVec3,
-    segments: usize,
-    colour: [f32; 4],
-    material: [f32; 4],
-    inward: bool,
-) -> DrawMesh {
+/// A UV sphere, outward (see [`DrawMesh::turned_inside_out`] for inside).
+pub fn sphere(centre: DVec3, radii: DVec3, segments: usize, colour: [f32; 4], material: [f32; 4]) -> DrawMesh {
     let mut g = DrawMesh::default();
     let (rings, sectors) = (segments, 2 * segments);
     for i in 0..=rings {
@@ -134,19 +139,14 @@ pub fn sphere(
         for j in 0..=sectors {
             let phi = std::f64::consts::TAU * j as f64 / sectors as f64;
             let u = DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
-            let n = (u / radii).normalize() * if inward { -1.0 } else { 1.0 };
-            g.push(centre + u * radii, n, colour, material);
+            g.push(centre + u * radii, (u / radii).normalize(), colour, material);
         }
     }
     let row = sectors as u32 + 1;
     for i in 0..rings as u32 {
         for j in 0..sectors as u32 {
             let (a, b, c, d) = (i * row + j, i * row + j + 1, (i + 1) * row + j, (i + 1) * row + j + 1);
-            if inward {
-                g.indices.extend([a, b, c, b, d, c]);
-            } else {
-                g.indices.extend([a, c, b, b, c, d]);
-            }
+            g.indices.extend([a, c, b, b, c, d]);
         }
     }
     g
@@ -242,7 +242,7 @@ pub fn instrument(pose: &TrocarPose, look: InstrumentLook) -> DrawMesh {
         InstrumentLook::BallProbe { radius } => {
             let neck = tip - d * radius;
             g.append(cylinder(back, neck, SHAFT_RADIUS.min(radius), 16, SHAFT, metal));
-            g.append(sphere(neck, DVec3::splat(radius), 16, STEEL, metal, false));
+            g.append(sphere(neck, DVec3::splat(radius), 16, STEEL, metal));
         }
         InstrumentLook::FlatProbe { radius } => {
             g.append(cylinder(back, tip - d * tip_len, SHAFT_RADIUS, 16, SHAFT, metal));
@@ -251,7 +251,7 @@ pub fn instrument(pose: &TrocarPose, look: InstrumentLook) -> DrawMesh {
         InstrumentLook::Grasper { jaw_length } => {
             let hinge = tip - d * jaw_length;
             g.append(cylinder(back, hinge, SHAFT_RADIUS, 16, SHAFT, metal));
-            g.append(sphere(hinge, DVec3::splat(SHAFT_RADIUS), 8, STEEL, metal, false));
+            g.append(sphere(hinge, DVec3::splat(SHAFT_RADIUS), 8, STEEL, metal));
             // Jaws open in the plane set by the roll.
             let side = DQuat::from_axis_angle(d, pose.roll) * perpendicular(d);
             let hinge_axis = d.cross(side).normalize();
@@ -290,17 +290,15 @@ pub fn cavity(lo: DVec3, hi: DVec3, surroundings: &[Solid]) -> DrawMesh {
         48,
         [0.55, 0.20, 0.18, 1.0],
         wall,
-        true,
-    );
+    )
+    .turned_inside_out();
     for v in &mut shell.vertices {
         v.color = mottle(DVec3::from(v.position.map(|c| c as f64)), v.color, 0.25);
     }
     let mut g = shell;
     for s in surroundings.iter().filter(|s| !matches!(s, Solid::Cuboid { centre, .. } if centre.z > hi.z)) {
         g.append(match *s {
-            Solid::Ball { centre, radius } => {
-                sphere(centre, DVec3::splat(radius), 24, [0.30, 0.06, 0.05, 1.0], wall, false)
-            }
+            Solid::Ball { centre, radius } => sphere(centre, DVec3::splat(radius), 24, [0.30, 0.06, 0.05, 1.0], wall),
             Solid::Cuboid { centre, half, rotation } => cuboid(centre, half, rotation, [0.40, 0.16, 0.14, 1.0], wall),
         });
     }
@@ -332,11 +330,14 @@ mod tests {
     #[test]
     fn primitives_are_closed_and_outward() {
         let m = [METAL, 1.0, 0.0, 0.0];
-        let s = sphere(DVec3::new(1.0, 2.0, 3.0), DVec3::splat(2.0), 32, STEEL, m, false);
+        let s = sphere(DVec3::new(1.0, 2.0, 3.0), DVec3::splat(2.0), 32, STEEL, m);
         let v = signed_volume(&s);
         assert!((v - 4.0 / 3.0 * std::f64::consts::PI * 8.0).abs() < 0.02 * v, "sphere {v}");
-        let inward = sphere(DVec3::ZERO, DVec3::splat(2.0), 32, STEEL, m, true);
+        let inward = sphere(DVec3::ZERO, DVec3::splat(2.0), 32, STEEL, m).turned_inside_out();
         assert!(signed_volume(&inward) < 0.0);
+        let n = |m: &DrawMesh| glam::Vec3::from(m.vertices[40].normal);
+        let outward = sphere(DVec3::ZERO, DVec3::splat(2.0), 32, STEEL, m);
+        assert_eq!(n(&inward), -n(&outward), "inside out, the normals point in");
         let c = cylinder(DVec3::ZERO, DVec3::new(0.0, 0.0, 10.0), 1.0, 64, STEEL, m);
         let v = signed_volume(&c);
         assert!((v - std::f64::consts::PI * 10.0).abs() < 0.01 * v, "cylinder {v}");

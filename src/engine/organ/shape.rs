@@ -6,28 +6,46 @@ use crate::math::{norm, scale, V3};
 
 use super::check::normalise;
 
-/// Half-length along x before bending (mm): the organ is 110 mm long.
-const SPLEEN_HALF_LENGTH: f64 = 55.0;
-/// Half-width along y at mid-length (mm).
-const SPLEEN_HALF_WIDTH: f64 = 34.0;
-/// Width grows linearly by this fraction towards the +x pole, which makes
-/// the poles unequal as in the real organ (one broad, one narrow).
-const SPLEEN_WIDTH_TAPER: f64 = 0.15;
-/// Half-thickness along z before bending (mm).
-const SPLEEN_HALF_THICKNESS: f64 = 18.0;
-/// Rise of the mid-length over the poles along z (mm): the crescent that
-/// makes the diaphragmatic (+z) face convex and the visceral (−z) face
-/// concave, as the organ wraps round the stomach under the diaphragm.
-const SPLEEN_ARCH: f64 = 14.0;
-/// Bow of the mid-length along y (mm): the bean outline in plan, with the
-/// notched border on the −y side.
-const SPLEEN_BEAN: f64 = 10.0;
-/// Depth of the hilum groove in the visceral face at its centre (mm).
-const HILUM_DEPTH: f64 = 9.0;
-/// Gaussian half-width of the hilum groove across the organ (mm).
-const HILUM_HALF_WIDTH: f64 = 9.0;
-/// Length scale of the groove's `exp(−(x/L)⁴)` window along the organ (mm).
-const HILUM_HALF_LENGTH: f64 = 30.0;
+/// The bundled spleen's dimensions (mm unless said otherwise), each the
+/// parameter of one of the maps of [`generate_spleen`].
+struct SpleenShape {
+    /// Half-length along x before bending: the organ is 110 mm long.
+    half_length: f64,
+    /// Half-width along y at mid-length.
+    half_width: f64,
+    /// Fraction by which the width grows linearly towards the +x pole,
+    /// which makes the poles unequal as in the real organ (one broad, one
+    /// narrow).
+    width_taper: f64,
+    /// Half-thickness along z before bending.
+    half_thickness: f64,
+    /// Rise of the mid-length over the poles along z: the crescent that
+    /// makes the diaphragmatic (+z) face convex and the visceral (−z) face
+    /// concave, as the organ wraps round the stomach under the diaphragm.
+    arch: f64,
+    /// Bow of the mid-length along y: the bean outline in plan, with the
+    /// notched border on the −y side.
+    bean: f64,
+    /// Depth of the hilum groove in the visceral face at its centre.
+    hilum_depth: f64,
+    /// Gaussian half-width of the hilum groove across the organ.
+    hilum_half_width: f64,
+    /// Length scale of the groove's `exp(−(x/L)⁴)` window along the organ.
+    hilum_half_length: f64,
+}
+
+/// The bundled spleen.
+const SPLEEN: SpleenShape = SpleenShape {
+    half_length: 55.0,
+    half_width: 34.0,
+    width_taper: 0.15,
+    half_thickness: 18.0,
+    arch: 14.0,
+    bean: 10.0,
+    hilum_depth: 9.0,
+    hilum_half_width: 9.0,
+    hilum_half_length: 30.0,
+};
 
 /// The project's bundled default organ: a spleen about 110 mm long (x),
 /// 70 mm wide (y) and 40 mm thick (z), with its bounding box centred at the
@@ -64,14 +82,15 @@ pub fn generate_spleen(resolution: usize) -> TriMesh {
 
 /// Image of the unit-sphere point `u` on the spleen (see [`generate_spleen`]).
 pub(super) fn spleen_point(u: V3) -> V3 {
+    let k = &SPLEEN;
     let s = u[0];
-    let x = SPLEEN_HALF_LENGTH * s;
-    let y = SPLEEN_HALF_WIDTH * (1.0 + SPLEEN_WIDTH_TAPER * s) * u[1];
-    let mut z = SPLEEN_HALF_THICKNESS * u[2];
-    let groove = (-(y / HILUM_HALF_WIDTH).powi(2)).exp() * (-(x / HILUM_HALF_LENGTH).powi(4)).exp();
-    z += HILUM_DEPTH * groove * (1.0 - z / SPLEEN_HALF_THICKNESS) / 2.0;
+    let x = k.half_length * s;
+    let y = k.half_width * (1.0 + k.width_taper * s) * u[1];
+    let mut z = k.half_thickness * u[2];
+    let groove = (-(y / k.hilum_half_width).powi(2)).exp() * (-(x / k.hilum_half_length).powi(4)).exp();
+    z += k.hilum_depth * groove * (1.0 - z / k.half_thickness) / 2.0;
     let bend = 1.0 - s * s;
-    [x, y + SPLEEN_BEAN * bend, z + SPLEEN_ARCH * bend]
+    [x, y + k.bean * bend, z + k.arch * bend]
 }
 
 /// The unit icosahedron: 12 corners on the unit sphere, 20 faces wound outwards.

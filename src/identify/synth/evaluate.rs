@@ -216,25 +216,20 @@ impl Evaluation {
             let _ = writeln!(o);
         }
         let (s, c) = (self.tally(false), self.tally(true));
-        let _ = writeln!(
-            o,
-            "single: named right {} / {} ({:.1} %, target ≥ 95 %); final rms ≤ 1.3 σ in {} / {}; main parameter off by > 20 %: {}",
-            s.right,
-            s.cases,
-            100.0 * s.right_fraction(),
-            s.rms_ok,
-            s.cases,
-            s.main_off
-        );
-        let _ = writeln!(
-            o,
-            "compound: full set named {} / {} ({:.1} %, target ≥ 90 %); final rms ≤ 1.3 σ in {} / {}",
-            c.right,
-            c.cases,
-            100.0 * c.right_fraction(),
-            c.rms_ok,
-            c.cases
-        );
+        // One line per kind of case: how often it was named right, against
+        // the target, and how often the final fit reached the noise.
+        let line = |what: &str, target: u32, t: &Tally| {
+            format!(
+                "{what} {} / {} ({:.1} %, target ≥ {target} %); final rms ≤ 1.3 σ in {} / {}",
+                t.right,
+                t.cases,
+                100.0 * t.right_fraction(),
+                t.rms_ok,
+                t.cases
+            )
+        };
+        let _ = writeln!(o, "{}; main parameter off by > 20 %: {}", line("single: named right", 95, &s), s.main_off);
+        let _ = writeln!(o, "{}", line("compound: full set named", 90, &c));
         let all = (s.rms_ok + c.rms_ok) as f64 / (s.cases + c.cases).max(1) as f64;
         let _ = writeln!(o, "final rms ≤ 1.3 × true noise: {:.1} % of all cases (target ≥ 90 %)", 100.0 * all);
         let _ = writeln!(o, "false effects on none cases: {} (target 0)", self.false_effects_on_none());

@@ -154,16 +154,23 @@ pub struct InteriorParams {
     pub bulk: f64,
 }
 
+/// `[capsule]`: the capsule's membrane law and its fitted parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CapsuleParams {
+    /// The membrane law the parameters belong to.
     pub law: LawKind,
+    /// Modulus μ (N/mm): the shear modulus times the capsule's thickness.
     #[serde(rename = "mu_N_per_mm")]
     pub mu: f64,
+    /// Stiffening exponent γ of Fung–Demiray (dimensionless; absent for
+    /// the other laws).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f64>,
+    /// Ratio β = C2/C1 of Mooney–Rivlin (absent for the other laws).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// Force offset ε of the recording the law was fitted to (N; absent: 0).
     #[serde(rename = "offset_N", default)]
     pub offset: f64,
     /// Tension (N per mm of reference length) above which the capsule
@@ -176,15 +183,22 @@ pub struct CapsuleParams {
     pub stderr: Option<Uncertainty>,
 }
 
+/// `[capsule.stderr]`: one standard error of each fitted capsule parameter,
+/// in its units (`keyhole fit` writes it when the data determine every
+/// parameter; otherwise it is absent and the report says which is not).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Uncertainty {
+    /// One standard error of `mu_N_per_mm` (N/mm).
     #[serde(rename = "mu_N_per_mm")]
     pub mu: f64,
+    /// Of `gamma`, where the law has it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f64>,
+    /// Of `beta`, where the law has it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
+    /// Of `offset_N` (N).
     #[serde(rename = "offset_N")]
     pub offset: f64,
 }

@@ -179,6 +179,8 @@ pub struct CapsuleParams {
     /// preset's law ([`crate::io::preset::bundled::damage_tension`]).
     #[serde(rename = "damage_tension_N_per_mm", default, skip_serializing_if = "Option::is_none")]
     pub damage_tension: Option<f64>,
+    /// `[capsule.stderr]`: the fit's standard errors (absent for a preset
+    /// written by hand or a fit that left a parameter undetermined).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stderr: Option<Uncertainty>,
 }
@@ -192,15 +194,15 @@ pub struct Uncertainty {
     /// One standard error of `mu_N_per_mm` (N/mm).
     #[serde(rename = "mu_N_per_mm")]
     pub mu: f64,
+    /// Of `offset_N` (N).
+    #[serde(rename = "offset_N")]
+    pub offset: f64,
     /// Of `gamma`, where the law has it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma: Option<f64>,
     /// Of `beta`, where the law has it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
-    /// Of `offset_N` (N).
-    #[serde(rename = "offset_N")]
-    pub offset: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -138,7 +138,7 @@ fn render_command_writes_png_and_guards_the_file() {
     assert!(!o.status.success() && err.contains("--probe-depth"), "{err}");
     let o = run(&["--force", "--width", "0"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("size"), "{err}");
+    assert!(!o.status.success() && err.contains("--width") && err.contains("16 to 8192"), "{err}");
 }
 
 /// With every backend switched off (`WGPU_BACKEND` set but empty) there is

@@ -47,3 +47,24 @@ fn compression_recording_says_what_is_supported() {
     let e = diagnose::diagnose(&[r], &diagnose::Options::default(), None).unwrap_err().to_string();
     assert!(e.contains("compression") && e.contains("probe indentation") && !e.contains("radius 0 mm"), "{e}");
 }
+
+/// A long recording (40,000 samples, a few minutes at 100 Hz) is analysed
+/// as bounded means, said in a note, and still named right: 150,000
+/// samples took 209 s before the diagnosis binned them (issue 14's 30 s).
+#[test]
+fn a_long_recording_is_binned_and_still_named_right() {
+    use keyhole::identify::diagnose::binning::MAX_DIAGNOSIS_SAMPLES;
+    use keyhole::identify::diagnose::hypotheses::Kind;
+    let case = keyhole::identify::synth::generate(Kind::ViscoelasticRelaxation, 3, 40_000).unwrap();
+    assert_eq!(case.recordings.iter().map(|r| r.len()).sum::<usize>(), 40_000);
+    let d = diagnose::diagnose(&case.recordings, &diagnose::Options::default(), None).unwrap();
+    assert!(d.samples.len() <= MAX_DIAGNOSIS_SAMPLES + 50, "{} means", d.samples.len());
+    assert!(d.samples.len() >= MAX_DIAGNOSIS_SAMPLES / 2, "{} means", d.samples.len());
+    assert!(d.notes.iter().any(|n| n.starts_with("40000 samples analysed as")), "{:?}", d.notes);
+    assert_eq!(d.verdict, Kind::ViscoelasticRelaxation, "{:?}", d.notes);
+    // The noise of a mean is the samples' over √k: the full-data estimate
+    // is the synthetic noise to 10 %.
+    let k = 40_000usize.div_ceil(MAX_DIAGNOSIS_SAMPLES) as f64;
+    let full = d.noise_n * k.sqrt();
+    assert!((full / case.truth.noise_n - 1.0).abs() < 0.1, "σ̂ {full} vs {}", case.truth.noise_n);
+}

@@ -2,11 +2,13 @@
 //! which left-out physics explains it — one effect or several at once — and
 //! how much of the mismatch remains. This module owns the pipeline behind
 //! `keyhole diagnose` ([`diagnose`]); its stages live in [`noise`],
+//! [`binning`] (long recordings as means, within the time limit),
 //! [`locate`], [`hypotheses`] (the catalogue), [`compose`] (the forward model
 //! of a combination), [`optimum`] (each fit to its optimum), [`selection`]
 //! (which effects earn their place) and [`report`] (text, JSON, the extended
 //! preset). It must not read or write files, print, or draw.
 
+pub mod binning;
 pub mod compose;
 pub mod elastic;
 pub mod hypotheses;
@@ -259,6 +261,18 @@ pub fn diagnose(
     if !(sigma > 0.0 && sigma.is_finite()) {
         return Err(DiagnoseError::NoNoise);
     }
+    let (s, sigma, binned) = match binning::bin(&s, binning::MAX_DIAGNOSIS_SAMPLES) {
+        Some((b, k)) => {
+            let note = format!(
+                "{} samples analysed as {} means of up to {k} consecutive samples within each phase and cycle (the analysis is bounded at about {} samples); the noise {sigma:.4e} N was estimated on the full data, each mean's is σ/√{k}",
+                s.len(),
+                b.len(),
+                binning::MAX_DIAGNOSIS_SAMPLES
+            );
+            (b, sigma / (k as f64).sqrt(), Some(note))
+        }
+        None => (s, sigma, None),
+    };
     let tick = || {
         if let Some(p) = progress {
             p.advance(1);
@@ -306,7 +320,7 @@ pub fn diagnose(
     };
     tick();
     let verdict = steps.first().map(|st| st.added).unwrap_or(Kind::None);
-    let mut notes = vec![];
+    let mut notes: Vec<String> = binned.into_iter().collect();
     let mut mismatch = regions(&s, &baseline_prediction, sigma);
     if let Some(r) = report::unphysical_region(&s, &baseline_params, sigma) {
         notes.push(format!(

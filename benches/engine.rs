@@ -51,7 +51,7 @@ fn patch(c: &mut Criterion) {
     group.sample_size(10);
     for resolution in [24, 40, 64] {
         group.bench_function(format!("resolution_{resolution}"), |b| {
-            b.iter(|| indent_stuck(&law, Geometry::SEED_RIG, resolution, &depths, &[]).unwrap())
+            b.iter(|| indent_stuck(&law, Geometry::SEED_RIG, resolution, &depths, &[], None).unwrap())
         });
     }
     group.finish();

@@ -243,7 +243,7 @@ fn main() -> Res<()> {
     let reference = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::default())?.solve_curve(&depths)?;
     for resolution in [24, 40, 64] {
         let started = Instant::now();
-        let run = indent_stuck(&law, Geometry::SEED_RIG, resolution, &depths, &[])?;
+        let run = indent_stuck(&law, Geometry::SEED_RIG, resolution, &depths, &[], None)?;
         let secs = started.elapsed().as_secs_f64();
         let worst = run
             .points

@@ -432,7 +432,13 @@ pub fn campaign(budget: Duration, seed: u64) -> Campaign {
                 *c.counts.entry("DEFECT".into()).or_default() += 1;
                 if c.defects.len() < 20 {
                     let excerpt: String = text.chars().take(200).collect();
-                    c.defects.push(format!("{d}\n  input (first 200 chars): {excerpt:?}"));
+                    // The whole input, to reproduce the defect with the CLI.
+                    let kept = std::env::temp_dir().join(format!("keyhole-fuzz-defect-{seed}-{k}.txt"));
+                    let saved = match std::fs::write(&kept, encode(&text, latin1)) {
+                        Ok(()) => format!("saved as {}", kept.display()),
+                        Err(e) => format!("not saved: {e}"),
+                    };
+                    c.defects.push(format!("{d}\n  input (first 200 chars; {saved}): {excerpt:?}"));
                 }
             }
         }

@@ -8,6 +8,7 @@
 //! |---|---|
 //! | [`bounds`] | input bounds: the one range error ([`bounds::BoundsError`]), its checks, the stated limits on sizes and step counts |
 //! | [`math`] | the small-vector vocabulary (`[f64; 3]`), tetrahedron volume, the straight-line fit |
+//! | [`progress`] | the [`progress::Progress`] the long computations tick (the binary draws it) |
 //! | [`mechanics`] | membrane laws, the axisymmetric membrane problems (indentation, plates), shear-flow theory |
 //! | [`identify`] | fitting laws to recordings, mismatch diagnosis, the blind generator |
 //! | [`io`] | recordings, preset files and the bundled presets, PNG figures |
@@ -30,6 +31,7 @@ pub mod identify;
 pub mod io;
 pub mod math;
 pub mod mechanics;
+pub mod progress;
 #[cfg(feature = "gui")]
 pub mod render;
 pub mod rigs;

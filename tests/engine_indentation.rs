@@ -17,7 +17,7 @@ fn worst_error(law: &FungDemiray, resolution: usize) -> f64 {
     let d = depths();
     let reference =
         IndentationSolver::new(law, Geometry::SEED_RIG, SolverOptions::default()).unwrap().solve_curve(&d).unwrap();
-    let run = indent_stuck(law, Geometry::SEED_RIG, resolution, &d, &[]).unwrap();
+    let run = indent_stuck(law, Geometry::SEED_RIG, resolution, &d, &[], None).unwrap();
     let mut worst: f64 = 0.0;
     for (m, r) in run.points.iter().zip(&reference) {
         assert!(m.force.is_finite());
@@ -54,8 +54,8 @@ fn sliding_contact_differs_from_stuck_by_a_documented_amount() {
     use keyhole::rigs::patch::indent_sliding;
     let law = FungDemiray::new(0.041384, 0.91093).unwrap();
     let d: Vec<f64> = (1..=16).map(|i| i as f64).collect();
-    let stuck = indent_stuck(&law, Geometry::SEED_RIG, 48, &d, &[]).unwrap();
-    let sliding = indent_sliding(&law, Geometry::SEED_RIG, 48, &d).unwrap();
+    let stuck = indent_stuck(&law, Geometry::SEED_RIG, 48, &d, &[], None).unwrap();
+    let sliding = indent_sliding(&law, Geometry::SEED_RIG, 48, &d, None).unwrap();
     for (s, l) in stuck.points.iter().zip(&sliding.points) {
         let rel = (l.force - s.force) / s.force;
         eprintln!(

@@ -143,6 +143,13 @@ fn a_bad_cell_is_named_by_file_line_and_column() {
     let bad = text.replacen("\"0.00019\"", "\"0.0x19\"", 1);
     let e = err(bad.as_bytes(), "bad.csv", &o);
     assert!(e.contains("bad.csv:12") && e.contains("column 3 `Load`") && e.contains("`0.0x19`"), "{e}");
+    // A 100,000-character cell (and header) is quoted cut, with its length:
+    // the fuzz campaign found the importer echoing such cells whole.
+    let long = format!("0.0x{}", "9".repeat(100_000));
+    let e = err(text.replacen("\"0.00019\"", &format!("\"{long}\""), 1).as_bytes(), "bad.csv", &o);
+    assert!(e.len() < 400 && e.contains("(100004 characters)"), "{} characters: {:.300}", e.len(), e);
+    let e = err(text.replacen("\"Load\"", &format!("\"L{}\"", "o".repeat(100_000)), 1).as_bytes(), "bad.csv", &o);
+    assert!(e.len() < 1000 && e.contains("characters)"), "{} characters: {:.300}", e.len(), e);
 }
 
 #[test]

@@ -34,7 +34,7 @@ fn hold_relaxes_as_qlv_on_the_engines_elastic_force() {
     let (g, tau) = (0.35, 0.8);
     let prony = Prony::new(vec![g], vec![tau]).unwrap();
     let protocol = HoldProtocol { depth: 5.0, ramp_s: 0.04, hold_s: 3.0, dt: 0.02 };
-    let run = indent_hold(&law, geometry, RESOLUTION, protocol, &prony).unwrap();
+    let run = indent_hold(&law, geometry, RESOLUTION, protocol, &prony, None).unwrap();
     assert_eq!(run.samples.len(), 1 + 2 + 150);
     // Exactly the analysis' recursion applied to the engine's elastic force.
     let time: Vec<f64> = run.samples.iter().map(|s| s.time).collect();
@@ -59,9 +59,10 @@ fn hold_relaxes_as_qlv_on_the_engines_elastic_force() {
         RESOLUTION,
         HoldProtocol { hold_s: 0.2, ..protocol },
         &Prony::new(vec![], vec![]).unwrap(),
+        None,
     )
     .unwrap();
-    let stuck = indent_stuck(&law, geometry, RESOLUTION, &[protocol.depth], &[]).unwrap().points[0].force;
+    let stuck = indent_stuck(&law, geometry, RESOLUTION, &[protocol.depth], &[], None).unwrap().points[0].force;
     let end = elastic.samples.last().unwrap();
     assert_eq!(end.force, end.elastic_force);
     assert!((end.force - stuck).abs() < 1e-4 * stuck, "elastic hold {} vs quasi-static {stuck}", end.force);
@@ -76,7 +77,7 @@ fn preconditioned_cycles_soften_the_engine() {
     let none = Prony::new(vec![], vec![]).unwrap();
     let force = |cycle: usize| {
         let law = preset.law_for_cycle(cycle).unwrap();
-        indent_hold(&law, Geometry::SEED_RIG, RESOLUTION, protocol, &none).unwrap().samples.last().unwrap().force
+        indent_hold(&law, Geometry::SEED_RIG, RESOLUTION, protocol, &none, None).unwrap().samples.last().unwrap().force
     };
     let f1 = force(1);
     for c in [2, 4] {
@@ -104,7 +105,7 @@ fn diagnosed_preset_drives_the_engine_hold_to_the_diagnosed_relaxation() {
     let dt = tau / 25.0;
     let protocol = HoldProtocol { depth: 6.0, ramp_s: 2.0 * dt, hold_s: 75.0 * dt, dt };
     let law = preset.law().unwrap();
-    let run = indent_hold(&law, Geometry::SEED_RIG, RESOLUTION, protocol, &prony).unwrap();
+    let run = indent_hold(&law, Geometry::SEED_RIG, RESOLUTION, protocol, &prony, None).unwrap();
     for (t, ratio, _) in relaxation(&run, protocol.ramp_s) {
         let want = prony.relaxation(t + 0.5 * protocol.ramp_s);
         assert!((ratio - want).abs() < 0.02 * want, "t = {t}: engine F/F_el = {ratio}, diagnosed G = {want}");

@@ -10,10 +10,10 @@
 //! or write files, print, or draw.
 
 use crate::identify::least_squares::Bounded;
-use crate::identify::progress::Progress;
 use crate::math::linear_fit;
 use crate::mechanics::material::{LawKind, MembraneLaw};
 use crate::mechanics::membrane::{Geometry, IndentationSolver, SolveError, SolverOptions};
+use crate::progress::Progress;
 use levenberg_marquardt::LevenbergMarquardt;
 use nalgebra::DMatrix;
 use std::cell::RefCell;

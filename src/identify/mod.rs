@@ -13,7 +13,6 @@ pub mod bulk_fit;
 pub mod diagnose;
 pub mod fit;
 pub mod least_squares;
-pub mod progress;
 pub mod synth;
 
-pub use progress::{Progress, Silent};
+pub use crate::progress::{Progress, Silent};

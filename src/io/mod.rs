@@ -10,6 +10,7 @@
 //! that name the file, line and field; it solves nothing.
 
 pub mod atomic;
+pub mod echo;
 pub mod import;
 pub mod plot;
 pub mod preset;

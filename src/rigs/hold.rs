@@ -56,6 +56,7 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
     resolution: usize,
     protocol: HoldProtocol,
     prony: &Prony,
+    progress: Option<&dyn crate::progress::Progress>,
 ) -> Result<HoldRun, EngineError> {
     let HoldProtocol { depth, ramp_s, hold_s, dt } = protocol;
     let valid = depth > 0.0 && ramp_s > 0.0 && hold_s >= 0.0 && dt > 0.0;
@@ -105,6 +106,9 @@ pub fn indent_hold<L: MembraneLaw + ?Sized>(
         let elastic_force = probe.iter().map(|&n| elastic[n][2]).sum();
         field.commit_step(&x)?;
         samples.push(HoldSample { time: s as f64 * dt_ramp, depth: d, force, elastic_force });
+        if let Some(p) = progress {
+            p.advance(1);
+        }
     }
     Ok(HoldRun { nodes: mesh.vertices.len(), elements: mesh.triangles.len(), samples, max_iterations })
 }

@@ -10,6 +10,7 @@ use crate::engine::mesh::{annulus, disc, TriMesh};
 use crate::engine::solver::{EngineError, NewtonOptions, TissueSystem};
 use crate::mechanics::material::MembraneLaw;
 use crate::mechanics::membrane::Geometry;
+use crate::progress::Progress;
 use crate::sim::instrument::{instrument_set, node_points, Contact, Instrument, TipShape, TrocarPose};
 use glam::DVec3;
 
@@ -79,6 +80,7 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
     resolution: usize,
     depths: &[f64],
     profile_depths: &[f64],
+    progress: Option<&dyn Progress>,
 ) -> Result<PatchRun, EngineError> {
     check_resolution(resolution)?;
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
@@ -111,6 +113,9 @@ pub fn indent_stuck<L: MembraneLaw + ?Sized>(
             profiles.push((d, meridian.iter().map(|&n| (x[n][0].hypot(x[n][1]), x[n][2])).collect()));
         }
         prev_depth = Some(d);
+        if let Some(p) = progress {
+            p.advance(1);
+        }
     }
     Ok(PatchRun { points: out, mesh, profiles })
 }
@@ -124,6 +129,7 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
     geometry: Geometry,
     resolution: usize,
     depths: &[f64],
+    progress: Option<&dyn Progress>,
 ) -> Result<PatchRun, EngineError> {
     check_resolution(resolution)?;
     let (a, big_a) = (geometry.probe_radius, geometry.clamp_radius);
@@ -163,6 +169,9 @@ pub fn indent_sliding<L: MembraneLaw + ?Sized>(
         let force = -contact.reactions(&x)[0].force.z;
         out.push(PatchPoint { depth: d, force, newton_iterations: report.iterations, residual: report.residual });
         prev_depth = Some(d);
+        if let Some(p) = progress {
+            p.advance(1);
+        }
     }
     let _ = probe_ring;
     Ok(PatchRun { points: out, mesh, profiles: vec![] })

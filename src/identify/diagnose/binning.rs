@@ -10,18 +10,32 @@
 //! `σ/√k`, with `σ` estimated from the full data before binning.
 
 use super::hypotheses::Samples;
+use super::locate::Phase;
 
 /// Most samples the diagnosis fits (a few seconds of analysis).
 pub const MAX_DIAGNOSIS_SAMPLES: usize = 4000;
 
 /// `s` binned to at most about `max` means, with the bin length `k`; `None`
-/// when it already fits (a bin ends early where a phase or cycle changes,
-/// so the count can exceed `max` by the number of such changes).
+/// when it already fits. A bin ends early where a phase or cycle changes,
+/// so the count can exceed `max` by the number of such changes; where the
+/// phases flicker (a depth that is mostly noise changes direction every
+/// few samples) and that leaves more than twice `max`, the bins run across
+/// the changes and take the phase most of their samples have.
 pub fn bin(s: &Samples, max: usize) -> Option<(Samples, usize)> {
     if s.len() <= max || max == 0 {
         return None;
     }
     let k = s.len().div_ceil(max);
+    let within = bin_by(s, k, true);
+    if within.len() <= 2 * max {
+        return Some((within, k));
+    }
+    Some((bin_by(s, k, false), k))
+}
+
+/// Means of runs of at most `k` samples within each series, and within each
+/// phase and cycle if `within_phases`.
+fn bin_by(s: &Samples, k: usize, within_phases: bool) -> Samples {
     let mut out = Samples {
         geometry: s.geometry,
         depth: vec![],
@@ -37,25 +51,36 @@ pub fn bin(s: &Samples, max: usize) -> Option<(Samples, usize)> {
         let mut i = r.start;
         while i < r.end {
             let mut j = i + 1;
-            while j < r.end && j - i < k && s.phase[j] == s.phase[i] && s.cycle[j] == s.cycle[i] {
+            while j < r.end && j - i < k && (!within_phases || (s.phase[j] == s.phase[i] && s.cycle[j] == s.cycle[i])) {
                 j += 1;
             }
             out.depth.push(mean(&s.depth[i..j]));
             out.force.push(mean(&s.force[i..j]));
             out.time.push(mean(&s.time[i..j]));
             out.cycle.push(s.cycle[i]);
-            out.phase.push(s.phase[i]);
+            out.phase.push(most_common(&s.phase[i..j]));
             i = j;
         }
         out.series.push(start..out.len());
     }
-    Some((out, k))
+    out
+}
+
+/// The phase most of `phases` have (the first on a tie).
+fn most_common(phases: &[Phase]) -> Phase {
+    let count = |p: Phase| phases.iter().filter(|&&q| q == p).count();
+    let mut best = phases[0];
+    for p in [Phase::Loading, Phase::Hold, Phase::Unloading] {
+        if count(p) > count(best) {
+            best = p;
+        }
+    }
+    best
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identify::diagnose::locate::Phase;
     use crate::mechanics::membrane::Geometry;
 
     fn samples(n: usize) -> Samples {
@@ -67,7 +92,7 @@ mod tests {
             time: (0..n).map(|i| 0.1 * i as f64).collect(),
             cycle: vec![1; n],
             phase,
-            series: vec![0..n],
+            series: std::iter::once(0..n).collect(),
         }
     }
 
@@ -81,7 +106,7 @@ mod tests {
         assert_eq!(k, 11);
         // 500 loading samples → 46 bins (45 of 11, one of 5); 501 hold → 46 (45 of 11, one of 6).
         assert_eq!(b.len(), 92);
-        assert_eq!(b.series, vec![0..92]);
+        assert_eq!(b.series, std::iter::once(0..92).collect::<Vec<_>>());
         assert_eq!(b.depth[0], 5.0);
         assert_eq!(b.force[0], 10.0);
         assert_eq!(b.phase[45], Phase::Loading);
@@ -89,5 +114,15 @@ mod tests {
         assert_eq!(b.phase[46], Phase::Hold);
         assert_eq!(b.depth[46], 505.0);
         assert!((b.time[46] - 50.5).abs() < 1e-12);
+        // Phases that flicker every sample still bin down to the limit.
+        let mut s = samples(1000);
+        for (i, p) in s.phase.iter_mut().enumerate() {
+            *p = if i % 2 == 0 { Phase::Loading } else { Phase::Unloading };
+        }
+        s.phase[0] = Phase::Hold;
+        let (b, k) = bin(&s, 100).unwrap();
+        assert_eq!((k, b.len()), (10, 100));
+        assert_eq!(b.depth[1], 14.5);
+        assert_eq!(b.phase[0], Phase::Unloading, "5 unloading, 4 loading, 1 hold");
     }
 }

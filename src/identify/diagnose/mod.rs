@@ -22,10 +22,10 @@ pub mod selection;
 pub use report::{extended_preset, text_report};
 pub use selection::{Scored, Step};
 
-use crate::identify::progress::Progress;
 use crate::io::preset::Preset;
 use crate::io::recording::{Recording, Rig};
 use crate::mechanics::membrane::Geometry;
+use crate::progress::Progress;
 use compose::Model;
 use hypotheses::{Kind, Samples};
 use locate::{Region, Run};

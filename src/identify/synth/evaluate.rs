@@ -7,8 +7,8 @@
 use super::{generate_effects, Truth};
 use crate::identify::diagnose::hypotheses::Kind;
 use crate::identify::diagnose::{self, Diagnosis};
-use crate::identify::progress::Progress;
 use crate::io::recording::Recording;
+use crate::progress::Progress;
 use rayon::prelude::*;
 
 /// The two-effect cases of the evaluation, in composition order.

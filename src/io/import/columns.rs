@@ -8,6 +8,7 @@
 use super::table::{parse_number, Table};
 use super::units::{known_units, parse_unit, split_header, strip_brackets, Quantity, Unit};
 use super::ImportError;
+use crate::io::echo::{echo, echo_within, ECHO_LINE_CHARS};
 
 /// A column named on the command line: a header name or a 1-based index.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -175,7 +176,7 @@ fn find(
                 return Err(ImportError::NoColumn {
                     place: table.place(file, table.header_line),
                     what: format!("{} {i}: the header has {} columns (1-based)", flag_of(q), table.header.len()),
-                    header: table.header.join(" | "),
+                    header: echo_within(&table.header.join(" | "), ECHO_LINE_CHARS),
                 });
             }
             Ok(Some(i - 1))
@@ -189,7 +190,7 @@ fn find(
             found.map(Some).ok_or_else(|| ImportError::NoColumn {
                 place: table.place(file, table.header_line),
                 what: format!("{} `{n}`: no such column", flag_of(q)),
-                header: table.header.join(" | "),
+                header: echo_within(&table.header.join(" | "), ECHO_LINE_CHARS),
             })
         }
         None => {
@@ -233,24 +234,21 @@ fn unit_of(
         (Some(u), _) => (u, "units row"),
         (None, Some(u)) => (u, "header"),
         (None, None) => {
-            return Err(ImportError::MissingUnit {
-                place: table.place(file, table.header_line),
-                column: header.clone(),
-            })
+            return Err(ImportError::MissingUnit { place: table.place(file, table.header_line), column: echo(header) })
         }
     };
     match parse_unit(&written) {
         Some(u) if u.quantity == q => Ok((u, source)),
         Some(u) => Err(ImportError::UnknownUnit {
             place: table.place(file, table.header_line),
-            column: header.clone(),
-            unit: written.clone(),
+            column: echo(header),
+            unit: echo(&written),
             why: format!("it is a {:?} unit ({}) but the column is used as {:?}", u.quantity, u.symbol, q),
         }),
         None => Err(ImportError::UnknownUnit {
             place: table.place(file, table.header_line),
-            column: header.clone(),
-            unit: written,
+            column: echo(header),
+            unit: echo(&written),
             why: format!("not a {:?} unit keyhole knows (known: {})", q, known_units()),
         }),
     }
@@ -272,7 +270,7 @@ pub fn extract(table: &Table, file: &str, choice: &ColumnChoice) -> Result<Chann
             if q == Quantity::Length { "displacement" } else { "force" },
             flag_of(q)
         ),
-        header: table.header.join(" | "),
+        header: echo_within(&table.header.join(" | "), ECHO_LINE_CHARS),
     };
     let displacement = displacement.ok_or_else(|| missing(Quantity::Length))?;
     let force = force.ok_or_else(|| missing(Quantity::Force))?;
@@ -295,8 +293,8 @@ pub fn extract(table: &Table, file: &str, choice: &ColumnChoice) -> Result<Chann
             let cell = row.cells.get(index).map(String::as_str).unwrap_or("");
             let v = parse_number(cell, table.decimal).ok_or_else(|| ImportError::Cell {
                 place: table.place(file, row.line),
-                column: format!("{} `{}`", index + 1, table.header[index]),
-                value: cell.to_string(),
+                column: format!("{} `{}`", index + 1, echo(&table.header[index])),
+                value: echo(cell),
                 reason: if cell.is_empty() {
                     "empty cell".into()
                 } else {

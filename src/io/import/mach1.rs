@@ -6,6 +6,7 @@
 //! per function of a sequence) are joined in file order.
 
 use super::table::{self, Table};
+use crate::io::echo::{echo_within, ECHO_LINE_CHARS};
 
 /// Whether `text` is a Mach-1 file (it has a `<DATA>` tag).
 pub fn looks_like(text: &str) -> bool {
@@ -51,8 +52,8 @@ pub fn read(text: &str) -> Result<Table, String> {
                     Some((first, h)) if *h != cells => {
                         return Err(format!(
                             "line {n}: the header of <DATA> block {blocks} differs from the first (line {first}): `{}` vs `{}`",
-                            cells.join("\t"),
-                            h.join("\t")
+                            echo_within(&cells.join("\t"), ECHO_LINE_CHARS),
+                            echo_within(&h.join("\t"), ECHO_LINE_CHARS)
                         ))
                     }
                     Some(_) => {}

@@ -179,7 +179,7 @@ fn convert(
             if w[1] < w[0] {
                 return Err(ImportError::TimeBackwards {
                     place: table.place(file, ch.lines[i + 1]),
-                    column: time.header.clone(),
+                    column: crate::io::echo::echo(&time.header),
                     previous: w[0],
                     value: w[1],
                 });

@@ -213,18 +213,4 @@ pub(super) fn parse_cycle(cell: &str, file: &str, line: usize, name: &str) -> Re
     }
 }
 
-/// Most characters of the user's text an error message quotes.
-pub(super) const ECHO_CHARS: usize = 60;
-
-/// The user's text as an error quotes it: at most [`ECHO_CHARS`]
-/// characters (a longer cell is cut, with its length said), and control
-/// characters (a lone carriage return, NUL) shown escaped, so a message is
-/// one readable line whatever the file holds.
-pub(super) fn echo(text: &str) -> String {
-    let n = text.chars().count();
-    let mut out: String = text.chars().take(ECHO_CHARS).flat_map(|c| c.escape_debug().collect::<Vec<_>>()).collect();
-    if n > ECHO_CHARS {
-        out.push_str(&format!("… ({n} characters)"));
-    }
-    out
-}
+pub(super) use crate::io::echo::echo;

@@ -4,6 +4,7 @@
 
 use crate::args::{Contact, Engine, IndentArgs};
 use crate::commands::shared::{check_distinct, check_writable};
+use crate::progress::Bar;
 use anyhow::{bail, Context, Result};
 use keyhole::bounds;
 use keyhole::io::plot::{self, ProfileCurve};
@@ -209,7 +210,10 @@ fn indent_hold(
         None => Prony::new(vec![], vec![])?,
     };
     let protocol = HoldProtocol { depth: a.max_depth, ramp_s: a.ramp_s, hold_s, dt: a.dt };
-    let run = keyhole::rigs::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony)?;
+    let steps = ((a.ramp_s / a.dt).round().max(1.0) + (hold_s / a.dt).round()) as u64;
+    let bar = Bar::counter(false, steps, "{bar:30} {pos}/{len} time steps ({elapsed})", None);
+    let run = keyhole::rigs::hold::indent_hold(&law, geometry, a.resolution, protocol, &prony, Some(&bar))?;
+    bar.finish_and_clear();
     say!(
         "# mesh engine hold ({} nodes, {} triangles, stuck contact), {} law, params {:?}, offset {} N, Prony g {:?} tau_s {:?}, cycle {}",
         run.nodes, run.elements, kind, params, a.offset(), prony.g, prony.tau, a.cycle
@@ -244,10 +248,14 @@ fn indent_mesh(a: &IndentArgs, kind: LawKind, params: &[f64], geometry: Geometry
             *depths.iter().min_by(|x, y| (*x - t).abs().total_cmp(&(*y - t).abs())).expect("depths")
         })
         .collect();
+    let bar = Bar::counter(false, depths.len() as u64, "{bar:30} {pos}/{len} depths ({elapsed})", None);
     let run = match a.contact {
-        Contact::Stuck => keyhole::rigs::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter)?,
-        Contact::Sliding => keyhole::rigs::patch::indent_sliding(&law, geometry, a.resolution, depths)?,
+        Contact::Stuck => {
+            keyhole::rigs::patch::indent_stuck(&law, geometry, a.resolution, depths, &quarter, Some(&bar))?
+        }
+        Contact::Sliding => keyhole::rigs::patch::indent_sliding(&law, geometry, a.resolution, depths, Some(&bar))?,
     };
+    bar.finish_and_clear();
     let contact = match a.contact {
         Contact::Stuck => "stuck",
         Contact::Sliding => "sliding",

@@ -1,8 +1,9 @@
-//! Progress reporting of the long computations of this room, without a
-//! terminal: the fit, the diagnosis and the blind evaluation tick a
-//! [`Progress`] and the caller (the binary's progress bar, a test's
-//! [`Silent`]) decides what a tick shows. This module owns only that
-//! interface; it draws nothing and depends on no CLI crate.
+//! Progress reporting of the library's long computations, without a
+//! terminal: the fit, the diagnosis, the blind evaluation and the engine's
+//! indentation rigs tick a [`Progress`] and the caller (the binary's
+//! progress bar, a test's [`Silent`]) decides what a tick shows. A
+//! cross-layer vocabulary like [`crate::bounds`]: this module owns only
+//! that interface; it draws nothing and depends on no CLI crate.
 
 /// What a long computation reports as it goes. Every method has a no-op
 /// default; the computations call it from worker threads, hence `Sync`.

@@ -75,7 +75,7 @@ impl OrganSource {
     /// The organ as a soft body. The bundled spleen is meshed by
     /// `spleen_tets` (graded) or at `spacing` mm (lattice, surface
     /// resolution `surface_resolution`); a file as described at
-    /// [`load_aligned`] and [`hilum_rule`].
+    /// [`OrganSource::load_aligned`] and [`hilum_rule`].
     pub fn build(
         &self,
         surface_resolution: usize,

@@ -2,7 +2,7 @@
 //! and the blind evaluation of [`crate::identify::diagnose`] on them. This
 //! module owns the generator behind `keyhole synth` ([`generate`],
 //! [`generate_effects`]); the probe protocols are in [`protocol`] and the
-//! evaluation behind `keyhole synth --evaluate N` in [`evaluate`]. A case
+//! evaluation behind `keyhole synth --evaluate N` in [`mod@evaluate`]. A case
 //! draws the elastic parameters, the noise, the force offset, a protocol and
 //! the effects' parameters from a seeded generator and returns recordings in
 //! the shared format; the analysis sees only their CSV text. The generator

@@ -14,5 +14,7 @@ mod indentation;
 mod prestretched;
 mod shooting;
 
-pub use indentation::{Geometry, IndentationSolver, ProfilePoint, Solution, SolveError, SolverOptions};
+pub use indentation::{
+    Geometry, IndentationSolver, ProfilePoint, Solution, SolveError, SolverOptions, MAX_DEPTH_PER_SPAN,
+};
 pub use prestretched::Prestretched;

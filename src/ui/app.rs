@@ -34,7 +34,9 @@ pub struct AppOptions {
     /// exit; with `frames` too, whichever comes first.
     pub seconds: Option<f64>,
     /// In a run bounded by `frames` or `seconds`, steer by the live input
-    /// (keyboard, mouse, gamepad) instead of the script.
+    /// (keyboard, mouse, gamepad) instead of the script; such a run reports
+    /// each frame on stderr (frame, physics time, insertions, grasp) for
+    /// whoever drives it.
     pub live_input: bool,
     /// Where to write the exercise metrics (JSON) at the end.
     pub metrics_out: Option<PathBuf>,
@@ -551,7 +553,7 @@ impl Running {
         }
         let held = snap.instruments[InstrumentRole::Grasper].held;
         self.grasper_held_max = self.grasper_held_max.max(held);
-        if self.bounded && self.scripted.is_none() && self.frames > 0 {
+        if self.reports_to_a_driver() && self.frames > 0 {
             // A driver of a bounded live run (the XTest window test) paces
             // its input by the physics' own clock and by where the controls
             // have put the instruments, so that each phase gets the same
@@ -650,7 +652,7 @@ impl Running {
         self.gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
         self.gpu.queue.present(surface_texture);
         self.frames += 1;
-        if self.frames == 1 && self.bounded && self.scripted.is_none() {
+        if self.frames == 1 && self.reports_to_a_driver() {
             // What a driver of a bounded live run (the XTest window test)
             // waits for, with where to point in the window.
             let px = |v: f32| (v * full.pixels_per_point).round() as i64;
@@ -663,6 +665,13 @@ impl Running {
             );
         }
         Ok(())
+    }
+
+    /// A bounded live run reports on stderr what a driver of its input
+    /// (the XTest window test) waits on: its first frame, then one line a
+    /// frame.
+    fn reports_to_a_driver(&self) -> bool {
+        self.bounded && self.scripted.is_none()
     }
 
     fn summary(&self) -> RunSummary {

@@ -63,9 +63,6 @@ impl OrganArgs {
     /// The organ source and the attachment radius override.
     pub fn source(&self) -> Result<(OrganSource, Option<f64>)> {
         if let Some(r) = self.attach_radius {
-            if !(r.is_finite() && r > 0.0) {
-                bail!("--attach-radius {r} mm must be a positive length");
-            }
             keyhole::bounds::in_range("--attach-radius (mm)", r, keyhole::bounds::LENGTH_RANGE_MM)?;
         }
         if let Some(l) = self.length_mm {

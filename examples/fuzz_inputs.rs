@@ -304,17 +304,16 @@ fn analyse(rec: &Recording, kind: &'static str) -> Outcome {
         }
         Err(_) => false,
     };
-    let diagnosed =
-        match diagnose::diagnose(std::slice::from_ref(rec), &diagnose::Options { preset: None, only: None }, None) {
-            Ok(d) => {
-                let v = d.to_json();
-                if let Some(bad) = bad_diagnosis_number(&v) {
-                    return Outcome::Defect(format!("diagnosis success with {bad}"));
-                }
-                true
+    let diagnosed = match diagnose::diagnose(std::slice::from_ref(rec), &diagnose::Options::default(), None) {
+        Ok(d) => {
+            let v = d.to_json();
+            if let Some(bad) = bad_diagnosis_number(&v) {
+                return Outcome::Defect(format!("diagnosis success with {bad}"));
             }
-            Err(_) => false,
-        };
+            true
+        }
+        Err(_) => false,
+    };
     match (kind, fitted, diagnosed) {
         ("export", true, true) => Outcome::Ok("export imported, fitted and diagnosed, all numbers finite"),
         ("export", _, _) => Outcome::Ok("export imported, fit or diagnosis refused with a message"),

@@ -111,7 +111,7 @@ fn preset_baseline_is_the_simulators_prediction() {
     let case = synth::generate(Kind::None, 21, 300).unwrap();
     let t = &case.truth;
     let good = Preset::new("truth", LawKind::FungDemiray, &[t.mu, t.gamma], t.offset_n);
-    let opts = diagnose::Options { preset: Some(good), only: None };
+    let opts = diagnose::Options { preset: Some(good), ..Default::default() };
     let d = diagnose::diagnose(&case.recordings, &opts, None).unwrap();
     assert!(d.baseline_from_preset);
     assert_eq!(d.verdict, Kind::None);
@@ -119,10 +119,12 @@ fn preset_baseline_is_the_simulators_prediction() {
     assert!(d.baseline_rms() < 1.3 * t.noise_n, "{} vs {}", d.baseline_rms(), t.noise_n);
     // A stiffer preset than the tissue: the mismatch is located on loading.
     let stiff = Preset::new("stiff", LawKind::FungDemiray, &[1.2 * t.mu, t.gamma], t.offset_n);
-    let d = diagnose::diagnose(&case.recordings, &diagnose::Options { preset: Some(stiff), only: None }, None).unwrap();
+    let d =
+        diagnose::diagnose(&case.recordings, &diagnose::Options { preset: Some(stiff), ..Default::default() }, None)
+            .unwrap();
     assert!(d.mismatch.iter().any(|r| r.size_n < 0.0 && r.to_mm > 5.0), "{:?}", d.mismatch);
     let mr = Preset::new("mr", LawKind::MooneyRivlin, &[t.mu, 0.1], 0.0);
-    let e =
-        diagnose::diagnose(&case.recordings, &diagnose::Options { preset: Some(mr), only: None }, None).unwrap_err();
+    let e = diagnose::diagnose(&case.recordings, &diagnose::Options { preset: Some(mr), ..Default::default() }, None)
+        .unwrap_err();
     assert!(e.to_string().contains("Fung"), "{e}");
 }

@@ -75,7 +75,7 @@ fn self_consistent(kind: Kind, terms: usize, protocol: Protocol, seed: u64) -> (
     let noisy: Vec<f64> = clean.iter().map(|f| f + noise.sample(&mut rng)).collect();
     let recs = recordings(protocol, Some(&noisy));
     let only = if kind == Kind::None { vec![] } else { vec![kind] };
-    let d = diagnose::diagnose(&recs, &diagnose::Options { preset: None, only: Some(only) }, None).unwrap();
+    let d = diagnose::diagnose(&recs, &diagnose::Options { only: Some(only), ..Default::default() }, None).unwrap();
     let h = d.scored(kind).expect("entry fitted");
     let n = d.samples.len() as f64;
     let chi2 = h.rss / ((n - h.n_params() as f64) * SIGMA * SIGMA);

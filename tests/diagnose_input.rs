@@ -68,3 +68,43 @@ fn a_long_recording_is_binned_and_still_named_right() {
     let full = d.noise_n * k.sqrt();
     assert!((full / case.truth.noise_n - 1.0).abs() < 0.1, "σ̂ {full} vs {}", case.truth.noise_n);
 }
+
+/// A long ramp with one glitched sample (depth 0 in the middle: a dropped
+/// encoder reading) reads as an unloading leg and a reload, so every
+/// hypothesis, relaxation and reload ones included, is fitted to data no
+/// model explains. Found by the fuzz campaign: 177,605 such rows took 83 s.
+/// The diagnosis must still finish, with its work bounded by the search's
+/// budget (counted in predicted samples, so the bound holds on any machine),
+/// and say when the budget cut the search short.
+#[test]
+fn a_glitched_long_ramp_is_diagnosed_within_the_search_budget() {
+    use keyhole::identify::diagnose::selection::SEARCH_BUDGET;
+    // The fuzzer's base recording (`examples/fuzz_inputs.rs`): a 16 mm ramp
+    // on the seed rig, no time column, a cubic-over-linear force that no
+    // membrane law matches exactly, 1 mN of uniform noise; 50,000 rows.
+    let n = 50_000;
+    let depth: Vec<f64> = (1..=n).map(|i| 16.0 * i as f64 / n as f64).collect();
+    let noise = |i: usize| (((i as f64) * 12.9898).sin() * 43_758.545).fract().abs();
+    let force: Vec<f64> =
+        depth.iter().enumerate().map(|(i, d)| 0.002 * d * d * d / (1.0 + 0.1 * d) + 1e-3 * noise(i)).collect();
+    let mut depth = depth;
+    depth[n / 3] = 0.0;
+    let recordings = [Recording::new(2.25, 22.35, depth, force)];
+    let unbounded = std::env::var("KEYHOLE_PRINT_WORK").is_ok();
+    let options =
+        diagnose::Options { search_budget: if unbounded { u64::MAX } else { SEARCH_BUDGET }, ..Default::default() };
+    let d = diagnose::diagnose(&recordings, &options, None).unwrap();
+    eprintln!("work {} ({} steps)", d.work, d.steps.len());
+    // 1.03e8 samples predicted (4 steps); analysed as 4,000 means (the
+    // limit before) it was 1.98e8, past the budget this bound asserts.
+    assert!(d.work <= SEARCH_BUDGET, "{} samples predicted, budget {SEARCH_BUDGET}", d.work);
+    assert!(d.extended().rms().is_finite());
+    // A budget that is spent at once stops the search after its first
+    // step, and the note says so.
+    let tight = diagnose::Options { search_budget: 1, ..Default::default() };
+    let d = diagnose::diagnose(&recordings, &tight, None).unwrap();
+    assert!(d.steps.len() <= 2, "{} steps", d.steps.len());
+    if d.steps.len() == 2 {
+        assert!(d.notes.iter().any(|n| n.contains("stopped after") && n.contains("budget")), "{:?}", d.notes);
+    }
+}

@@ -4,7 +4,10 @@
 //! cycle), `k` the smallest that brings it within the limit. Every
 //! hypothesis is fitted many times from several starts, so the diagnosis
 //! costs about a millisecond per sample: 150,000 samples took 209 s, past
-//! the 30 s every command must keep to (issue 14). The models are smooth on
+//! the 30 s every command must keep to (issue 14). The limit is 2,000, the
+//! size of recording the diagnosis is specified for (issue 16): at 4,000 a
+//! glitched 177,605-row ramp still took 28 s (the forward search has its
+//! own budget besides, [`super::selection::SEARCH_BUDGET`]). The models are smooth on
 //! the scale of a bin (a few thousandths of the test), so the means carry
 //! the information of the samples they replace: a mean's noise is
 //! `σ/√k`, with `σ` estimated from the full data before binning.
@@ -12,8 +15,8 @@
 use super::hypotheses::Samples;
 use super::locate::Phase;
 
-/// Most samples the diagnosis fits (a few seconds of analysis).
-pub const MAX_DIAGNOSIS_SAMPLES: usize = 4000;
+/// Most samples the diagnosis fits (seconds of analysis).
+pub const MAX_DIAGNOSIS_SAMPLES: usize = 2000;
 
 /// `s` binned to at most about `max` means, with the bin length `k`; `None`
 /// when it already fits. A bin ends early where a phase or cycle changes,

@@ -12,6 +12,7 @@ use super::elastic::{at, membrane_depth, plate_stiffness, ElasticCore};
 use super::hypotheses::{Extra, Kind, Samples, Stage, BASE_BOUNDS, BASE_NAMES};
 use super::relaxation::{power_law_terms, qlv_prony};
 use crate::identify::fit::FitError;
+use std::cell::Cell;
 
 /// One parameter of a combination: the entry's own description of it
 /// (bounds, which bound is physical, starts, step) and the entry it belongs
@@ -54,6 +55,9 @@ pub struct Model<'s> {
     pub params: Vec<Param>,
     slots: Slots,
     t_max: f64,
+    /// Samples predicted so far by [`Model::predict_all`]: the work a fit of
+    /// this model cost, which the search's budget counts.
+    predicted: Cell<u64>,
 }
 
 impl<'s> Model<'s> {
@@ -109,7 +113,13 @@ impl<'s> Model<'s> {
             params,
             slots,
             t_max,
+            predicted: Cell::new(0),
         }
+    }
+
+    /// Samples predicted so far (one [`Model::predict_all`] counts every sample).
+    pub fn work(&self) -> u64 {
+        self.predicted.get()
     }
 
     pub fn names(&self) -> Vec<String> {
@@ -152,6 +162,7 @@ impl<'s> Model<'s> {
     /// Predicted force at every sample, composed in the order of the module doc.
     pub fn predict_all(&self, theta: &[f64]) -> Result<Vec<f64>, FitError> {
         let s = self.samples;
+        self.predicted.set(self.predicted.get() + s.len() as u64);
         let sl = &self.slots;
         let (mu, gamma, eps) = (theta[0], theta[1], theta[2]);
         let lambda0 = sl.prestrain.map_or(1.0, |i| 1.0 + theta[i]);
@@ -163,6 +174,8 @@ impl<'s> Model<'s> {
         // the recordings of one specimen (taken in the order given).
         let (mut d_max, mut u_max) = (0.0f64, 0.0f64);
         for r in &s.series {
+            // The last sample's membrane depth over measured depth, to start the next.
+            let mut ratio = f64::NAN;
             for i in r.clone() {
                 let scale = match sl.precond {
                     Some((a, b)) => {
@@ -173,7 +186,11 @@ impl<'s> Model<'s> {
                 };
                 let mut dm = s.depth[i] - delta;
                 if let Some(ci) = sl.compliance {
-                    dm = membrane_depth(&u, scale, k_plate, theta[ci], dm);
+                    let measured = dm;
+                    dm = membrane_depth(&u, scale, k_plate, theta[ci], measured, ratio * measured);
+                    if measured > 0.0 {
+                        ratio = dm / measured;
+                    }
                 }
                 let ui = at(&u, dm);
                 let mut f = scale * ui + k_plate * dm.max(0.0);

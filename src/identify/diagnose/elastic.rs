@@ -45,6 +45,10 @@ pub struct Spline {
     x: Vec<f64>,
     y: Vec<f64>,
     m: Vec<f64>,
+    /// `(x_0, 1/h)` when the nodes are evenly spaced (the elastic core's
+    /// grid): the interval of `t` is then found by one division instead of
+    /// a binary search, in the diagnosis's innermost loop.
+    uniform: Option<(f64, f64)>,
 }
 
 impl Spline {
@@ -66,17 +70,43 @@ impl Spline {
                 m[i] = d[i] - c[i] * m[i + 1];
             }
         }
-        Spline { x, y, m }
+        let uniform = (n >= 2)
+            .then(|| (x[0], (x[n - 1] - x[0]) / (n - 1) as f64))
+            .filter(|&(x0, h)| {
+                h > 0.0 && x.iter().enumerate().all(|(i, &v)| (v - (x0 + h * i as f64)).abs() <= 1e-12 * h * n as f64)
+            })
+            .map(|(x0, h)| (x0, 1.0 / h));
+        Spline { x, y, m, uniform }
+    }
+
+    /// Index `i` of the interval `[x_i, x_{i+1}]` that holds `t` (the first
+    /// or last one beyond the nodes).
+    fn interval(&self, t: f64) -> usize {
+        let n = self.x.len();
+        if let Some((x0, inv_h)) = self.uniform {
+            let guess = ((t - x0) * inv_h).floor();
+            if guess.is_finite() {
+                let mut i = (guess.max(0.0) as usize).min(n - 2);
+                // Rounding of the division: settle on the node either side.
+                while i > 0 && self.x[i] > t {
+                    i -= 1;
+                }
+                while i + 2 < n && self.x[i + 1] <= t {
+                    i += 1;
+                }
+                return i;
+            }
+        }
+        match self.x.partition_point(|&v| v <= t) {
+            0 => 0,
+            k if k >= n => n - 2,
+            k => k - 1,
+        }
     }
 
     /// Value and slope at `t` (clamped to the node range; linear beyond it).
     pub fn eval(&self, t: f64) -> (f64, f64) {
-        let n = self.x.len();
-        let i = match self.x.partition_point(|&v| v <= t) {
-            0 => 0,
-            k if k >= n => n - 2,
-            k => k - 1,
-        };
+        let i = self.interval(t);
         let h = self.x[i + 1] - self.x[i];
         let (a, b) = ((self.x[i + 1] - t) / h, (t - self.x[i]) / h);
         let (m0, m1) = (self.m[i], self.m[i + 1]);
@@ -225,13 +255,15 @@ pub fn at(u: &Spline, d: f64) -> f64 {
 
 /// The membrane's depth when the rig deflects: the measured depth is
 /// `d = d_m + c (μ U(d_m) + k d_m)`; `d_m` solves it by safeguarded Newton (the left
-/// side increases monotonically with `d_m`).
-pub fn membrane_depth(u: &Spline, mu: f64, k_plate: f64, c: f64, d: f64) -> f64 {
+/// side increases monotonically with `d_m`). `guess` (if in `(0, d)`)
+/// starts the iteration: the previous sample's answer scaled to this depth
+/// converges in a step or two where a start at `d` takes five or six.
+pub fn membrane_depth(u: &Spline, mu: f64, k_plate: f64, c: f64, d: f64, guess: f64) -> f64 {
     if d <= 0.0 {
         return 0.0;
     }
     let (mut lo, mut hi) = (0.0, d);
-    let mut x = d;
+    let mut x = if guess > 0.0 && guess < d { guess } else { d };
     for _ in 0..60 {
         let (f, df) = u.eval(x);
         let g = x + c * (mu * f + k_plate * x) - d;
@@ -304,5 +336,50 @@ mod tests {
         let (f, df) = s.eval(5.1);
         assert!((f - 5.1f64.powi(3)).abs() < 1e-4 * 132.0, "{f}");
         assert!((df - 3.0 * 5.1 * 5.1).abs() < 1e-3 * 78.0, "{df}");
+    }
+
+    /// The evenly spaced grid's direct interval lookup finds the same
+    /// interval as the binary search, at nodes, between them and beyond both
+    /// ends; a grid that is not even falls back to the search.
+    #[test]
+    fn uniform_lookup_agrees_with_the_binary_search() {
+        let x: Vec<f64> = (0..97).map(|i| 21.3 * i as f64 / 96.0).collect();
+        let y: Vec<f64> = x.iter().map(|v| v.powf(2.7)).collect();
+        let even = Spline::natural(x.clone(), y.clone());
+        assert!(even.uniform.is_some());
+        let mut searched = even.clone();
+        searched.uniform = None;
+        let probes = x.iter().copied().chain((-30..2200).map(|k| k as f64 * 0.01 + 1e-7)).chain([
+            f64::MIN_POSITIVE,
+            1e300,
+            -1e300,
+        ]);
+        for t in probes {
+            assert_eq!(even.interval(t), searched.interval(t), "t = {t}");
+            let (a, b) = (even.eval(t), searched.eval(t));
+            assert_eq!((a.0.to_bits(), a.1.to_bits()), (b.0.to_bits(), b.1.to_bits()), "t = {t}: {a:?} vs {b:?}");
+        }
+        let mut bent = x;
+        bent[40] += 0.01;
+        assert!(Spline::natural(bent, y).uniform.is_none());
+    }
+
+    /// The membrane depth behind a compliant rig solves its equation, from
+    /// the plain start and from a warm one (near, far, useless), to the
+    /// same root.
+    #[test]
+    fn membrane_depth_solves_the_compliance_equation_from_any_start() {
+        let x: Vec<f64> = (0..97).map(|i| 20.0 * i as f64 / 96.0).collect();
+        let y: Vec<f64> = x.iter().map(|v| 0.01 * v.powi(3) + 0.05 * v).collect();
+        let u = Spline::natural(x, y);
+        for (mu, c, d) in [(0.2, 0.5, 8.0), (1.0, 5.0, 15.0), (0.01, 0.0, 3.0), (2.0, 40.0, 0.5)] {
+            let plain = membrane_depth(&u, mu, 0.1, c, d, f64::NAN);
+            let (f, _) = u.eval(plain);
+            assert!((plain + c * (mu * f + 0.1 * plain) - d).abs() <= 1e-12 * d, "μ {mu} c {c} d {d}: {plain}");
+            for guess in [plain * 1.001, plain * 0.5, 1e-9, d * 0.999999, -1.0, f64::INFINITY] {
+                let warm = membrane_depth(&u, mu, 0.1, c, d, guess);
+                assert!((warm - plain).abs() <= 1e-11 * d, "guess {guess}: {warm} vs {plain}");
+            }
+        }
     }
 }

@@ -78,6 +78,9 @@ pub struct Diagnosis {
     pub hypotheses: Vec<Scored>,
     /// The forward search, one step per accepted effect.
     pub steps: Vec<Step>,
+    /// Samples predicted by every fit of the diagnosis (the singles and
+    /// the search): its cost, bounded by the search's budget.
+    pub work: u64,
     pub mismatch: Vec<Region>,
     /// Regions still beyond 4 standard errors after the final model.
     pub mismatch_after: Vec<Region>,
@@ -205,12 +208,21 @@ fn regions(s: &Samples, pred: &[f64], sigma: f64) -> Vec<Region> {
 }
 
 /// Options of [`diagnose`].
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Options {
     /// Baseline from a preset (what the simulator would predict) instead of a fit.
     pub preset: Option<Preset>,
     /// Restrict the catalogue (e.g. for speed); `none` is always fitted.
     pub only: Option<Vec<Kind>>,
+    /// Samples the forward search may predict before it stops adding
+    /// effects ([`selection::SEARCH_BUDGET`] by default).
+    pub search_budget: u64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { preset: None, only: None, search_budget: selection::SEARCH_BUDGET }
+    }
 }
 
 /// The baseline fitted from a grid of `γ` (μ and ε solved linearly per value).
@@ -314,13 +326,23 @@ pub fn diagnose(
         };
 
     let (verdict, ambiguous_with) = decide(&scored, &s);
-    let steps = match scored.iter().find(|h| h.kind == verdict && verdict != Kind::None) {
-        Some(first) => selection::forward(first, &scored, &s, &none, sigma),
-        None => vec![],
+    let search = match scored.iter().find(|h| h.kind == verdict && verdict != Kind::None) {
+        Some(first) => selection::forward(first, &scored, &s, &none, sigma, options.search_budget),
+        None => selection::Search { steps: vec![], work: 0, budget_spent: false },
     };
     tick();
+    let steps = search.steps;
+    let work = search.work + scored.iter().map(|h| h.work).sum::<u64>();
     let verdict = steps.first().map(|st| st.added).unwrap_or(Kind::None);
     let mut notes: Vec<String> = binned.into_iter().collect();
+    if search.budget_spent {
+        notes.push(format!(
+            "the search for further effects stopped after {} step(s): it had predicted {} samples, its budget of {} (about 15 s on a 2-core machine); every fit of this recording works hard — a glitch in the data, or an effect outside the catalogue — so the effects listed are those found within the budget, not necessarily all",
+            steps.len(),
+            search.work,
+            options.search_budget
+        ));
+    }
     let mut mismatch = regions(&s, &baseline_prediction, sigma);
     if let Some(r) = report::unphysical_region(&s, &baseline_params, sigma) {
         notes.push(format!(
@@ -356,6 +378,7 @@ pub fn diagnose(
         ambiguous_with,
         hypotheses: scored,
         steps,
+        work,
         mismatch,
         mismatch_after: vec![],
         notes,

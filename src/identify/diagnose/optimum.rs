@@ -52,7 +52,17 @@ impl Fitted {
 /// error only slows Levenberg–Marquardt, never biases the optimum (the
 /// residuals are exact).
 pub fn jacobian(model: &Model, theta: &[f64]) -> Result<DMatrix<f64>, crate::identify::fit::FitError> {
-    let base = model.predict_all(theta)?;
+    jacobian_from(model, theta, &model.predict_all(theta)?)
+}
+
+/// [`jacobian`] from the prediction `base` at `theta`, already computed by
+/// the caller (Levenberg–Marquardt asks for the residuals at a point, then
+/// for the Jacobian there: one model evaluation of every `p + 1` saved).
+pub fn jacobian_from(
+    model: &Model,
+    theta: &[f64],
+    base: &[f64],
+) -> Result<DMatrix<f64>, crate::identify::fit::FitError> {
     let n = base.len();
     let mut j = DMatrix::zeros(n, theta.len());
     for k in 0..theta.len() {
@@ -146,8 +156,22 @@ pub fn fit(model: &Model, starts: &[Vec<f64>], sigma: f64) -> Result<Fitted, Str
     let mut evaluations = 0;
     let mut last = String::new();
     let project = |t: &mut [f64]| model.project(t);
-    let residuals = |t: &[f64]| Ok(model.predict_all(t)?.iter().zip(y).map(|(p, y)| (p - y) / sigma).collect());
-    let scaled_jacobian = |t: &[f64]| Ok(jacobian(model, t)? / sigma);
+    // The last prediction, for the Jacobian at the same point.
+    let latest: std::cell::RefCell<Option<(Vec<f64>, Vec<f64>)>> = Default::default();
+    let residuals = |t: &[f64]| {
+        let pred = model.predict_all(t)?;
+        let r = pred.iter().zip(y).map(|(p, y)| (p - y) / sigma).collect();
+        *latest.borrow_mut() = Some((t.to_vec(), pred));
+        Ok(r)
+    };
+    let scaled_jacobian = |t: &[f64]| {
+        let cached = latest.borrow();
+        let j = match cached.as_ref() {
+            Some((at, pred)) if at.as_slice() == t => jacobian_from(model, t, pred)?,
+            _ => jacobian(model, t)?,
+        };
+        Ok(j / sigma)
+    };
     for s in starts {
         let (problem, report) = lm.minimize(Bounded::new(s, &project, &residuals, &scaled_jacobian));
         evaluations += report.number_of_evaluations;
@@ -163,7 +187,7 @@ pub fn fit(model: &Model, starts: &[Vec<f64>], sigma: f64) -> Result<Fitted, Str
     let (_, theta, _) = best.ok_or_else(|| format!("Levenberg–Marquardt failed from every start ({last})"))?;
     let prediction = model.predict_all(&theta).map_err(|e| e.to_string())?;
     let rss: f64 = prediction.iter().zip(y).map(|(p, y)| (p - y).powi(2)).sum();
-    let j = jacobian(model, &theta).map_err(|e| e.to_string())? / sigma;
+    let j = jacobian_from(model, &theta, &prediction).map_err(|e| e.to_string())? / sigma;
     let chi2_red = rss / ((n - p) as f64 * sigma * sigma);
     let stderr = standard_errors(&j, chi2_red.max(1.0));
     let on_bound = model

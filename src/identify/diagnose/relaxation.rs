@@ -17,21 +17,36 @@ pub fn qlv_recursive(time: &[f64], fe: impl Iterator<Item = f64>, g: f64, tau: f
 
 /// The same convolution for a Prony series `G = 1 − Σg_k + Σ g_k e^{−t/τ_k}`,
 /// one history variable per term, all updated exactly per step.
+///
+/// The factors of a step, `e^{−Δ/τ}` and `τ(1 − e^{−Δ/τ})/Δ`, depend only on
+/// `Δ`: they come from one `expm1` per term and are reused while the
+/// interval repeats (uniformly sampled or binned recordings), so a step
+/// usually costs a multiply-add per term instead of two exponentials — the
+/// power-law spectrum's 29 terms made this the diagnosis's hot loop on
+/// long recordings (issue 14).
 pub fn qlv_prony(time: &[f64], fe: &[f64], terms: &[(f64, f64)]) -> Vec<f64> {
     let mut out = Vec::with_capacity(fe.len());
     let g_sum: f64 = terms.iter().map(|t| t.0).sum();
     let mut h: Vec<f64> = vec![fe.first().copied().unwrap_or(0.0); terms.len()];
+    // (decay, φ) of each term for the interval `last_dt`.
+    let mut factors: Vec<(f64, f64)> = vec![(1.0, 1.0); terms.len()];
+    let mut last_dt = f64::NAN;
     for k in 0..fe.len() {
         if k > 0 {
             let dt = time[k] - time[k - 1];
             let df = fe[k] - fe[k - 1];
-            for (hj, &(_, tau)) in h.iter_mut().zip(terms) {
-                if dt > 0.0 {
-                    let x = dt / tau;
-                    // τ(1 − e^{−Δ/τ})/Δ without cancellation for small Δ/τ.
-                    let phi = if x < 1e-6 { 1.0 - 0.5 * x } else { -(-x).exp_m1() / x };
-                    *hj = (-x).exp() * *hj + df * phi;
-                } else {
+            if dt > 0.0 {
+                if (dt - last_dt).abs() > 1e-12 * dt || last_dt.is_nan() {
+                    last_dt = dt;
+                    for (f, &(_, tau)) in factors.iter_mut().zip(terms) {
+                        *f = step_factors(dt / tau);
+                    }
+                }
+                for (hj, &(decay, phi)) in h.iter_mut().zip(&factors) {
+                    *hj = decay * *hj + df * phi;
+                }
+            } else {
+                for hj in h.iter_mut() {
                     *hj += df;
                 }
             }
@@ -40,6 +55,16 @@ pub fn qlv_prony(time: &[f64], fe: &[f64], terms: &[(f64, f64)]) -> Vec<f64> {
         out.push((1.0 - g_sum) * fe[k] + hist);
     }
     out
+}
+
+/// `(e^{−x}, (1 − e^{−x})/x)` for `x = Δ/τ > 0`, from one `expm1` so that
+/// neither cancels for small `x`.
+fn step_factors(x: f64) -> (f64, f64) {
+    if x < 1e-6 {
+        return (1.0 - x + 0.5 * x * x, 1.0 - 0.5 * x);
+    }
+    let em = (-x).exp_m1();
+    (1.0 + em, -em / x)
 }
 
 /// Nodes of the power-law spectrum.
@@ -102,6 +127,37 @@ mod tests {
             }
         }
         assert!((f[100] - 0.7 * 3.0).abs() < 0.3 * 3.0 * (-14.0f64 / 2.5).exp() + 1e-9);
+    }
+
+    /// The step factors agree with their direct formulas over the range of
+    /// `Δ/τ`, and a recording whose interval changes gives the same forces
+    /// as one computed step by step without reuse.
+    #[test]
+    fn step_factors_match_the_direct_formulas() {
+        for x in [1e-9, 1e-7, 1e-6, 1e-4, 0.01, 0.5, 1.0, 7.0, 50.0, 800.0] {
+            let (decay, phi) = step_factors(x);
+            let (d0, p0) = ((-x).exp(), if x > 1e-3 { (1.0 - (-x).exp()) / x } else { 1.0 - x / 2.0 + x * x / 6.0 });
+            // 1 + expm1 carries an absolute rounding error of ~1e-16 (the
+            // history it multiplies is of the force's order).
+            assert!((decay - d0).abs() <= 1e-14 * d0 + 4e-16, "x {x}: decay {decay} vs {d0}");
+            assert!((phi - p0).abs() <= 1e-12 * p0, "x {x}: phi {phi} vs {p0}");
+        }
+        let time: Vec<f64> =
+            (0..200).map(|k| if k < 100 { 0.1 * k as f64 } else { 10.0 + 0.37 * (k - 100) as f64 }).collect();
+        let fe: Vec<f64> = time.iter().map(|t| (t * 0.3).min(2.0)).collect();
+        let terms = [(0.2, 0.5), (0.1, 30.0)];
+        let f = qlv_prony(&time, &fe, &terms);
+        // Step by step with the factors recomputed at every sample.
+        let mut h = [fe[0]; 2];
+        for k in 1..time.len() {
+            let dt = time[k] - time[k - 1];
+            for (hj, (_, tau)) in h.iter_mut().zip(terms) {
+                let x: f64 = dt / tau;
+                *hj = (-x).exp() * *hj + (fe[k] - fe[k - 1]) * (1.0 - (-x).exp()) / x;
+            }
+            let want = 0.7 * fe[k] + 0.2 * h[0] + 0.1 * h[1];
+            assert!((f[k] - want).abs() < 1e-12, "k {k}: {} vs {want}", f[k]);
+        }
     }
 
     /// The spectrum reproduces the power law it discretises, from t = 0 to

@@ -31,6 +31,10 @@ pub struct Scored {
     pub bic: f64,
     pub chi2_red: f64,
     pub prediction: Vec<f64>,
+    /// Samples predicted by every fit that led to this row (its starts,
+    /// its iterations, its Prony terms tried): the work the search's budget
+    /// counts.
+    pub work: u64,
 }
 
 impl Scored {
@@ -97,7 +101,9 @@ pub fn score(effects: &[Kind], terms: usize, s: &Samples, seeds: &[Vec<(String, 
     let st = starts(&model, seeds, keep);
     let n = s.len() as f64;
     let kind = model.effects.first().copied().unwrap_or(Kind::None);
-    match fit(&model, &st, sigma) {
+    let result = fit(&model, &st, sigma);
+    let work = model.work();
+    match result {
         Ok(f) => {
             let p = f.values.len() as f64;
             Scored {
@@ -110,6 +116,7 @@ pub fn score(effects: &[Kind], terms: usize, s: &Samples, seeds: &[Vec<(String, 
                 chi2_red: f.rss / ((n - p) * sigma * sigma),
                 prediction: f.prediction.clone(),
                 fit: Ok(f),
+                work,
             }
         }
         Err(e) => Scored {
@@ -122,6 +129,7 @@ pub fn score(effects: &[Kind], terms: usize, s: &Samples, seeds: &[Vec<(String, 
             bic: f64::INFINITY,
             chi2_red: f64::INFINITY,
             prediction: vec![],
+            work,
         },
     }
 }
@@ -156,12 +164,14 @@ pub fn score_with_terms(effects: &[Kind], s: &Samples, seeds: &[Vec<(String, f64
                 next_seeds.push(sd);
             }
         }
-        let cand = score(effects, best.terms + 1, s, &next_seeds, sigma);
+        let mut cand = score(effects, best.terms + 1, s, &next_seeds, sigma);
         let new_names = [g.to_string(), lt.to_string()];
         let ok = cand.fit.as_ref().is_ok_and(|f| f.identified(&new_names));
         if ok && best.bic - cand.bic > DECISION_MARGIN {
+            cand.work += best.work;
             best = cand;
         } else {
+            best.work += cand.work;
             break;
         }
     }
@@ -189,11 +199,13 @@ pub fn singles(kinds: &[Kind], s: &Samples, base: &Scored, sigma: f64) -> Vec<Sc
             if seeds.len() <= 1 {
                 return h.clone();
             }
-            let again = score_with_terms(&[h.kind], s, &seeds, sigma);
+            let mut again = score_with_terms(&[h.kind], s, &seeds, sigma);
+            let work = h.work + again.work;
             if again.bic < h.bic {
+                again.work = work;
                 again
             } else {
-                h.clone()
+                Scored { work, ..h.clone() }
             }
         })
         .collect()
@@ -212,14 +224,41 @@ pub struct Step {
 /// Most effects in one model.
 const MAX_EFFECTS: usize = 4;
 
+/// Samples the forward search may predict before it stops adding effects
+/// (the default of [`super::Options::search_budget`]): about 15 s on a
+/// 2-core machine (2026). A clean recording's search spends a few percent
+/// of it; a glitched or unexplainable one — every fit running to its
+/// iteration limit at every step — would otherwise take minutes (83 s for
+/// a 177,605-row ramp with one zero-depth sample, issue 14).
+pub const SEARCH_BUDGET: u64 = 150_000_000;
+
+/// The forward search's result: its steps, and whether it stopped because
+/// its budget was spent (with more effects left to try).
+#[derive(Debug, Clone)]
+pub struct Search {
+    pub steps: Vec<Step>,
+    /// Samples predicted by the search's fits.
+    pub work: u64,
+    pub budget_spent: bool,
+}
+
 /// Greedy forward selection from the best single entry `first` (already
-/// accepted by the caller), with a backward check after each addition.
-pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, sigma: f64) -> Vec<Step> {
+/// accepted by the caller), with a backward check after each addition. The
+/// search starts no new step once it has predicted `budget` samples, so a
+/// step in progress finishes and the result stays deterministic (work is
+/// counted, not timed).
+pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, sigma: f64, budget: u64) -> Search {
     let mut steps =
         vec![Step { added: first.kind, removed: vec![], delta_bic: base.bic - first.bic, model: first.clone() }];
     let mut current = first.clone();
     let mut dropped: Vec<Kind> = vec![];
+    let mut work: u64 = 0;
+    let mut budget_spent = false;
     while current.effects.len() < MAX_EFFECTS && !at_noise(&current, s.len()) {
+        if work >= budget {
+            budget_spent = true;
+            break;
+        }
         let candidates: Vec<Kind> = singles
             .iter()
             .filter(|h| h.kind != Kind::None && h.bic.is_finite() && !dropped.contains(&h.kind))
@@ -241,6 +280,7 @@ pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, s
                 (k, score_with_terms(&effects, s, &seeds, sigma))
             })
             .collect();
+        work += tried.iter().map(|(_, h)| h.work).sum::<u64>();
         let Some((k, best)) = tried
             .into_iter()
             .filter(|(k, h)| h.fit.as_ref().is_ok_and(|f| f.identified(&h.owned(*k, s))))
@@ -274,6 +314,7 @@ pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, s
                     (e, score_with_terms(&effects, s, std::slice::from_ref(&seed), sigma))
                 })
                 .collect();
+            work += drops.iter().map(|(_, h)| h.work).sum::<u64>();
             if let Some((e, h)) = drops.into_iter().min_by(|a, b| a.1.bic.total_cmp(&b.1.bic)) {
                 if h.bic - model.bic < DECISION_MARGIN {
                     removed.push(e);
@@ -285,5 +326,5 @@ pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, s
         steps.push(Step { added: k, removed, delta_bic: current.bic - model.bic, model: model.clone() });
         current = model;
     }
-    steps
+    Search { steps, work, budget_spent }
 }

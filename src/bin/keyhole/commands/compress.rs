@@ -3,6 +3,7 @@
 
 use crate::args::CompressArgs;
 use crate::commands::shared::{check_distinct, check_writable};
+use crate::progress::Bar;
 use anyhow::{bail, Context, Result};
 use keyhole::bounds;
 use keyhole::io::plot::{self, ProfileCurve};
@@ -50,7 +51,9 @@ pub fn run(a: CompressArgs) -> Result<()> {
     if alphas.last().is_some_and(|&l| (l - a.max_approach).abs() > 1e-9) {
         alphas.push(a.max_approach);
     }
-    let sols = solver.solve_curve(&alphas)?;
+    let bar = Bar::counter(false, alphas.len() as u64, "{bar:30} {pos}/{len} approaches ({elapsed})", None);
+    let sols = solver.solve_curve_with(&alphas, Some(&bar))?;
+    bar.finish_and_clear();
     let mu = match (a.young_mpa, a.thickness_um) {
         (Some(e), Some(h)) => Some(modulus_for_young(a.law, &shape, e * 1e6, h * 1e-6)?),
         (None, None) => None,

@@ -31,9 +31,14 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
         Some(std::time::Duration::from_millis(200)),
     );
     let started = std::time::Instant::now();
-    let d = diagnose::diagnose(&recs, &diagnose::Options { preset, only: None }, Some(&bar)).with_context(|| {
-        format!("diagnosing {}", a.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "))
-    })?;
+    let d = diagnose::diagnose(&recs, &diagnose::Options { preset, ..Default::default() }, Some(&bar)).with_context(
+        || {
+            format!(
+                "diagnosing {}",
+                a.recordings.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            )
+        },
+    )?;
     bar.finish_and_clear();
     if a.json {
         let mut v = d.to_json();

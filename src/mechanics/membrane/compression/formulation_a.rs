@@ -7,6 +7,7 @@ use super::super::shooting::{self, finite, integrate, DampedNewton, NewtonFailur
 use super::geometry::{one_m_cos, tens, Failure, FailureCell, Tens};
 use super::{CompressionError, CompressionOptions, CompressionProfilePoint, CompressionSolution, RestCapsule};
 use crate::mechanics::material::{MaterialError, MembraneLaw};
+use crate::progress::Progress;
 use nalgebra::{Matrix3, Vector3};
 use ode_solvers::dop_shared::System;
 use ode_solvers::SVector;
@@ -425,6 +426,16 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
     /// Solves a force–approach curve by continuation in `α`. Approaches may
     /// come in any order and repeat; results are returned in input order.
     pub fn solve_curve(&self, alphas: &[f64]) -> Result<Vec<CompressionSolution>, CompressionError> {
+        self.solve_curve_with(alphas, None)
+    }
+
+    /// [`Self::solve_curve`], advancing `progress` once per solved approach
+    /// (a curve at the most points the CLI allows takes seconds).
+    pub fn solve_curve_with(
+        &self,
+        alphas: &[f64],
+        progress: Option<&dyn Progress>,
+    ) -> Result<Vec<CompressionSolution>, CompressionError> {
         for &a in alphas {
             Self::check_alpha(a)?;
         }
@@ -447,6 +458,9 @@ impl<'a, L: MembraneLaw + ?Sized> CompressionSolver<'a, L> {
             let sol = self.solution(shot, iters, fnorm)?;
             out[i] = Some(sol);
             prev = Some(sol);
+            if let Some(p) = progress {
+                p.advance(1);
+            }
         }
         Ok(out.into_iter().map(|s| s.expect("every approach solved")).collect())
     }

@@ -70,12 +70,15 @@ fn instron_bluehill_imports_values_units_sign_and_contact() {
     assert!(meta(&r, "sign").contains("both negated"), "{}", meta(&r, "sign"));
     // True contact at extension 0 (the generator's approach is 0.5 mm long,
     // 0.025 mm a sample). A sphere's force rises as d^1.5, so a threshold
-    // finds contact late, by at most the depth where the Hertz force of the
+    // finds contact late, by up to the depth where the Hertz force of the
     // generator (E 0.004 MPa, R 2.5 mm) reaches 5 noise s.d. (0.5 mN
-    // uniform noise: s.d. 0.29 mN): (1.44e-3/0.0112)^(2/3) = 0.25 mm.
+    // uniform noise: s.d. 0.29 mN): (1.44e-3/0.0112)^(2/3) = 0.25 mm; it
+    // said 0.075 ± 0.125. The fitted onset is within its uncertainty and
+    // one row of the truth.
     let shift: f64 = meta(&r, "contact_shift_mm").parse().unwrap();
     let unc: f64 = meta(&r, "contact_uncertainty_mm").parse().unwrap();
-    assert!(shift >= -unc && shift <= 0.25 + 1e-9, "contact {shift} ± {unc}");
+    assert!(shift.abs() <= unc && shift.abs() <= 0.025 + 1e-9 && unc < 0.05, "contact {shift} ± {unc}");
+    assert!(meta(&r, "contact_method").contains("refined by fitting"), "{}", meta(&r, "contact_method"));
     assert!(r.displacement_mm[0].abs() < 1e-12, "depth starts at contact");
     // Thousands separators inside quotes: "1,004.00000" s.
     let t = r.time_s.as_ref().unwrap();
@@ -281,12 +284,14 @@ fn mach1_tagged_blocks_in_gram_force() {
     assert!(cols.contains("`Position (z), mm`"), "{cols}");
     assert!(meta(&r, "source_reading").contains("1 repeated header block(s) skipped"));
     assert!(meta(&r, "vendor_mach_1_file__mechanical_tester").contains("v500css"));
-    // Contact at z = 4.2 mm (the generator's surface), found late by at most
-    // the depth where its Hertz force (0.0218 d^1.5 N) reaches 5 noise s.d.
-    // (0.05 gf uniform: s.d. 2.8e-4 N): 0.16 mm.
+    // Contact at z = 4.2 mm (the generator's surface). A threshold finds it
+    // late by up to the depth where its Hertz force (0.0218 d^1.5 N)
+    // reaches 5 noise s.d. (0.05 gf uniform: s.d. 2.8e-4 N), 0.16 mm; it
+    // said 4.29 ± 0.065. The fitted onset is within its uncertainty and
+    // 0.03 mm (six rows) of the truth.
     let shift: f64 = meta(&r, "contact_shift_mm").parse().unwrap();
     let unc: f64 = meta(&r, "contact_uncertainty_mm").parse().unwrap();
-    assert!(shift >= 4.2 - unc - 1e-9 && shift <= 4.2 + 0.16, "{shift} ± {unc}");
+    assert!((shift - 4.2).abs() <= unc && (shift - 4.2).abs() <= 0.03 + 1e-9 && unc < 0.06, "{shift} ± {unc}");
     assert_eq!(
         r.len(),
         190 - r.meta("approach_rows_dropped").map_or(0, |v| v.split(' ').next().unwrap().parse::<usize>().unwrap())

@@ -208,3 +208,20 @@ fn mesh_engine_hold_honours_the_presets_relaxation() {
     let o = keyhole(&["indent", "--mu", "0.1", "--gamma", "1", "--max-depth", "3", "--hold-s", "1"]);
     assert!(!o.status.success() && stderr(&o).contains("--engine mesh"), "{}", stderr(&o));
 }
+
+/// `fit` on a membrane-rig recording whose force rises as a sphere's
+/// (d^1.5 at small depth) warns that the geometry looks wrong, naming the
+/// geometry the curve resembles; on a membrane curve it does not.
+#[test]
+fn fit_warns_when_the_curve_contradicts_the_geometry() {
+    let dir = tempfile::tempdir().unwrap();
+    let hertz = dir.path().join("hertz.csv");
+    let depth: Vec<f64> = (1..=100).map(|i| 0.1 * i as f64).collect();
+    let force: Vec<f64> = depth.iter().map(|d| 0.004 * d.powf(1.5)).collect();
+    keyhole::io::recording::Recording::new(2.25, 22.35, depth, force).write(&hertz, false).unwrap();
+    let o = keyhole(&["fit", hertz.to_str().unwrap()]);
+    assert!(stderr(&o).contains("warning") && stderr(&o).contains("bulk-sphere"), "{}", stderr(&o));
+    let o = keyhole(&["fit", reference("cap1.csv").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("geometry:"), "{}", stderr(&o));
+}

@@ -108,3 +108,32 @@ fn a_glitched_long_ramp_is_diagnosed_within_the_search_budget() {
         assert!(d.notes.iter().any(|n| n.contains("stopped after") && n.contains("budget")), "{:?}", d.notes);
     }
 }
+
+/// A bulk-sphere curve (Hertz, d^1.5) recorded as a clamped-membrane test
+/// is flagged in the diagnosis's notes with the geometry it resembles and
+/// the power that shows it; a membrane curve under the same rig is not.
+#[test]
+fn a_recording_of_the_wrong_geometry_is_flagged() {
+    use keyhole::mechanics::material::FungDemiray;
+    use keyhole::mechanics::membrane::{IndentationSolver, SolverOptions};
+    let noise = |i: usize| 2e-5 * (((i as f64) * 12.9898).sin() * 43_758.545).fract();
+    let depth: Vec<f64> = (1..=200).map(|i| 0.05 * i as f64).collect();
+    let hertz: Vec<f64> = depth.iter().enumerate().map(|(i, d)| 0.004 * d.powf(1.5) + noise(i)).collect();
+    let d =
+        diagnose::diagnose(&[Recording::new(2.25, 22.35, depth.clone(), hertz)], &diagnose::Options::default(), None)
+            .unwrap();
+    let note = d.notes.iter().find(|n| n.starts_with("geometry:")).unwrap_or_else(|| panic!("{:?}", d.notes));
+    assert!(note.contains("as for bulk-sphere (power 1.5)") && note.contains("depth^1."), "{note}");
+    let law = FungDemiray::new(0.2, 2.0).unwrap();
+    let membrane: Vec<f64> = IndentationSolver::new(&law, Geometry::SEED_RIG, SolverOptions::default())
+        .unwrap()
+        .solve_curve(&depth)
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(i, s)| s.force + noise(i))
+        .collect();
+    let d = diagnose::diagnose(&[Recording::new(2.25, 22.35, depth, membrane)], &diagnose::Options::default(), None)
+        .unwrap();
+    assert!(!d.notes.iter().any(|n| n.starts_with("geometry:")), "{:?}", d.notes);
+}

@@ -335,6 +335,12 @@ pub fn diagnose(
     let work = search.work + scored.iter().map(|h| h.work).sum::<u64>();
     let verdict = steps.first().map(|st| st.added).unwrap_or(Kind::None);
     let mut notes: Vec<String> = binned.into_iter().collect();
+    for (i, r) in recordings.iter().enumerate() {
+        if let Some(m) = crate::identify::geometry::mismatch(r) {
+            let which = if recordings.len() > 1 { format!("recording {}: ", i + 1) } else { String::new() };
+            notes.push(format!("{which}{m}"));
+        }
+    }
     if search.budget_spent {
         notes.push(format!(
             "the search for further effects stopped after {} step(s): it had predicted {} samples, its budget of {} (about 15 s on a 2-core machine); every fit of this recording works hard — a glitch in the data, or an effect outside the catalogue — so the effects listed are those found within the budget, not necessarily all",

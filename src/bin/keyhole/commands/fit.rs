@@ -23,6 +23,7 @@ pub fn run(a: FitArgs) -> Result<()> {
     check_writable(&a.plot, a.force)?;
     check_writable(&a.preset_out, a.force)?;
     let rec = crate::commands::input::load(&a.recording, a.geometry, &a.export)?;
+    crate::commands::input::warn_geometry(&a.recording, &rec);
     for w in &rec.warnings {
         eprintln!("keyhole: warning: {w}");
     }

@@ -49,45 +49,30 @@ pub fn load(path: &Path, geometry: Option<FitGeometry>, export: &ExportArgs) -> 
     Ok(rec)
 }
 
-/// The geometry check: the power of force against depth at small depth
-/// separates a clamped membrane (≈ 3) from a sphere (1.5) or punch (1) on
-/// a thick specimen. A warning when the recording's geometry disagrees.
-pub fn geometry_check(rec: &Recording) -> Option<String> {
-    use keyhole::identify::bulk_fit::small_depth_power;
-    use keyhole::io::recording::{BulkShape, Rig};
-    let p = small_depth_power(&rec.displacement_mm, &rec.force_n, 0.3)?;
-    let (expected, name) = match rec.rig {
-        Rig::Indentation => (3.0, "a clamped membrane"),
-        Rig::Bulk(b) if b.shape == BulkShape::Sphere => (1.5, "a sphere on a thick specimen"),
-        Rig::Bulk(_) => (1.0, "a flat punch on a thick specimen"),
-        Rig::Compression { .. } => return None,
-    };
-    let nearest = [(3.0, "indentation (membrane)"), (1.5, "bulk-sphere"), (1.0, "bulk-punch")]
-        .into_iter()
-        .min_by(|a, b| (a.0 - p).abs().total_cmp(&(b.0 - p).abs()))?;
-    ((nearest.0 - expected).abs() > 1e-9).then(|| {
-        format!(
-            "geometry: force grows as depth^{p:.2} at small depth, as for {} (power {}), not {name} (power {expected}); is the geometry right?",
-            nearest.1, nearest.0
-        )
-    })
+/// `fit` warns when the small-depth power contradicts the recording's
+/// geometry (`diagnose` reports it among its notes).
+pub fn warn_geometry(path: &Path, rec: &Recording) {
+    if let Some(m) = keyhole::identify::geometry::mismatch(rec) {
+        eprintln!("keyhole: warning: {}: {m}", path.display());
+    }
 }
 
 /// `diagnose` analyses membrane (and compression) recordings: a bulk
-/// recording is refused with its geometry evidence; a geometry that the
-/// small-depth power contradicts is warned about.
+/// recording is refused with its geometry evidence (a geometry that the
+/// small-depth power contradicts is among the diagnosis's notes).
 pub fn check_for_diagnose(path: &Path, rec: &Recording) -> Result<()> {
     if let keyhole::io::recording::Rig::Bulk(b) = rec.rig {
-        let power = keyhole::identify::bulk_fit::small_depth_power(&rec.displacement_mm, &rec.force_n, 0.3);
+        let power = keyhole::identify::bulk_fit::small_depth_power(
+            &rec.displacement_mm,
+            &rec.force_n,
+            keyhole::identify::geometry::SMALL_DEPTH_FRACTION,
+        );
         bail!(
             "{}: a {} recording: diagnose's catalogue models a clamped membrane; fit its modulus with `keyhole fit`{}",
             path.display(),
             b.shape.id(),
             power.map(|p| format!(" (force grows as depth^{p:.2} at small depth)")).unwrap_or_default()
         );
-    }
-    if let Some(w) = geometry_check(rec) {
-        eprintln!("keyhole: warning: {}: {w}", path.display());
     }
     Ok(())
 }

@@ -365,3 +365,23 @@ fn engine_errors_arrive_in_the_snapshot_and_pause_the_thread() {
     assert!(s.error.is_none(), "{:?}", s.error);
     rt.shutdown().unwrap();
 }
+
+/// A runtime started on an organ the caller already built (the window
+/// builds it once for its layout) is the scene `start` builds itself: the
+/// same surface, the same start poses, and it steps alike.
+#[test]
+fn a_prebuilt_organ_gives_the_same_scene() {
+    let top = organ_top();
+    let config = manual(top);
+    let organ = config.build_organ().unwrap();
+    let a = Runtime::start(config.clone()).unwrap();
+    let b = Runtime::start_with_organ(config, organ).unwrap();
+    assert_eq!(a.surface().rest, b.surface().rest);
+    assert_eq!(a.surface().triangles, b.surface().triangles);
+    assert_eq!(a.info().initial_poses, b.info().initial_poses);
+    for rt in [&a, &b] {
+        rt.send(Command::Step(5)).unwrap();
+    }
+    let (sa, sb) = (wait_for(&a, 5), wait_for(&b, 5));
+    assert_eq!(sa.instruments.map(|i| i.pose), sb.instruments.map(|i| i.pose));
+}

@@ -435,7 +435,8 @@ impl Running {
             Some(gpu.device.limits().max_texture_dimension_2d as usize),
         );
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, format, Default::default());
-        let runtime = Runtime::start(config_scene).map_err(|e: RuntimeError| AppError::Physics(e.to_string()))?;
+        let runtime = Runtime::start_with_organ(config_scene, organ)
+            .map_err(|e: RuntimeError| AppError::Physics(e.to_string()))?;
         let mesh = runtime.surface();
         let now = Instant::now();
         Ok(Running {

@@ -109,6 +109,14 @@ impl<'l> Physics<'l> {
     /// Builds the scene (tetrahedralises the bundled spleen) with capsule
     /// law `law` (from [`Physics::law_for`]).
     pub fn new(law: &'l LiveLaw, config: SceneConfig) -> Result<Self, RuntimeError> {
+        let organ = config.build_organ()?;
+        Self::with_organ(law, config, organ)
+    }
+
+    /// [`Physics::new`] on an organ already built by
+    /// [`SceneConfig::build_organ`] (the window builds it once for its
+    /// layout and hands it over instead of meshing it twice).
+    pub fn with_organ(law: &'l LiveLaw, config: SceneConfig, organ: OrganBody) -> Result<Self, RuntimeError> {
         config.preset.validate(std::path::Path::new("<scene preset>"))?;
         if !(config.dt > 0.0 && config.dt.is_finite() && config.damping >= 0.0 && config.damping.is_finite()) {
             return Err(RuntimeError::BadCommand(format!(
@@ -116,7 +124,6 @@ impl<'l> Physics<'l> {
                 config.dt, config.damping
             )));
         }
-        let organ = config.build_organ()?;
         let template = copy_organ(&organ);
         let initial = config.poses.unwrap_or_else(|| default_poses(&organ));
         let interior = config.preset.interior().map_err(|e| RuntimeError::BadCommand(e.to_string()))?;

@@ -3,6 +3,7 @@
 
 use super::{Command, Pacing, Physics, RuntimeError, SceneConfig, SceneInfo, Snapshot, SurfaceMesh};
 use crate::sim::metrics::{Exercise, Thresholds};
+use crate::sim::spleen::OrganBody;
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -56,6 +57,17 @@ impl Runtime {
     /// `config.pacing`). Returns once the scene is built, or with the
     /// error that stopped it being built.
     pub fn start(config: SceneConfig) -> Result<Self, RuntimeError> {
+        Self::spawn(config, None)
+    }
+
+    /// [`Runtime::start`] on an organ already built by
+    /// [`SceneConfig::build_organ`] from this `config` (the window meshes it
+    /// once, for its layout and the physics both).
+    pub fn start_with_organ(config: SceneConfig, organ: OrganBody) -> Result<Self, RuntimeError> {
+        Self::spawn(config, Some(organ))
+    }
+
+    fn spawn(config: SceneConfig, organ: Option<OrganBody>) -> Result<Self, RuntimeError> {
         let (tx, rx) = mpsc::channel::<Command>();
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(Slot, SurfaceMesh, SceneInfo), RuntimeError>>();
         let thread = std::thread::Builder::new()
@@ -69,7 +81,11 @@ impl Runtime {
                     }
                 };
                 let pacing = (config.pacing, config.max_catch_up.max(1));
-                let physics = match Physics::new(&law, config) {
+                let built = match organ {
+                    Some(o) => Physics::with_organ(&law, config, o),
+                    None => Physics::new(&law, config),
+                };
+                let physics = match built {
                     Ok(p) => p,
                     Err(e) => {
                         let _ = ready_tx.send(Err(e));

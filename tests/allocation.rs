@@ -6,7 +6,9 @@
 //! spleen scene — a probe pressing and moving, with friction and the
 //! cavity's surroundings, then a grasp held and lifted — and checks that no
 //! tissue step after the warm-up allocates, on one thread and with the
-//! element loops spread over two (`tissue::workers`). rapier3d's pipeline
+//! element loops spread over two (`tissue::workers`), and in the
+//! simulator's own configuration (edge-midpoint contact, a relaxing
+//! capsule). rapier3d's pipeline
 //! step, which only moves the kinematic instrument bodies, is left out of
 //! the count: it allocates inside rapier.
 //!
@@ -17,9 +19,10 @@ mod common;
 
 use glam::DVec3;
 use keyhole::engine::interior::Demiray3d;
+use keyhole::engine::viscous::Prony;
 use keyhole::mechanics::material::FungDemiray;
 use keyhole::sim::instrument::{Grasper, Instrument, TipShape, TrocarPose};
-use keyhole::sim::spleen::{Attachment, OrganBody, SceneSetup, Simulation, StepReport};
+use keyhole::sim::spleen::{Attachment, ContactSampling, OrganBody, SceneSetup, Simulation, StepReport};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -71,7 +74,18 @@ fn step(sim: &mut Simulation, report: &mut StepReport) -> usize {
 /// `warm` steps of the probe pressing in (factorisation, contact, friction
 /// and report buffers all made).
 fn scene(law: &FungDemiray) -> (Simulation<'_>, impl Fn(f64) -> TrocarPose) {
-    let organ = OrganBody::default_spleen(Attachment::default()).unwrap();
+    scene_with(law, ContactSampling::Nodes, None)
+}
+
+/// [`scene`] with the capsule touched at `sampling`'s points and, if
+/// given, relaxing by `relaxation` (the simulator's edge-midpoint contact
+/// and a preset's `[viscoelastic]` table).
+fn scene_with(
+    law: &FungDemiray,
+    sampling: ContactSampling,
+    relaxation: Option<Prony>,
+) -> (Simulation<'_>, impl Fn(f64) -> TrocarPose) {
+    let organ = OrganBody::default_spleen(Attachment::default()).unwrap().with_contact_sampling(sampling);
     let top = organ.top_node_near(0.0, 0.0, 8.0).unwrap();
     let p = DVec3::from_array(organ.tets.vertices[top]);
     let pose = move |depth: f64| TrocarPose::above(p, depth);
@@ -80,7 +94,7 @@ fn scene(law: &FungDemiray) -> (Simulation<'_>, impl Fn(f64) -> TrocarPose) {
         organ,
         law,
         Demiray3d::spleen_default(),
-        SceneSetup::elastic(Attachment::default(), vec![probe], true),
+        SceneSetup { relaxation, ..SceneSetup::elastic(Attachment::default(), vec![probe], true) },
     )
     .unwrap();
     (sim, pose)
@@ -154,4 +168,17 @@ fn a_warm_step_does_not_allocate() {
         assert_eq!(n, 0, "60 warm probe steps on two threads allocated {n} times");
     }
     keyhole::engine::workers::set_threads(1);
+
+    // The simulator's own configuration: contact at the capsule's nodes and
+    // edge midpoints, and a relaxing (quasi-linear viscoelastic) capsule
+    // whose history advances every step.
+    {
+        let prony = Prony::new(vec![0.3, 0.1], vec![0.5, 5.0]).unwrap();
+        let (mut sim, pose) = scene_with(&law, ContactSampling::Edges, Some(prony));
+        let mut report = StepReport::default();
+        press(&mut sim, &pose, &mut report, 0, 30);
+        let n = press(&mut sim, &pose, &mut report, 30, 60);
+        assert!(report.reactions[0].contacts > 0, "the probe must be in contact");
+        assert_eq!(n, 0, "60 warm probe steps with edge contact and relaxation allocated {n} times");
+    }
 }

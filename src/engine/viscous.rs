@@ -93,6 +93,10 @@ pub struct Viscous<F: ForceField> {
     /// `c = g∞ + Σ g_i φ_i`.
     scale: f64,
     history: Mutex<History>,
+    /// The inner field's gradient of the evaluation in progress, kept
+    /// between evaluations so that a warm step allocates nothing
+    /// (`tests/allocation.rs`).
+    scratch: Mutex<Vec<V3>>,
 }
 
 impl<F: ForceField> Viscous<F> {
@@ -119,6 +123,7 @@ impl<F: ForceField> Viscous<F> {
                 h,
                 constant: vec![[0.0; 3]; x0.len()],
             }),
+            scratch: Mutex::new(vec![[0.0; 3]; x0.len()]),
         };
         field.update_constant(&mut field.lock());
         Ok(field)
@@ -198,13 +203,15 @@ impl<F: ForceField> ForceField for Viscous<F> {
     }
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        let mut own = vec![[0.0; 3]; x.len()];
+        let mut own = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        own.clear();
+        own.resize(x.len(), [0.0; 3]);
         let e = match hess {
             Some(sink) => self.inner.accumulate(x, &mut own, Some(&mut sink.scaled(self.scale)))?,
             None => self.inner.accumulate(x, &mut own, None)?,
         };
         let s = self.lock();
-        for ((g, o), b) in grad.iter_mut().zip(&own).zip(&s.constant) {
+        for ((g, o), b) in grad.iter_mut().zip(own.iter()).zip(&s.constant) {
             for i in 0..3 {
                 g[i] += self.scale * o[i] + b[i];
             }

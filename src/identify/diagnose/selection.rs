@@ -4,8 +4,15 @@
 //! look-alike), then greedy forward selection of further entries with a
 //! backward check after each addition. An entry earns its place only with
 //! `ΔBIC > 10` ("very strong", Kass & Raftery 1995) and identified
-//! parameters (finite standard errors, none on a bound); the search stops at
-//! the noise or when nothing earns its place. The relaxation's number of
+//! parameters (finite standard errors, none on a bound); the search stops
+//! when nothing earns its place (or at [`MAX_EFFECTS`] or its budget), not
+//! at a reduced χ² "at the noise": within `1 + 3√(2/n)` lie `3√(2n)` units
+//! of χ² (190 at n = 2,000), far more than an effect needs to earn
+//! `ΔBIC > 10` (about 18), so a second effect beside one that already
+//! reaches the noise was missed. Removing that stop took the blind
+//! evaluation's compounds at 2,000 samples from 33 to 36 of 40 (seed 7)
+//! and from 34 to 37 (seed 8); one single case of 80 gained a spurious
+//! second effect (2026-12-17). The relaxation's number of
 //! Prony terms is chosen the same way, one term at a time. This module owns
 //! the scoring ([`Scored`], [`score`]) and the search ([`singles`],
 //! [`forward`]).
@@ -222,7 +229,7 @@ pub struct Step {
 }
 
 /// Most effects in one model.
-const MAX_EFFECTS: usize = 4;
+pub const MAX_EFFECTS: usize = 4;
 
 /// Samples the forward search may predict before it stops adding effects
 /// (the default of [`super::Options::search_budget`]): about 15 s on a
@@ -254,7 +261,7 @@ pub fn forward(first: &Scored, singles: &[Scored], s: &Samples, base: &Scored, s
     let mut dropped: Vec<Kind> = vec![];
     let mut work: u64 = 0;
     let mut budget_spent = false;
-    while current.effects.len() < MAX_EFFECTS && !at_noise(&current, s.len()) {
+    while current.effects.len() < MAX_EFFECTS {
         if work >= budget {
             budget_spent = true;
             break;

@@ -35,8 +35,12 @@ pub struct SoakFigures {
     pub seconds: f64,
 }
 
+/// Abusive steps between two progress lines on stderr.
+const PROGRESS_EVERY: usize = 250;
+
 /// Runs `steps` abusive steps, then `settle` quiet steps with everything
 /// withdrawn and released, from `seed`; panics only if the engine does.
+/// Every [`PROGRESS_EVERY`] steps it prints where it is on stderr.
 pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
     let started = std::time::Instant::now();
     let organ = OrganBody::default_spleen(Attachment::default()).expect("default spleen");
@@ -125,6 +129,20 @@ pub fn soak(steps: usize, settle: usize, seed: u64) -> SoakFigures {
             if r <= 0.0 {
                 f.inverted_tets += 1;
             }
+        }
+        // A long soak (hours: each 20 mm plunge retries its sub-steps) says
+        // where it is, with the figures so far.
+        if (s + 1) % PROGRESS_EVERY == 0 && s + 1 < steps {
+            let elapsed = started.elapsed().as_secs_f64();
+            eprintln!(
+                "soak: step {}/{steps}, {elapsed:.0} s, about {:.0} s left; failed {}, non-finite {}, inverted {}, smallest volume {:.4}",
+                s + 1,
+                elapsed / (s + 1) as f64 * (steps - s - 1) as f64,
+                f.failed_steps,
+                f.non_finite_states,
+                f.inverted_tets,
+                f.smallest_volume_ratio
+            );
         }
     }
     // Withdraw, release and let it settle.

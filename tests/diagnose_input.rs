@@ -103,10 +103,10 @@ fn a_glitched_long_ramp_is_diagnosed_within_the_search_budget() {
     // step, and the note says so.
     let tight = diagnose::Options { search_budget: 1, ..Default::default() };
     let d = diagnose::diagnose(&recordings, &tight, None).unwrap();
-    assert!(d.steps.len() <= 2, "{} steps", d.steps.len());
-    if d.steps.len() == 2 {
-        assert!(d.notes.iter().any(|n| n.contains("stopped after") && n.contains("budget")), "{:?}", d.notes);
-    }
+    // (Unbounded, this recording takes four steps: the first is the
+    // verdict, the second spends the budget, and the search stops there.)
+    assert_eq!(d.steps.len(), 2, "{} steps", d.steps.len());
+    assert!(d.notes.iter().any(|n| n.contains("stopped after") && n.contains("budget")), "{:?}", d.notes);
 }
 
 /// A bulk-sphere curve (Hertz, d^1.5) recorded as a clamped-membrane test

@@ -271,4 +271,20 @@ impl Demiray3d {
         add_hess_ln_j(&mut t, self.bulk * k.ln_j, &k.h);
         Ok((psi + self.volumetric(&k), p, t))
     }
+
+    /// The isochoric part alone, `ψ(Ī1)`, its stress `ψ' ∂Ī1/∂F` and tangent
+    /// `ψ'' D⊗D + ψ' ∂²Ī1/∂F²`, for elements that integrate the volume term
+    /// apart (the mean-dilatation ring of [`super::ring`]). The volume term
+    /// `(κ/2)(ln J)²` of [`Demiray3d::bulk`] is left out.
+    pub fn isochoric_stress_and_tangent(&self, f: &Mat3) -> Result<(f64, Mat3, Tangent), InteriorError> {
+        let k = kinematics(f)?;
+        let (psi, d1, d2) = self.isochoric(&k)?;
+        let d = grad_isochoric_i1(&k, f);
+        let mut p = d;
+        p.iter_mut().flatten().for_each(|v| *v *= d1);
+        let mut t = [[0.0; 9]; 9];
+        add_outer(&mut t, d2, &d, &d);
+        add_hess_isochoric_i1(&mut t, d1, &k, f);
+        Ok((psi, p, t))
+    }
 }

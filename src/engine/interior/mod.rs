@@ -3,7 +3,9 @@
 //!
 //! This room owns the 3-D law ([`Demiray3d`]), the constant-strain
 //! tetrahedron ([`TetElement`]) and the force field over a tetrahedral
-//! mesh; it knows nothing of the capsule, contact or the solver. The law,
+//! mesh, and the axisymmetric mean-dilatation ring element for bodies of
+//! revolution ([`ring`]); it knows nothing of the capsule, contact or the
+//! solver. The law,
 //! its derivatives and the element are written out in
 //! `docs/models/interior.md` (§ The law, § Derivatives, § Elements); every
 //! derivative is checked against finite differences in the tests.
@@ -75,6 +77,7 @@ impl InteriorError {
 mod element;
 mod field;
 mod law;
+pub mod ring;
 #[cfg(test)]
 mod tests;
 

@@ -544,7 +544,7 @@ fn the_thickness_corrected_sphere_tends_to_hertz_as_depth_over_radius_vanishes()
         let mut last = f64::INFINITY;
         for d_over_r in [1e-2, 1e-3, 1e-4, 1e-5] {
             let d = d_over_r * 2.0;
-            let ratio = bulk::force(&g, 0.01, d) / hertz_sphere(0.01, 2.0, d);
+            let ratio = bulk::force_small_strain(&g, 0.01, d) / hertz_sphere(0.01, 2.0, d);
             assert!(ratio >= 1.0 && ratio - 1.0 < last, "{base:?}: the correction must fall with d/R");
             last = ratio - 1.0;
         }

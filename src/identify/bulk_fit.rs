@@ -3,12 +3,15 @@
 //! linear least squares, since the force is linear in Young's modulus E
 //! and in a force offset c: F(d) = E g(d) + c with g the force per unit
 //! modulus (Hertz or Sneddon times the Dimitriadis et al. 2002
-//! finite-thickness factor). The fit uses the loading part of the curve
-//! (rows up to the first maximum of depth, depth > 0); it reports E, c,
-//! their standard errors, the rms residual and the largest χ reached.
+//! finite-thickness factor, and for a sphere the neo-Hookean
+//! large-deformation factor of [`crate::mechanics::bulk::large`], which
+//! depends on d/R only and so keeps the model linear in E). The fit uses
+//! the loading part of the curve (rows up to the first maximum of depth,
+//! depth > 0); it reports E, c, their standard errors, the rms residual
+//! and the largest χ reached.
 
 use crate::io::recording::{self, BulkRig, BulkShape};
-use crate::mechanics::bulk::{self, thickness::CHI_VALID, Base, BulkGeometry, Indenter};
+use crate::mechanics::bulk::{self, large, thickness::CHI_VALID, Base, BulkGeometry, Indenter};
 
 /// The mechanics' geometry of a recording's bulk rig.
 pub fn geometry_of(rig: &BulkRig) -> BulkGeometry {
@@ -87,6 +90,13 @@ pub fn fit_bulk(g: &BulkGeometry, depth_mm: &[f64], force_n: &[f64]) -> Result<B
         (Some(h), Indenter::Punch) => g.radius_mm / h,
     };
     let mut warnings = Vec::new();
+    let depth_ratio = used.iter().map(|&i| depth_mm[i]).fold(0.0, f64::max) / g.radius_mm;
+    if g.indenter == Indenter::Sphere && depth_ratio > large::MAX_DEPTH_RATIO {
+        warnings.push(format!(
+            "the depth reaches d/R = {depth_ratio:.2}, beyond the large-deformation table (d/R ≤ {}); the modulus is an extrapolation",
+            large::MAX_DEPTH_RATIO
+        ));
+    }
     if chi_max > CHI_VALID {
         warnings.push(format!(
             "the finite-thickness correction reaches χ = {chi_max:.2}, beyond the range of Dimitriadis et al. 2002 (χ ≤ {CHI_VALID}); the modulus is an extrapolation"

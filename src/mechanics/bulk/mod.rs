@@ -2,11 +2,14 @@
 //! a thick, incompressible, linearly elastic specimen. This room owns the
 //! small-strain forward models, Hertz's sphere and Sneddon's punch on a
 //! half-space ([`halfspace`]), and the finite-thickness correction of
-//! Dimitriadis et al. 2002 for a bonded or sliding base ([`thickness`]);
+//! Dimitriadis et al. 2002 for a bonded or sliding base ([`thickness`]),
+//! and the large-deformation factor of a sphere on a neo-Hookean specimen
+//! ([`large`], tabulated from the engine's [`crate::rigs::bulk`] rig);
 //! [`force`] combines them into the force at a depth for a modulus. It
-//! depends on nothing else of the crate.
+//! depends on nothing else of the crate (the table is data).
 
 pub mod halfspace;
+pub mod large;
 pub mod thickness;
 
 pub use halfspace::{hertz_sphere, sneddon_punch};
@@ -37,12 +40,37 @@ pub struct BulkGeometry {
 }
 
 /// Force (N) at depth `d_mm` for Young's modulus `e_mpa` (MPa = N/mm²),
-/// Poisson's ratio 1/2. Negative depths give zero force.
+/// Poisson's ratio 1/2: the model the fitter uses. A sphere is
+/// [`force_small_strain`] times the neo-Hookean large-deformation factor of
+/// [`large`] (1 at small depth, 0.86 at d/R = 0.6); a punch is
+/// [`force_small_strain`]. Negative depths give zero force.
+pub fn force(g: &BulkGeometry, e_mpa: f64, d_mm: f64) -> f64 {
+    let f = force_small_strain(g, e_mpa, d_mm);
+    match g.indenter {
+        Indenter::Sphere if d_mm > 0.0 => f * large::sphere_factor(d_mm / g.radius_mm),
+        _ => f,
+    }
+}
+
+/// What [`force`] is, for reports.
+pub fn model_name(g: &BulkGeometry) -> &'static str {
+    match (g.indenter, g.thickness_mm) {
+        (Indenter::Sphere, Some(_)) => {
+            "Hertz × Dimitriadis et al. 2002 thickness factor × neo-Hookean large-deformation factor"
+        }
+        (Indenter::Sphere, None) => "Hertz × neo-Hookean large-deformation factor",
+        (Indenter::Punch, Some(_)) => "Sneddon × thickness factor (small strain)",
+        (Indenter::Punch, None) => "Sneddon (small strain)",
+    }
+}
+
+/// The small-strain force (N): linear elasticity, Poisson's ratio 1/2.
+/// Negative depths give zero force.
 ///
 /// Sphere: Hertz times the Dimitriadis correction in `χ = √(R d)/h`.
 /// Punch: Sneddon times [`thickness::punch_correction`] in `χ = a/h`
 /// (approximate for thin layers, see there).
-pub fn force(g: &BulkGeometry, e_mpa: f64, d_mm: f64) -> f64 {
+pub fn force_small_strain(g: &BulkGeometry, e_mpa: f64, d_mm: f64) -> f64 {
     if d_mm <= 0.0 {
         return 0.0;
     }
@@ -84,7 +112,7 @@ mod tests {
             for base in [Base::Bonded, Base::Sliding] {
                 let thick = BulkGeometry { indenter, radius_mm: 2.0, thickness_mm: Some(2000.0), base };
                 let half = BulkGeometry { thickness_mm: None, ..thick };
-                let (a, b) = (force(&thick, 0.01, 0.1), force(&half, 0.01, 0.1));
+                let (a, b) = (force_small_strain(&thick, 0.01, 0.1), force_small_strain(&half, 0.01, 0.1));
                 assert!((a / b - 1.0).abs() < 2e-3, "{indenter:?} {base:?}: {a} vs {b}");
             }
         }
@@ -105,7 +133,7 @@ mod tests {
         for indenter in [Indenter::Sphere, Indenter::Punch] {
             let g = BulkGeometry { indenter, radius_mm: 1.0, thickness_mm: None, base: Base::Bonded };
             let (d1, d2) = (1e-4, 2e-4);
-            let p = (force(&g, 1.0, d2) / force(&g, 1.0, d1)).ln() / 2f64.ln();
+            let p = (force_small_strain(&g, 1.0, d2) / force_small_strain(&g, 1.0, d1)).ln() / 2f64.ln();
             assert!((p - small_depth_power(indenter)).abs() < 1e-9, "{indenter:?}: {p}");
         }
     }

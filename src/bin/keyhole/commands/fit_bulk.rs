@@ -1,7 +1,8 @@
 //! `keyhole fit` on a bulk-indentation recording (`# geometry:
 //! bulk-sphere|bulk-punch`): Young's modulus and a force offset by the
-//! small-strain model with the finite-thickness correction
-//! ([`keyhole::identify::bulk_fit`]), as text or JSON, with optional figure.
+//! bulk model (small strain with the finite-thickness correction, and the
+//! large-deformation factor for a sphere; [`keyhole::identify::bulk_fit`]),
+//! as text or JSON, with optional figure.
 
 use crate::args::FitArgs;
 use anyhow::{bail, Context, Result};
@@ -34,6 +35,7 @@ pub fn run(a: &FitArgs, rec: &Recording) -> Result<()> {
             "indenter_radius_mm": rig.indenter_radius_mm,
             "specimen_thickness_mm": rig.specimen_thickness_mm,
             "base": rig.base.id(),
+            "model": bulk::model_name(&g),
             "params": {"E_MPa": fit.e_mpa, "offset_N": fit.offset_n},
             "stderr": {"E_MPa": fit.e_stderr_mpa, "offset_N": fit.offset_stderr_n},
             "rms_N": fit.rms_n,
@@ -54,6 +56,7 @@ pub fn run(a: &FitArgs, rec: &Recording) -> Result<()> {
             fit.n_points,
             elapsed
         );
+        say!("model: {}", bulk::model_name(&g));
         say!("{:>10} {:>14} {:>12}", "parameter", "value", "std. error");
         say!("{:>10} {:>14.6} {:>12.2e}", "E_MPa", fit.e_mpa, fit.e_stderr_mpa);
         say!("{:>10} {:>14.6} {:>12.2e}", "offset_N", fit.offset_n, fit.offset_stderr_n);

@@ -463,16 +463,6 @@ fn import_refuses_to_overwrite_without_force_and_needs_the_geometry() {
 }
 
 #[test]
-fn diagnose_refuses_a_bulk_recording_with_its_geometry_evidence() {
-    let export = fixture("mach1_sphere.txt");
-    let o =
-        keyhole(&["diagnose", export.to_str().unwrap(), "--geometry", "bulk-sphere", "--indenter-radius-mm", "1.5"]);
-    assert!(!o.status.success());
-    let e = stderr(&o);
-    assert!(e.contains("bulk-sphere recording") && e.contains("depth^"), "{e}");
-}
-
-#[test]
 fn import_errors_are_import_errors_not_panics() {
     let o = options(membrane());
     for bytes in [&b""[..], b"\x00\x01\x02", b"a,b\nc,d\n", b"PK\x03\x04garbage"] {

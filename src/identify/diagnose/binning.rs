@@ -41,6 +41,7 @@ pub fn bin(s: &Samples, max: usize) -> Option<(Samples, usize)> {
 fn bin_by(s: &Samples, k: usize, within_phases: bool) -> Samples {
     let mut out = Samples {
         geometry: s.geometry,
+        bulk: s.bulk,
         depth: vec![],
         force: vec![],
         time: vec![],
@@ -90,6 +91,7 @@ mod tests {
         let phase: Vec<Phase> = (0..n).map(|i| if i < n / 2 { Phase::Loading } else { Phase::Hold }).collect();
         Samples {
             geometry: Geometry::SEED_RIG,
+            bulk: None,
             depth: (0..n).map(|i| i as f64).collect(),
             force: (0..n).map(|i| 2.0 * i as f64).collect(),
             time: (0..n).map(|i| 0.1 * i as f64).collect(),

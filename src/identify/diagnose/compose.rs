@@ -60,6 +60,33 @@ pub struct Model<'s> {
     predicted: Cell<u64>,
 }
 
+/// A bulk rig's parameters at its own scale: γ has no role (held at 0),
+/// the contact offset is searched within ±half the deepest sample, and the
+/// rig compliance starts where it would shift the depth by 1–30 % at the
+/// largest force (the membrane's starts are for 10 mm depths and 0.1 N).
+fn bulk_scales(params: &mut [Param], s: &Samples) {
+    let d = s.max_depth().max(1e-6);
+    let f = s.force.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
+    params[1].spec.lo = 0.0;
+    params[1].spec.hi = 0.0;
+    for p in params.iter_mut() {
+        match p.owner {
+            Kind::DisplacementOffset => {
+                p.spec.lo = -0.5 * d;
+                p.spec.hi = 0.5 * d;
+                p.spec.starts = vec![-0.1 * d, -0.03 * d, 0.03 * d, 0.1 * d];
+                p.spec.step = 1e-6 * d;
+            }
+            Kind::InstrumentCompliance => {
+                p.spec.hi = p.spec.hi.max(10.0 * d / f);
+                p.spec.starts = [0.01, 0.03, 0.1, 0.3].iter().map(|k| k * d / f).collect();
+                p.spec.step = 1e-6 * d / f;
+            }
+            _ => {}
+        }
+    }
+}
+
 impl<'s> Model<'s> {
     pub fn new(effects: &[Kind], terms: usize, samples: &'s Samples) -> Model<'s> {
         let mut effects: Vec<Kind> = effects.iter().copied().filter(|k| *k != Kind::None).collect();
@@ -104,12 +131,15 @@ impl<'s> Model<'s> {
                 Kind::LoadCellDrift => slots.drift = Some(first),
             }
         }
+        if samples.bulk.is_some() {
+            bulk_scales(&mut params, samples);
+        }
         let t_max = samples.series.iter().map(|r| samples.time[r.end - 1] - samples.time[r.start]).fold(1e-9, f64::max);
         Model {
             terms: if effects.contains(&Kind::ViscoelasticRelaxation) { terms.max(1) } else { 0 },
             effects,
             samples,
-            core: ElasticCore::new(samples.geometry, samples.max_depth()),
+            core: ElasticCore::of(samples),
             params,
             slots,
             t_max,
@@ -258,6 +288,7 @@ mod tests {
         let phase = super::super::locate::phases(&depth);
         Samples {
             geometry: Geometry::SEED_RIG,
+            bulk: None,
             depth,
             force: vec![0.0; n],
             time,

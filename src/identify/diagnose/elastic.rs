@@ -1,12 +1,14 @@
 //! The elastic core of every catalogue model: unit-modulus Fung–Demiray
 //! indentation curves solved by [`crate::mechanics::membrane::IndentationSolver`]
 //! on a depth grid and interpolated by a natural cubic spline
-//! ([`ElasticCore`], [`Spline`]), the clamped-plate bending stiffness
+//! ([`ElasticCore`], [`Spline`]; for a bulk rig, the bulk model's force
+//! per unit Young's modulus instead), the clamped-plate bending stiffness
 //! ([`plate_stiffness`]) and the membrane depth behind a compliant rig. This
 //! module owns these curves; it must not fit, score or choose between
 //! entries.
 
 use crate::identify::fit::FitError;
+use crate::mechanics::bulk::BulkGeometry;
 use crate::mechanics::material::FungDemiray;
 use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolverOptions};
 use std::cell::RefCell;
@@ -129,6 +131,9 @@ impl Spline {
 #[derive(Debug)]
 pub struct ElasticCore {
     pub geometry: Geometry,
+    /// A bulk rig: the unit curve is then the bulk model's force per unit
+    /// Young's modulus, the same for every `(γ, λ0)`.
+    pub bulk: Option<BulkGeometry>,
     grid: Vec<f64>,
     options: SolverOptions,
     cache: RefCell<HashMap<(u64, u64), Rc<Spline>>>,
@@ -175,7 +180,34 @@ impl ElasticCore {
     pub fn new(geometry: Geometry, max_depth: f64) -> ElasticCore {
         let top = (max_depth + 5.5) * 1.02;
         let grid = (0..CORE_NODES).map(|i| top * i as f64 / (CORE_NODES - 1) as f64).collect();
-        ElasticCore { geometry, grid, options: SolverOptions::with_rtol(1e-9), cache: RefCell::new(HashMap::new()) }
+        ElasticCore {
+            geometry,
+            bulk: None,
+            grid,
+            options: SolverOptions::with_rtol(1e-9),
+            cache: RefCell::new(HashMap::new()),
+        }
+    }
+
+    /// The core of a sample set: the membrane's, or for a bulk rig the bulk
+    /// model on a grid to three times the deepest sample (bulk depths are
+    /// a fraction of a millimetre to a few; the contact-offset entry stays
+    /// within that range).
+    pub fn of(s: &super::hypotheses::Samples) -> ElasticCore {
+        match s.bulk {
+            None => ElasticCore::new(s.geometry, s.max_depth()),
+            Some(b) => {
+                let top = 3.0 * s.max_depth().max(1e-6);
+                let grid = (0..CORE_NODES).map(|i| top * i as f64 / (CORE_NODES - 1) as f64).collect();
+                ElasticCore {
+                    geometry: s.geometry,
+                    bulk: Some(b),
+                    grid,
+                    options: SolverOptions::with_rtol(1e-9),
+                    cache: RefCell::new(HashMap::new()),
+                }
+            }
+        }
     }
 
     /// The solved curve at node `(k, m)`: `γ = k h_γ`, `λ0 = 1 + m h_λ`.
@@ -213,6 +245,15 @@ impl ElasticCore {
     }
 
     pub fn unit(&self, gamma: f64, lambda0: f64) -> Result<Rc<Spline>, FitError> {
+        if let Some(b) = self.bulk {
+            if let Some(s) = self.cache.borrow().get(&(0, 0)) {
+                return Ok(s.clone());
+            }
+            let y = self.grid.iter().map(|&d| crate::mechanics::bulk::force_per_modulus(&b, d)).collect();
+            let spline = Rc::new(Spline::natural(self.grid.clone(), y));
+            self.cache.borrow_mut().insert((0, 0), spline.clone());
+            return Ok(spline);
+        }
         let key = (gamma.to_bits(), lambda0.to_bits());
         if let Some(s) = self.cache.borrow().get(&key) {
             return Ok(s.clone());

@@ -15,7 +15,12 @@ use super::locate::Phase;
 /// The samples of one or more recordings of one specimen, flattened.
 #[derive(Debug, Clone)]
 pub struct Samples {
+    /// The clamped membrane's rig (unused when `bulk` is set).
     pub geometry: crate::mechanics::membrane::Geometry,
+    /// A bulk indentation (sphere or punch on a thick specimen): the elastic
+    /// core is then the bulk model, `E g(d)`, and the membrane-only entries
+    /// (pre-tension, bending stiffness) do not apply.
+    pub bulk: Option<crate::mechanics::bulk::BulkGeometry>,
     pub depth: Vec<f64>,
     pub force: Vec<f64>,
     pub time: Vec<f64>,
@@ -295,7 +300,20 @@ impl Kind {
             Kind::Preconditioning => s.cycles() >= 3,
             Kind::Damage => s.revisits_depth(),
             Kind::LoadCellDrift => s.phase.contains(&Phase::Hold) || s.cycles() >= 2,
+            Kind::Pretension | Kind::BendingStiffness => s.bulk.is_none(),
             _ => true,
+        }
+    }
+
+    /// [`Kind::description`] for these samples: a bulk rig has a specimen,
+    /// not a membrane, and its baseline is the bulk model.
+    pub fn describe(self, s: &Samples) -> String {
+        match (s.bulk, self) {
+            (None, _) => self.description().to_string(),
+            (Some(_), Kind::None) => {
+                "elastic bulk indentation (the model of `keyhole fit`) with a force offset (the baseline)".to_string()
+            }
+            (Some(_), _) => self.description().replace("membrane", "specimen"),
         }
     }
 

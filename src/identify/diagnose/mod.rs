@@ -46,6 +46,10 @@ pub enum DiagnoseError {
     NoRecordings,
     #[error("recording {index} has rig a = {a} mm, A = {big_a} mm but the first has a = {a0} mm, A = {big_a0} mm: recordings analysed jointly must come from one rig and sample")]
     MixedRigs { index: usize, a: f64, big_a: f64, a0: f64, big_a0: f64 },
+    #[error("recording {index} has a different geometry (membrane or bulk, indenter, radius, thickness, base) from the first: recordings analysed jointly must come from one rig and sample")]
+    MixedGeometry { index: usize },
+    #[error("a preset baseline is a membrane law; a bulk recording's baseline is fitted (leave out --preset)")]
+    PresetOnBulk,
     #[error("recording {index} is a parallel-plate compression of a capsule (`# geometry: compression`); diagnose supports probe indentation of a clamped membrane (`probe_radius_mm`, `clamp_radius_mm`) only — fit a compression recording with `keyhole fit`")]
     Compression { index: usize },
     #[error("{0} samples are too few to estimate the noise and test the catalogue (need at least 30)")]
@@ -134,11 +138,30 @@ pub fn samples_from(recordings: &[Recording]) -> Result<Samples, DiagnoseError> 
     if let Some(index) = recordings.iter().position(|r| matches!(r.rig, Rig::Compression { .. })) {
         return Err(DiagnoseError::Compression { index });
     }
-    let geometry = Geometry::new(first.probe_radius_mm, first.clamp_radius_mm)?;
-    let mut s =
-        Samples { geometry, depth: vec![], force: vec![], time: vec![], cycle: vec![], phase: vec![], series: vec![] };
+    let bulk = match first.rig {
+        Rig::Bulk(b) => Some(crate::identify::bulk_fit::geometry_of(&b)),
+        _ => None,
+    };
+    let geometry = match bulk {
+        Some(_) => Geometry::SEED_RIG,
+        None => Geometry::new(first.probe_radius_mm, first.clamp_radius_mm)?,
+    };
+    let mut s = Samples {
+        geometry,
+        bulk,
+        depth: vec![],
+        force: vec![],
+        time: vec![],
+        cycle: vec![],
+        phase: vec![],
+        series: vec![],
+    };
     for (i, r) in recordings.iter().enumerate() {
-        if r.probe_radius_mm != first.probe_radius_mm || r.clamp_radius_mm != first.clamp_radius_mm {
+        if r.rig != first.rig {
+            return Err(DiagnoseError::MixedGeometry { index: i });
+        }
+        if bulk.is_none() && (r.probe_radius_mm != first.probe_radius_mm || r.clamp_radius_mm != first.clamp_radius_mm)
+        {
             return Err(DiagnoseError::MixedRigs {
                 index: i,
                 a: r.probe_radius_mm,
@@ -227,7 +250,10 @@ impl Default for Options {
 
 /// The baseline fitted from a grid of `γ` (μ and ε solved linearly per value).
 fn baseline(s: &Samples, sigma: f64) -> Scored {
-    let seeds: Vec<Vec<(String, f64)>> = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0]
+    // A bulk core does not depend on γ (held at 0): one seed.
+    let gammas: &[f64] =
+        if s.bulk.is_some() { &[0.0] } else { &[0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0, 10.0] };
+    let seeds: Vec<Vec<(String, f64)>> = gammas
         .iter()
         .map(|&g| vec![("mu".to_string(), 1.0), ("gamma".to_string(), g), ("offset_N".to_string(), 0.0)])
         .collect();
@@ -309,6 +335,7 @@ pub fn diagnose(
 
     let (baseline_prediction, baseline_params, from_preset): (Vec<f64>, Vec<(String, f64)>, bool) =
         match &options.preset {
+            Some(_) if s.bulk.is_some() => return Err(DiagnoseError::PresetOnBulk),
             Some(p) => {
                 if p.capsule.law != crate::mechanics::material::LawKind::FungDemiray {
                     return Err(DiagnoseError::PresetLaw(p.capsule.law));
@@ -351,8 +378,13 @@ pub fn diagnose(
     }
     let mut mismatch = regions(&s, &baseline_prediction, sigma);
     if let Some(r) = report::unphysical_region(&s, &baseline_params, sigma) {
+        let (what, alternatives) = if s.bulk.is_some() {
+            ("specimen", "displacement_offset (misread contact point)")
+        } else {
+            ("membrane", "displacement_offset (misread contact point) and pretension")
+        };
         notes.push(format!(
-            "the baseline is unphysical: with offset {:.4} N it predicts the probe pulling on the membrane (force down to {:.4} N) for depths below {:.2} mm; physical alternatives to a free offset: displacement_offset (misread contact point) and pretension, scored in the table",
+            "the baseline is unphysical: with offset {:.4} N it predicts the probe pulling on the {what} (force down to {:.4} N) for depths below {:.2} mm; physical alternatives to a free offset: {alternatives}, scored in the table",
             baseline_params[2].1, r.size_n, r.to_mm
         ));
         mismatch.insert(0, r);
@@ -393,7 +425,35 @@ pub fn diagnose(
     if let Some(note) = report::unexplained_note(&d) {
         d.notes.push(note);
     }
+    if let Some(b) = d.samples.bulk {
+        name_bulk_modulus(&mut d);
+        d.notes.insert(
+            0,
+            format!(
+                "bulk indentation: the elastic core is {} (`keyhole fit`'s model), linear in Young's modulus E_MPa; gamma does not enter it and is held at 0; the membrane-only entries (pretension, bending_stiffness) are not tried",
+                crate::mechanics::bulk::model_name(&b)
+            ),
+        );
+    }
     Ok(d)
+}
+
+/// A bulk diagnosis's modulus is Young's modulus in MPa: the parameter the
+/// membrane calls `mu` is named `E_MPa` in everything reported.
+fn name_bulk_modulus(d: &mut Diagnosis) {
+    let rename = |names: &mut Vec<String>| {
+        for n in names.iter_mut().filter(|n| *n == "mu") {
+            *n = "E_MPa".to_string();
+        }
+    };
+    for (n, _) in d.baseline_params.iter_mut().filter(|(n, _)| n == "mu") {
+        *n = "E_MPa".to_string();
+    }
+    for h in d.hypotheses.iter_mut().chain(d.steps.iter_mut().map(|st| &mut st.model)) {
+        if let Ok(f) = &mut h.fit {
+            rename(&mut f.names);
+        }
+    }
 }
 
 /// The verdict rule of the module doc: the lowest BIC among the single

@@ -123,7 +123,7 @@ impl Diagnosis {
             "unexplained": self.mismatch_after.iter().map(region).collect::<Vec<_>>(),
             "hypotheses": self.hypotheses.iter().map(|h| json!({
                 "id": h.kind.id(),
-                "description": h.kind.description(),
+                "description": h.kind.describe(&self.samples),
                 "rms_N": num(h.rms()),
                 "chi2_red": num(h.chi2_red),
                 "criterion": num(h.bic),
@@ -212,7 +212,7 @@ pub fn text_report(d: &Diagnosis) -> String {
     } else {
         format!(" (ambiguous with {})", d.ambiguous_with.iter().map(|k| k.id()).collect::<Vec<_>>().join(", "))
     };
-    let _ = writeln!(o, "verdict: {}{} — {}", d.verdict.id(), amb, d.verdict.description());
+    let _ = writeln!(o, "verdict: {}{} — {}", d.verdict.id(), amb, d.verdict.describe(&d.samples));
     if !d.steps.is_empty() {
         let _ = writeln!(o, "effects added one at a time (each must earn ΔBIC > {}):", super::DECISION_MARGIN);
         for (i, s) in d.steps.iter().enumerate() {
@@ -345,7 +345,7 @@ pub fn unphysical_region(s: &Samples, params: &[(String, f64)], sigma: f64) -> O
     if eps >= -2.0 * sigma {
         return None;
     }
-    let core = ElasticCore::new(s.geometry, s.max_depth());
+    let core = ElasticCore::of(s);
     let u = core.unit(gamma, 1.0).ok()?;
     let dmax = s.max_depth();
     let mut crossing = None;
@@ -385,7 +385,12 @@ pub fn unphysical_region(s: &Samples, params: &[(String, f64)], sigma: f64) -> O
 pub fn physical_alternatives(s: &Samples, base: &Scored, sigma: f64) -> String {
     let n = s.len() as f64;
     let seed = base.seed().unwrap_or_default();
-    let lines: Vec<String> = [Kind::None, Kind::DisplacementOffset, Kind::Pretension]
+    let kinds: &[Kind] = if s.bulk.is_some() {
+        &[Kind::None, Kind::DisplacementOffset]
+    } else {
+        &[Kind::None, Kind::DisplacementOffset, Kind::Pretension]
+    };
+    let lines: Vec<String> = kinds
         .par_iter()
         .map(|&k| {
             let m = Model::new(&[k], 0, s).fix_offset_zero();

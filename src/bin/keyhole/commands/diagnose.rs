@@ -20,7 +20,7 @@ pub fn run(a: DiagnoseArgs) -> Result<()> {
         for w in &r.warnings {
             eprintln!("keyhole: warning: {w}");
         }
-        crate::commands::input::check_for_diagnose(p, &r)?;
+        crate::commands::input::check_for_diagnose(p, &r, a.preset_out.is_some())?;
         recs.push(r);
     }
     let preset = a.preset.as_ref().map(|p| Preset::load(p)).transpose()?;

@@ -57,22 +57,17 @@ pub fn warn_geometry(path: &Path, rec: &Recording) {
     }
 }
 
-/// `diagnose` analyses membrane (and compression) recordings: a bulk
-/// recording is refused with its geometry evidence (a geometry that the
-/// small-depth power contradicts is among the diagnosis's notes).
-pub fn check_for_diagnose(path: &Path, rec: &Recording) -> Result<()> {
+/// `diagnose` on a bulk recording writes no preset: a preset is a membrane
+/// law, and the bulk modulus is Young's modulus of a thick specimen.
+pub fn check_for_diagnose(path: &Path, rec: &Recording, preset_out: bool) -> Result<()> {
     if let keyhole::io::recording::Rig::Bulk(b) = rec.rig {
-        let power = keyhole::identify::bulk_fit::small_depth_power(
-            &rec.displacement_mm,
-            &rec.force_n,
-            keyhole::identify::geometry::SMALL_DEPTH_FRACTION,
-        );
-        bail!(
-            "{}: a {} recording: diagnose's catalogue models a clamped membrane; fit its modulus with `keyhole fit`{}",
-            path.display(),
-            b.shape.id(),
-            power.map(|p| format!(" (force grows as depth^{p:.2} at small depth)")).unwrap_or_default()
-        );
+        if preset_out {
+            bail!(
+                "{}: a {} recording: --preset-out writes a membrane preset, which a bulk modulus does not make; leave it out (the diagnosis reports E_MPa and the effects)",
+                path.display(),
+                b.shape.id()
+            );
+        }
     }
     Ok(())
 }

@@ -35,10 +35,20 @@ pub fn sanitise(v: &mut Value) {
     }
 }
 
-fn params_json(h: &Scored) -> Value {
+/// Parameters not shown for these samples: γ, which a bulk core does not
+/// use (it is held at 0).
+fn hidden(s: &Samples) -> &'static [&'static str] {
+    if s.bulk.is_some() {
+        &["gamma"]
+    } else {
+        &[]
+    }
+}
+
+fn params_json(h: &Scored, hide: &[&str]) -> Value {
     let mut m = Map::new();
     if let Ok(f) = &h.fit {
-        for (n, v) in f.names.iter().zip(&f.values) {
+        for (n, v) in f.names.iter().zip(&f.values).filter(|(n, _)| !hide.contains(&n.as_str())) {
             m.insert(n.clone(), num(*v));
         }
     }
@@ -48,10 +58,10 @@ fn params_json(h: &Scored) -> Value {
     Value::Object(m)
 }
 
-fn stderr_json(h: &Scored) -> Value {
+fn stderr_json(h: &Scored, hide: &[&str]) -> Value {
     let mut m = Map::new();
     if let Ok(f) = &h.fit {
-        for (n, v) in f.names.iter().zip(&f.stderr) {
+        for (n, v) in f.names.iter().zip(&f.stderr).filter(|(n, _)| !hide.contains(&n.as_str())) {
             m.insert(n.clone(), v.map_or(Value::Null, num));
         }
     }
@@ -99,15 +109,21 @@ impl Diagnosis {
                 "rms_N": num(self.baseline_rms()),
                 "chi2_red": num(self.baseline_chi2_red()),
                 "from_preset": self.baseline_from_preset,
-                "params": Value::Object(self.baseline_params.iter().map(|(n, v)| (n.clone(), num(*v))).collect()),
+                "params": Value::Object(
+                    self.baseline_params
+                        .iter()
+                        .filter(|(n, _)| !hidden(&self.samples).contains(&n.as_str()))
+                        .map(|(n, v)| (n.clone(), num(*v)))
+                        .collect()
+                ),
             },
             "extended": {
                 "id": ext.kind.id(),
                 "effects": ext.effects.iter().map(|k| k.id()).collect::<Vec<_>>(),
                 "rms_N": num(ext.rms()),
                 "chi2_red": num(ext.chi2_red),
-                "params": params_json(ext),
-                "stderr": stderr_json(ext),
+                "params": params_json(ext, hidden(&self.samples)),
+                "stderr": stderr_json(ext, hidden(&self.samples)),
             },
             "effects": effects,
             "steps": self.steps.iter().map(|s| json!({
@@ -127,8 +143,8 @@ impl Diagnosis {
                 "rms_N": num(h.rms()),
                 "chi2_red": num(h.chi2_red),
                 "criterion": num(h.bic),
-                "params": params_json(h),
-                "stderr": stderr_json(h),
+                "params": params_json(h, hidden(&self.samples)),
+                "stderr": stderr_json(h, hidden(&self.samples)),
                 "on_bound": h.fit.as_ref().map(|f| f.on_bound.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>()).unwrap_or_default(),
                 "error": h.fit.as_ref().err(),
             })).collect::<Vec<_>>(),
@@ -174,7 +190,12 @@ pub fn text_report(d: &Diagnosis) -> String {
         o,
         "baseline ({}): {}; rms {:.4e} N, reduced χ² {:.2}",
         if d.baseline_from_preset { "preset" } else { "fitted" },
-        d.baseline_params.iter().map(|(n, v)| format!("{n} = {v:.5}")).collect::<Vec<_>>().join(", "),
+        d.baseline_params
+            .iter()
+            .filter(|(n, _)| !hidden(&d.samples).contains(&n.as_str()))
+            .map(|(n, v)| format!("{n} = {v:.5}"))
+            .collect::<Vec<_>>()
+            .join(", "),
         d.baseline_rms(),
         d.baseline_chi2_red()
     );
@@ -248,7 +269,9 @@ pub fn text_report(d: &Diagnosis) -> String {
         d.residual_over_noise()
     );
     if let Ok(f) = &ext.fit {
-        for ((n, v), e) in f.names.iter().zip(&f.values).zip(&f.stderr) {
+        for ((n, v), e) in
+            f.names.iter().zip(&f.values).zip(&f.stderr).filter(|((n, _), _)| !hidden(&d.samples).contains(&n.as_str()))
+        {
             match e {
                 Some(e) => {
                     let _ = writeln!(o, "  {n:>14} = {v:.6} ± {e:.2e}");

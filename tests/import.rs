@@ -392,7 +392,7 @@ const BULK_FIXTURES: [(&str, &[&str]); 4] = [
 ];
 
 #[test]
-fn fit_on_each_export_equals_fit_on_its_imported_recording() {
+fn fit_and_diagnose_on_each_export_equal_fit_and_diagnose_on_its_imported_recording() {
     let dir = tempfile::tempdir().unwrap();
     for (name, geometry) in BULK_FIXTURES {
         let export = fixture(name);
@@ -400,12 +400,15 @@ fn fit_on_each_export_equals_fit_on_its_imported_recording() {
         let mut args = vec!["import", export.to_str().unwrap(), "--out", out.to_str().unwrap()];
         args.extend(geometry);
         run_ok(&args);
-        let mut direct = vec!["fit", export.to_str().unwrap(), "--json"];
-        direct.extend(geometry);
-        let a = report(&direct);
-        let b = report(&["fit", out.to_str().unwrap(), "--json"]);
-        assert_eq!(a, b, "{name}");
-        assert!(a["params"]["E_MPa"].as_f64().unwrap() > 0.0, "{name}: {a}");
+        for cmd in ["fit", "diagnose"] {
+            let mut direct = vec![cmd, export.to_str().unwrap(), "--json"];
+            direct.extend(geometry);
+            let a = report(&direct);
+            let b = report(&[cmd, out.to_str().unwrap(), "--json"]);
+            assert_eq!(a, b, "{cmd} {name}");
+            let e = if cmd == "fit" { &a["params"]["E_MPa"] } else { &a["extended"]["params"]["E_MPa"] };
+            assert!(e.as_f64().unwrap() > 0.0, "{cmd} {name}: {a}");
+        }
     }
 }
 

@@ -20,7 +20,8 @@
 //! left to the Dimitriadis series, and the factor is taken from one thick
 //! specimen. On h = 5 R (not the table's geometry) the product agrees with
 //! the engine to 0.6 % at d/R = 0.3 and 1.9 % at 0.6 (`tests/bulk_engine.rs`);
-//! the thinner the specimen, the more the two effects interact. A tissue
+//! the thinner the specimen, the more the two effects interact. On a
+//! sliding base (h = 5 R) it is 2.3 % and 3.6 % above the engine there. A tissue
 //! that stiffens with strain departs from the neo-Hookean factor at depth.
 //!
 //! The factor falls nearly linearly, by about 0.2 per unit d/R (0.93 at

@@ -39,16 +39,7 @@ pub fn bin(s: &Samples, max: usize) -> Option<(Samples, usize)> {
 /// Means of runs of at most `k` samples within each series, and within each
 /// phase and cycle if `within_phases`.
 fn bin_by(s: &Samples, k: usize, within_phases: bool) -> Samples {
-    let mut out = Samples {
-        geometry: s.geometry,
-        bulk: s.bulk,
-        depth: vec![],
-        force: vec![],
-        time: vec![],
-        cycle: vec![],
-        phase: vec![],
-        series: vec![],
-    };
+    let mut out = Samples::empty(s.geometry, s.bulk);
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     for r in &s.series {
         let start = out.len();

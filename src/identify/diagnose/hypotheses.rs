@@ -39,6 +39,22 @@ pub struct TimeScales {
 }
 
 impl Samples {
+    /// No samples yet, on this rig.
+    pub fn empty(
+        geometry: crate::mechanics::membrane::Geometry,
+        bulk: Option<crate::mechanics::bulk::BulkGeometry>,
+    ) -> Samples {
+        Samples {
+            geometry,
+            bulk,
+            depth: vec![],
+            force: vec![],
+            time: vec![],
+            cycle: vec![],
+            phase: vec![],
+            series: vec![],
+        }
+    }
     pub fn len(&self) -> usize {
         self.depth.len()
     }

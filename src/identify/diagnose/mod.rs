@@ -146,16 +146,7 @@ pub fn samples_from(recordings: &[Recording]) -> Result<Samples, DiagnoseError> 
         Some(_) => Geometry::SEED_RIG,
         None => Geometry::new(first.probe_radius_mm, first.clamp_radius_mm)?,
     };
-    let mut s = Samples {
-        geometry,
-        bulk,
-        depth: vec![],
-        force: vec![],
-        time: vec![],
-        cycle: vec![],
-        phase: vec![],
-        series: vec![],
-    };
+    let mut s = Samples::empty(geometry, bulk);
     for (i, r) in recordings.iter().enumerate() {
         if r.rig != first.rig {
             return Err(DiagnoseError::MixedGeometry { index: i });

@@ -185,31 +185,15 @@ impl<L: MembraneLaw + ?Sized> ForceField for Capsule<'_, L> {
         super::solver::parallel_energy(&self.elements, |e| Ok(e.energy(self.law, x)?))
     }
 
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        if hess.is_none() {
-            return super::solver::parallel_gradient(
-                &self.elements,
-                |e| e.nodes,
-                |e, g| Ok(e.evaluate(self.law, x, g, None)?),
-                &self.scratch,
-                grad,
-            );
-        }
-        let mut e_total = 0.0;
-        let mut g = [[0.0; 3]; 3];
-        let mut h = [[0.0; 9]; 9];
-        for (stencil, e) in self.elements.iter().enumerate() {
-            e_total += e.evaluate(self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
-            for (k, &n) in e.nodes.iter().enumerate() {
-                for i in 0..3 {
-                    grad[n][i] += g[k][i];
-                }
-            }
-            if let Some(sink) = hess.as_deref_mut() {
-                sink.add_stencil(stencil, h.as_flattened());
-            }
-        }
-        Ok(e_total)
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        super::solver::assemble_elements(
+            &self.elements,
+            |e| e.nodes,
+            |e, g, h| Ok(e.evaluate(self.law, x, g, h)?),
+            &self.scratch,
+            grad,
+            hess,
+        )
     }
 }
 

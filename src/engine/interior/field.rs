@@ -43,31 +43,15 @@ impl crate::engine::solver::ForceField for Interior {
         &self,
         x: &[V3],
         grad: &mut [V3],
-        mut hess: Option<&mut crate::engine::solver::HessianSink>,
+        hess: Option<&mut crate::engine::solver::HessianSink>,
     ) -> Result<f64, crate::engine::solver::EngineError> {
-        if hess.is_none() {
-            return crate::engine::solver::parallel_gradient(
-                &self.elements,
-                |e| e.nodes,
-                |e, g| Ok(e.evaluate(&self.law, x, g, None)?),
-                &self.scratch,
-                grad,
-            );
-        }
-        let mut total = 0.0;
-        let mut g = [[0.0; 3]; 4];
-        let mut h = [[0.0; 12]; 12];
-        for (stencil, e) in self.elements.iter().enumerate() {
-            total += e.evaluate(&self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
-            for (k, &n) in e.nodes.iter().enumerate() {
-                for i in 0..3 {
-                    grad[n][i] += g[k][i];
-                }
-            }
-            if let Some(sink) = hess.as_deref_mut() {
-                sink.add_stencil(stencil, h.as_flattened());
-            }
-        }
-        Ok(total)
+        crate::engine::solver::assemble_elements(
+            &self.elements,
+            |e| e.nodes,
+            |e, g, h| Ok(e.evaluate(&self.law, x, g, h)?),
+            &self.scratch,
+            grad,
+            hess,
+        )
     }
 }

@@ -290,6 +290,8 @@ impl RingElement {
 pub struct RingInterior {
     pub law: Demiray3d,
     pub elements: Vec<RingElement>,
+    /// Per-element gradients of the parallel pass.
+    scratch: std::sync::Mutex<Vec<[V3; 4]>>,
 }
 
 impl RingInterior {
@@ -309,7 +311,7 @@ impl RingInterior {
                 RingElement::new(i, *q, q.map(|n| reference[n]))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { law, elements })
+        Ok(Self { law, elements, scratch: Default::default() })
     }
 }
 
@@ -322,21 +324,15 @@ impl ForceField for RingInterior {
         crate::engine::solver::parallel_energy(&self.elements, |e| e.energy(&self.law, x))
     }
 
-    fn accumulate(&self, x: &[V3], grad: &mut [V3], mut hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
-        let mut total = 0.0;
-        let mut g = [[0.0; 3]; 4];
-        let mut h = [[0.0; 12]; 12];
-        for (stencil, e) in self.elements.iter().enumerate() {
-            total += e.evaluate(&self.law, x, &mut g, hess.is_some().then_some(&mut h))?;
-            for (k, &n) in e.nodes.iter().enumerate() {
-                grad[n][0] += g[k][0];
-                grad[n][1] += g[k][1];
-            }
-            if let Some(sink) = hess.as_deref_mut() {
-                sink.add_stencil(stencil, h.as_flattened());
-            }
-        }
-        Ok(total)
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        crate::engine::solver::assemble_elements(
+            &self.elements,
+            |e| e.nodes,
+            |e, g, h| e.evaluate(&self.law, x, g, h),
+            &self.scratch,
+            grad,
+            hess,
+        )
     }
 }
 

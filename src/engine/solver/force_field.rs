@@ -149,6 +149,40 @@ where
     Ok(energy)
 }
 
+/// The element loop of a force field whose element `k` is its stencil `k`:
+/// without a Hessian, [`parallel_gradient`]; with one, a serial pass that
+/// scatters each element's gradient and adds its dense `M × M` Hessian
+/// (`M = 3N`) into `hess`. The capsule triangles, the interior tetrahedra
+/// and the axisymmetric rings all assemble through it.
+pub fn assemble_elements<E, const N: usize, const M: usize>(
+    elements: &[E],
+    nodes: impl Fn(&E) -> [usize; N],
+    eval: impl Fn(&E, &mut [V3; N], Option<&mut [[f64; M]; M]>) -> Result<f64, EngineError> + Sync + Send,
+    scratch: &std::sync::Mutex<Vec<[V3; N]>>,
+    grad: &mut [V3],
+    hess: Option<&mut HessianSink>,
+) -> Result<f64, EngineError>
+where
+    E: Sync,
+{
+    let Some(sink) = hess else {
+        return parallel_gradient(elements, nodes, |e, g| eval(e, g, None), scratch, grad);
+    };
+    let mut total = 0.0;
+    let mut g = [[0.0; 3]; N];
+    let mut h = [[0.0; M]; M];
+    for (stencil, e) in elements.iter().enumerate() {
+        total += eval(e, &mut g, Some(&mut h))?;
+        for (k, &n) in nodes(e).iter().enumerate() {
+            for i in 0..3 {
+                grad[n][i] += g[k][i];
+            }
+        }
+        sink.add_stencil(stencil, h.as_flattened());
+    }
+    Ok(total)
+}
+
 /// Sum of per-element energies, chunked like [`parallel_gradient`].
 pub fn parallel_energy<E: Sync>(
     elements: &[E],

@@ -57,7 +57,7 @@ mod tests;
 
 pub use anchors::Anchors;
 use force_field::NO_SLOT;
-pub use force_field::{parallel_energy, parallel_gradient, ForceField, HessianSink};
+pub use force_field::{assemble_elements, parallel_energy, parallel_gradient, ForceField, HessianSink};
 pub use newton::{NewtonOptions, SolveReport, SolverTimings};
 
 /// Nodes, constraints and force fields, with a reusable sparse pattern.

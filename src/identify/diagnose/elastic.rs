@@ -142,6 +142,12 @@ pub struct ElasticCore {
 /// Grid nodes of the elastic core. 97 nodes over the range keep the spline
 /// error near 1e-7 of the force, far below any realistic noise.
 const CORE_NODES: usize = 97;
+/// Grid nodes of a bulk core. The bulk model is closed-form, so nodes are
+/// cheap; this many keep the spline within 1e-4 of the force at the
+/// deepest sample, where the sphere's `d^{3/2}` start and the kinks of the
+/// piecewise-linear large-deformation factor are hardest to follow
+/// (`tests::a_bulk_core_follows_the_bulk_model`).
+const BULK_NODES: usize = 385;
 /// Node spacing in γ.
 pub const GAMMA_STEP: f64 = 0.125;
 /// Node spacing in the pre-strain λ0 − 1.
@@ -198,14 +204,8 @@ impl ElasticCore {
             None => ElasticCore::new(s.geometry, s.max_depth()),
             Some(b) => {
                 let top = 3.0 * s.max_depth().max(1e-6);
-                let grid = (0..CORE_NODES).map(|i| top * i as f64 / (CORE_NODES - 1) as f64).collect();
-                ElasticCore {
-                    geometry: s.geometry,
-                    bulk: Some(b),
-                    grid,
-                    options: SolverOptions::with_rtol(1e-9),
-                    cache: RefCell::new(HashMap::new()),
-                }
+                let grid = (0..BULK_NODES).map(|i| top * i as f64 / (BULK_NODES - 1) as f64).collect();
+                ElasticCore { bulk: Some(b), grid, ..ElasticCore::new(s.geometry, s.max_depth()) }
             }
         }
     }
@@ -337,6 +337,28 @@ mod tests {
         assert!((k - exact).abs() < 1e-6 * exact, "{k} vs {exact}");
         // A rigid punch of finite size stiffens the plate.
         assert!(plate_stiffness(1.0, Geometry::SEED_RIG) > 16.0 * PI / 22.35f64.powi(2));
+    }
+
+    /// A bulk core's spline reproduces the bulk model between its nodes, for
+    /// a sphere (whose d^1.5 start a spline follows worst) and a punch.
+    #[test]
+    fn a_bulk_core_follows_the_bulk_model() {
+        use crate::mechanics::bulk::{self, Base, Indenter};
+        for indenter in [Indenter::Sphere, Indenter::Punch] {
+            let b = BulkGeometry { indenter, radius_mm: 1.5, thickness_mm: Some(6.0), base: Base::Bonded };
+            let mut s = super::super::hypotheses::Samples::empty(Geometry::SEED_RIG, Some(b));
+            s.depth = vec![0.0, 0.6];
+            let core = ElasticCore::of(&s);
+            let u = core.unit(0.0, 1.0).unwrap();
+            let scale = bulk::force_per_modulus(&b, 0.6);
+            let mut worst: f64 = 0.0;
+            for k in 1..=600 {
+                let d = 0.6 * f64::from(k) / 600.0;
+                worst = worst.max((at(&u, d) - bulk::force_per_modulus(&b, d)).abs() / scale);
+            }
+            println!("{indenter:?}: largest spline error {worst:.1e} of the force at 0.6 mm");
+            assert!(worst < 1e-4, "{indenter:?}: {worst}");
+        }
     }
 
     /// Between nodes, the interpolated unit curve agrees with a direct solve

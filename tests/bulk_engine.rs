@@ -2,19 +2,20 @@
 //! sphere pressed into a neo-Hookean, nearly incompressible specimen on the
 //! axisymmetric ring mesh of `keyhole::rigs::bulk`.
 //!
-//! - On a thick specimen (h = 20 R) the engine approaches Hertz as the
-//!   depth falls: 5.1 % below it at d/R = 0.2, 2.0 % at 0.05; the model the
-//!   fitter uses is Hertz to 1 % at d/R ≤ 1e-3.
+//! - On a thick specimen (h = 20 R, 32 elements per radius) the engine
+//!   approaches Hertz as the depth falls: 5.0 % below it at d/R = 0.2,
+//!   2.0 % at 0.05; the model the fitter uses is Hertz to 1 % at
+//!   d/R ≤ 1e-3.
 //! - At d/R = 0.3 and 0.6 on a specimen of thickness 5 R (a geometry the
-//!   large-deformation table was not made from) the small-strain model
-//!   overestimates the engine's force by 8.1 % and 15.9 %; the model the
-//!   fitter uses, by 0.6 % and 1.9 %.
+//!   large-deformation table was not made from; 16 elements per radius)
+//!   the small-strain model overestimates the engine's force by 8.2 % and
+//!   15.8 %; the model the fitter uses, by 0.7 % and 1.9 %.
 //! - An engine curve, written as a recording, fits back to its modulus
 //!   within 2 % through `keyhole fit`.
 //!
-//! The meshes here (16 elements per radius) are within 0.3 % of the
-//! converged force at d/R ≥ 0.1; the refinement study, to 64 per radius,
-//! is `cargo run --release --no-default-features --example bulk_engine`.
+//! 16 elements per radius are within 0.3 % of the converged force at
+//! d/R ≥ 0.1; the refinement study, to 64 per radius, is `cargo run
+//! --release --no-default-features --example bulk_engine`.
 
 mod common;
 

@@ -100,16 +100,17 @@ fn a_relaxing_bulk_curve_is_diagnosed_as_relaxation_with_its_time_constant() {
     let f: Vec<f64> = f_true.iter().zip(&n).map(|(a, b)| a + b).collect();
     let diag = diagnose(&[recording(t, d, f)], &Options::default(), None).unwrap();
     let report = keyhole::identify::diagnose::report::text_report(&diag);
-    assert!(matches!(diag.verdict, Kind::ViscoelasticRelaxation | Kind::PowerLawRelaxation), "{report}");
+    assert_eq!(diag.verdict, Kind::ViscoelasticRelaxation, "{report}");
     assert!(diag.effects().len() <= 2, "{report}");
     let ext = diag.extended();
-    println!("{report}");
     let e = ext.param("E_MPa").unwrap();
     assert!((e / E - 1.0).abs() < 0.05, "E = {e}: {report}");
-    if diag.verdict == Kind::ViscoelasticRelaxation && ext.terms == 1 {
-        let fitted_tau = ext.param("tau_s").or_else(|| ext.param("log10_tau1_s").map(|l| 10f64.powf(l))).unwrap();
-        assert!((fitted_tau / tau - 1.0).abs() < 0.3, "τ = {fitted_tau}: {report}");
-    }
+    // One Prony term, as made: its weight and time constant.
+    assert_eq!(ext.terms, 1, "{report}");
+    let (fitted_g, fitted_tau) = (ext.param("g").unwrap(), ext.param("tau_s").unwrap());
+    println!("g = {fitted_g:.4}, τ = {fitted_tau:.3} s, E = {e:.6} MPa");
+    assert!((fitted_g - g).abs() < 0.03, "g = {fitted_g}: {report}");
+    assert!((fitted_tau / tau - 1.0).abs() < 0.3, "τ = {fitted_tau}: {report}");
 }
 
 #[test]

@@ -5,9 +5,8 @@
 //! that turn positions into energy, forces and stiffness ([`capsule`]: the
 //! membrane triangles using the laws of [`crate::mechanics::material`];
 //! [`interior`]: the tetrahedra of the 3-D Demiray law, and its
-//! axisymmetric rings; [`volume`]: the
-//! enclosed-liquid constraint; [`viscous`]: the quasi-linear viscoelastic
-//! wrapper), and the implicit nonlinear solver that brings them to
+//! axisymmetric rings; [`volume`]: the enclosed-liquid constraint;
+//! [`viscous`]: the quasi-linear viscoelastic wrapper), and the implicit nonlinear solver that brings them to
 //! equilibrium or steps them in time ([`solver`]: Newton iteration, time
 //! integration, constraints and anchor springs, with the sparse Cholesky
 //! factor in [`factor`] and the element loops' helper threads in

@@ -5,10 +5,10 @@
 //! tetrahedron ([`TetElement`]) and the force field over a tetrahedral
 //! mesh, and the axisymmetric mean-dilatation ring element for bodies of
 //! revolution ([`ring`]); it knows nothing of the capsule, contact or the
-//! solver. The law,
-//! its derivatives and the element are written out in
-//! `docs/models/interior.md` (§ The law, § Derivatives, § Elements); every
-//! derivative is checked against finite differences in the tests.
+//! solver. The law, its derivatives and the tetrahedron are written out in
+//! `docs/models/interior.md` (§ The law, § Derivatives, § Elements), the
+//! ring in its module doc; every derivative is checked against finite
+//! differences in the tests.
 
 use crate::mechanics::material::MaterialError;
 

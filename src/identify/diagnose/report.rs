@@ -35,20 +35,16 @@ pub fn sanitise(v: &mut Value) {
     }
 }
 
-/// Parameters not shown for these samples: γ, which a bulk core does not
-/// use (it is held at 0).
-fn hidden(s: &Samples) -> &'static [&'static str] {
-    if s.bulk.is_some() {
-        &["gamma"]
-    } else {
-        &[]
-    }
+/// Whether parameter `name` is shown for these samples: not γ, which a
+/// bulk core does not use (it is held at 0).
+fn shown(s: &Samples, name: &str) -> bool {
+    !(s.bulk.is_some() && name == "gamma")
 }
 
-fn params_json(h: &Scored, hide: &[&str]) -> Value {
+fn params_json(h: &Scored, s: &Samples) -> Value {
     let mut m = Map::new();
     if let Ok(f) = &h.fit {
-        for (n, v) in f.names.iter().zip(&f.values).filter(|(n, _)| !hide.contains(&n.as_str())) {
+        for (n, v) in f.names.iter().zip(&f.values).filter(|(n, _)| shown(s, n)) {
             m.insert(n.clone(), num(*v));
         }
     }
@@ -58,10 +54,10 @@ fn params_json(h: &Scored, hide: &[&str]) -> Value {
     Value::Object(m)
 }
 
-fn stderr_json(h: &Scored, hide: &[&str]) -> Value {
+fn stderr_json(h: &Scored, s: &Samples) -> Value {
     let mut m = Map::new();
     if let Ok(f) = &h.fit {
-        for (n, v) in f.names.iter().zip(&f.stderr).filter(|(n, _)| !hide.contains(&n.as_str())) {
+        for (n, v) in f.names.iter().zip(&f.stderr).filter(|(n, _)| shown(s, n)) {
             m.insert(n.clone(), v.map_or(Value::Null, num));
         }
     }
@@ -112,7 +108,7 @@ impl Diagnosis {
                 "params": Value::Object(
                     self.baseline_params
                         .iter()
-                        .filter(|(n, _)| !hidden(&self.samples).contains(&n.as_str()))
+                        .filter(|(n, _)| shown(&self.samples, n))
                         .map(|(n, v)| (n.clone(), num(*v)))
                         .collect()
                 ),
@@ -122,8 +118,8 @@ impl Diagnosis {
                 "effects": ext.effects.iter().map(|k| k.id()).collect::<Vec<_>>(),
                 "rms_N": num(ext.rms()),
                 "chi2_red": num(ext.chi2_red),
-                "params": params_json(ext, hidden(&self.samples)),
-                "stderr": stderr_json(ext, hidden(&self.samples)),
+                "params": params_json(ext, &self.samples),
+                "stderr": stderr_json(ext, &self.samples),
             },
             "effects": effects,
             "steps": self.steps.iter().map(|s| json!({
@@ -143,8 +139,8 @@ impl Diagnosis {
                 "rms_N": num(h.rms()),
                 "chi2_red": num(h.chi2_red),
                 "criterion": num(h.bic),
-                "params": params_json(h, hidden(&self.samples)),
-                "stderr": stderr_json(h, hidden(&self.samples)),
+                "params": params_json(h, &self.samples),
+                "stderr": stderr_json(h, &self.samples),
                 "on_bound": h.fit.as_ref().map(|f| f.on_bound.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>()).unwrap_or_default(),
                 "error": h.fit.as_ref().err(),
             })).collect::<Vec<_>>(),
@@ -192,7 +188,7 @@ pub fn text_report(d: &Diagnosis) -> String {
         if d.baseline_from_preset { "preset" } else { "fitted" },
         d.baseline_params
             .iter()
-            .filter(|(n, _)| !hidden(&d.samples).contains(&n.as_str()))
+            .filter(|(n, _)| shown(&d.samples, n))
             .map(|(n, v)| format!("{n} = {v:.5}"))
             .collect::<Vec<_>>()
             .join(", "),
@@ -269,9 +265,7 @@ pub fn text_report(d: &Diagnosis) -> String {
         d.residual_over_noise()
     );
     if let Ok(f) = &ext.fit {
-        for ((n, v), e) in
-            f.names.iter().zip(&f.values).zip(&f.stderr).filter(|((n, _), _)| !hidden(&d.samples).contains(&n.as_str()))
-        {
+        for ((n, v), e) in f.names.iter().zip(&f.values).zip(&f.stderr).filter(|((n, _), _)| shown(&d.samples, n)) {
             match e {
                 Some(e) => {
                     let _ = writeln!(o, "  {n:>14} = {v:.6} ± {e:.2e}");

@@ -9,20 +9,20 @@
 //! sphere radius under the contact (regenerate with `cargo run --release
 //! --no-default-features --example bulk_engine -- table 64`, 13.5 min on
 //! one core of a 2-core machine). 32 and 64 elements per radius agree to
-//! 0.1 % for
-//! d/R ≥ 0.05. Shallower, where the contact spans few elements, the rows
-//! are not tabulated: at 64 per radius the factor is 0.985 at d/R = 0.03,
+//! 0.1 % for d/R ≥ 0.05. Shallower, where the contact spans few elements,
+//! the rows are not tabulated: at 64 per radius the factor is 0.985 at d/R = 0.03,
 //! 0.989 at 0.02 and 0.991 at 0.01, tending to Hertz, and the table runs
 //! linearly from 1 at d/R = 0 to its first row (0.3 % from those values).
 //!
 //! Why a table of d/R alone: a neo-Hookean solid has one modulus, so
 //! F / (μ R²) depends only on d/R, h/R and the base; the thickness part is
 //! left to the Dimitriadis series, and the factor is taken from one thick
-//! specimen. On h = 5 R (not the table's geometry) the product agrees with
-//! the engine to 0.6 % at d/R = 0.3 and 1.9 % at 0.6 (`tests/bulk_engine.rs`);
+//! specimen. On h = 5 R (not the table's geometry) the product is 0.7 %
+//! above the engine at d/R = 0.3 and 1.9 % at 0.6 (`tests/bulk_engine.rs`);
 //! the thinner the specimen, the more the two effects interact. On a
-//! sliding base (h = 5 R) it is 2.3 % and 3.6 % above the engine there. A tissue
-//! that stiffens with strain departs from the neo-Hookean factor at depth.
+//! sliding base (h = 5 R) it is 2.3 % and 3.6 % above the engine there. A
+//! tissue that stiffens with strain departs from the neo-Hookean factor at
+//! depth.
 //!
 //! The factor falls nearly linearly, by about 0.2 per unit d/R (0.93 at
 //! d/R = 0.3, 0.88 at 0.6, 0.81 at 1): at those depths the small-strain

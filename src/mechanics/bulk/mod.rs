@@ -42,7 +42,7 @@ pub struct BulkGeometry {
 /// Force (N) at depth `d_mm` for Young's modulus `e_mpa` (MPa = N/mm²),
 /// Poisson's ratio 1/2: the model the fitter uses. A sphere is
 /// [`force_small_strain`] times the neo-Hookean large-deformation factor of
-/// [`large`] (1 at small depth, 0.86 at d/R = 0.6); a punch is
+/// [`large`] (1 at small depth, 0.88 at d/R = 0.6); a punch is
 /// [`force_small_strain`]. Negative depths give zero force.
 pub fn force(g: &BulkGeometry, e_mpa: f64, d_mm: f64) -> f64 {
     let f = force_small_strain(g, e_mpa, d_mm);

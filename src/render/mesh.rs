@@ -10,8 +10,10 @@ pub const TISSUE: f32 = 0.0;
 pub const METAL: f32 = 1.0;
 pub const CAVITY: f32 = 2.0;
 
-/// One vertex: position (mm), unit normal, linear RGBA colour and material
-/// (`kind`, specular strength, wet sheen, unused).
+/// One vertex: position (mm), unit normal, linear RGBA colour, material
+/// (`kind`, specular strength, wet sheen, 1 for the procedural tissue
+/// texture) and the point's rest position (mm), where the texture is
+/// looked up so that it moves with the tissue.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Vertex {
@@ -19,6 +21,7 @@ pub struct Vertex {
     pub normal: [f32; 3],
     pub color: [f32; 4],
     pub material: [f32; 4],
+    pub surface: [f32; 3],
 }
 
 /// Triangles to draw.
@@ -49,12 +52,8 @@ impl DrawMesh {
     }
 
     fn push(&mut self, p: DVec3, n: DVec3, color: [f32; 4], material: [f32; 4]) -> u32 {
-        self.vertices.push(Vertex {
-            position: p.as_vec3().to_array(),
-            normal: n.as_vec3().to_array(),
-            color,
-            material,
-        });
+        let position = p.as_vec3().to_array();
+        self.vertices.push(Vertex { position, normal: n.as_vec3().to_array(), color, material, surface: position });
         self.vertices.len() as u32 - 1
     }
 }
@@ -94,11 +93,13 @@ pub fn tension_colour(r: f64) -> [f32; 4] {
     [c[0], c[1], c[2], 1.0]
 }
 
-/// The organ's capsule at vertex positions `x`: smooth normals, tissue
-/// colour or, with `tension` (one ratio per triangle), the tension colour
-/// map averaged onto the vertices.
-pub fn organ(x: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) -> DrawMesh {
+/// The organ's capsule at vertex positions `x` (rest positions `rest`):
+/// smooth normals, textured tissue colour or, with `tension` (one ratio per
+/// triangle), the tension colour map averaged onto the vertices, untextured.
+pub fn organ(x: &[[f32; 3]], rest: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) -> DrawMesh {
     let normals = vertex_normals(x, triangles);
+    // No rest frame given for every vertex: the texture is looked up where it is.
+    let rest = if rest.len() == x.len() { rest } else { x };
     let colours: Vec<[f32; 4]> = match tension {
         Some(ratios) => {
             let mut sum = vec![0.0f64; x.len()];
@@ -113,12 +114,13 @@ pub fn organ(x: &[[f32; 3]], triangles: &[[u32; 3]], tension: Option<&[f32]>) ->
         }
         None => vec![SPLEEN_COLOUR; x.len()],
     };
-    let material = [TISSUE, 1.0, 1.0, 0.0];
+    let material = [TISSUE, 1.0, 1.0, if tension.is_some() { 0.0 } else { 1.0 }];
     let vertices = x
         .iter()
         .zip(&normals)
         .zip(&colours)
-        .map(|((p, n), c)| Vertex { position: *p, normal: n.to_array(), color: *c, material })
+        .zip(rest)
+        .map(|(((p, n), c), r)| Vertex { position: *p, normal: n.to_array(), color: *c, material, surface: *r })
         .collect();
     let indices = triangles.iter().flatten().copied().collect();
     DrawMesh { vertices, indices }
@@ -343,6 +345,21 @@ mod tests {
         assert!((v - std::f64::consts::PI * 10.0).abs() < 0.01 * v, "cylinder {v}");
         let b = cuboid(DVec3::ONE, DVec3::new(1.0, 2.0, 3.0), DQuat::from_rotation_x(0.3), STEEL, m);
         assert!((signed_volume(&b) - 48.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_capsule_texture_is_looked_up_at_rest_and_tension_colours_replace_it() {
+        let x = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]];
+        let rest = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let g = organ(&x, &rest, &[[0, 1, 2]], None);
+        for (v, r) in g.vertices.iter().zip(&rest) {
+            assert_eq!(v.surface, *r, "the texture moves with the tissue");
+            assert_eq!(v.material, [TISSUE, 1.0, 1.0, 1.0]);
+        }
+        let t = organ(&x, &rest, &[[0, 1, 2]], Some(&[0.5]));
+        assert!(t.vertices.iter().all(|v| v.material[3] == 0.0 && v.color == tension_colour(0.5)));
+        // No rest frame for every vertex: looked up where it is.
+        assert_eq!(organ(&x, &rest[..2], &[[0, 1, 2]], None).vertices[2].surface, x[2]);
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! rest or with the probe pressed in, optionally tension coloured.
 
 use super::scene::{self, Layout};
-use super::{render_image, Gpu, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
+use super::{render_image, DrawOptions, Gpu, Lens, RenderError, Renderer, Shading, OFFSCREEN_FORMAT};
 use crate::io::preset::bundled::{self, PresetsError};
 use crate::io::preset::Preset;
 use crate::sim::instrument::Instrument;
@@ -26,6 +26,14 @@ pub struct RenderRequest {
     /// Colour the capsule by tension relative to the preset's damage tension.
     pub tension: bool,
     pub shading: Shading,
+    /// The scope's lens (distortion, vignetting).
+    pub lens: Lens,
+    /// The scope's optics (0° or 30°).
+    pub optics: crate::sim::controls::Optics,
+    /// Instruments cast shadows from the scope's light.
+    pub shadows: bool,
+    /// Internal render scale (what the window's frame budget lowers; 1: full).
+    pub render_scale: f32,
     /// The organ (default: the bundled spleen, surface-graded).
     pub organ: OrganSource,
     /// Attachment radius round the hilum (mm); `None`: the default.
@@ -41,6 +49,10 @@ impl Default for RenderRequest {
             probe_depth: -5.0,
             tension: false,
             shading: Shading::Lit,
+            lens: Lens::SCOPE_10MM,
+            optics: crate::sim::controls::Optics::Zero,
+            shadows: true,
+            render_scale: 1.0,
             organ: OrganSource::default(),
             attach_radius: None,
         }
@@ -139,10 +151,19 @@ pub fn render_default_scene(req: &RenderRequest) -> Result<Rendered, OffscreenEr
     let tools: Vec<_> = instruments.iter().zip(looks).map(|(i, l)| (i.pose, l)).collect();
     let positions: Vec<[f32; 3]> = x.iter().map(|p| p.map(|c| c as f32)).collect();
     let triangles: Vec<[u32; 3]> = organ.tets.boundary.iter().map(|t| t.map(|k| k as u32)).collect();
-    let frame = scene::frame(&positions, &triangles, req.tension.then_some(ratios.as_slice()), &tools);
+    let rest: Vec<[f32; 3]> = organ.tets.vertices.iter().map(|p| p.map(|c| c as f32)).collect();
+    let frame = scene::frame(&positions, &rest, &triangles, req.tension.then_some(ratios.as_slice()), &tools);
     let mut renderer =
         Renderer::new(&gpu.device, OFFSCREEN_FORMAT, gpu.msaa_samples(OFFSCREEN_FORMAT), &scene::cavity(&organ));
-    let view = super::camera::View::from(&layout.controls.camera);
-    let image = render_image(&gpu, &mut renderer, req.width, req.height, &frame, &view, req.shading)?;
+    let mut camera = layout.controls.camera;
+    camera.optics = req.optics;
+    let view = super::camera::View::from(&camera);
+    let options = match req.shading {
+        Shading::Mask => DrawOptions::MASK,
+        Shading::Lit => {
+            DrawOptions { lens: req.lens, shadows: req.shadows, render_scale: req.render_scale, ..DrawOptions::SCOPE }
+        }
+    };
+    let image = render_image(&gpu, &mut renderer, req.width, req.height, &frame, &view, &options)?;
     Ok(Rendered { image, adapter: gpu.describe(), probe_force: reactions[0].force, max_tension_ratio })
 }

@@ -62,10 +62,12 @@ pub fn cavity(organ: &OrganBody) -> DrawMesh {
     mesh::cavity(layout.lo, layout.hi, &surroundings(&world))
 }
 
-/// One frame: the capsule at render-vertex positions `x` with `triangles`
-/// (optionally tension coloured, one ratio per triangle) and the instruments.
+/// One frame: the capsule at render-vertex positions `x` (rest positions
+/// `rest`) with `triangles` (optionally tension coloured, one ratio per
+/// triangle) and the instruments.
 pub fn frame(
     x: &[[f32; 3]],
+    rest: &[[f32; 3]],
     triangles: &[[u32; 3]],
     tension: Option<&[f32]>,
     instruments: &[(TrocarPose, InstrumentLook)],
@@ -74,5 +76,5 @@ pub fn frame(
     for (pose, look) in instruments {
         tools.append(mesh::instrument(pose, *look));
     }
-    FrameGeometry { organ: mesh::organ(x, triangles, tension), instruments: tools }
+    FrameGeometry { organ: mesh::organ(x, rest, triangles, tension), instruments: tools }
 }

@@ -1,26 +1,31 @@
 //! The window, its event loop and the per-frame work: input to instrument
 //! commands (keyboard, mouse and a gamepad if one is connected), the latest
-//! physics snapshot to geometry, the scene and the egui panels drawn into the
-//! swap chain.
+//! physics snapshot to geometry, the scene (filling the window) and the egui
+//! overlay and drawers drawn into the swap chain, at the render scale and
+//! frame rate the frame budget allows; and a patient's organ loaded from the
+//! clinician's drawer, which restarts the physics on it.
 
+use super::budget::FrameBudget;
 use super::exercise;
 use super::gamepad::GamepadReader;
+use super::organ_form::OrganRequest;
+use super::overlay::Status;
 use super::panels::Panels;
 use crate::io::preset::Preset;
 use crate::render::camera::View;
 use crate::render::mesh::InstrumentLook;
 use crate::render::scene::{self, Layout};
-use crate::render::{FrameGeometry, Gpu, RenderError, Renderer, Shading};
+use crate::render::{DrawOptions, FrameGeometry, Gpu, RenderError, Renderer};
 use crate::sim::controls::{Controls, InputState, Key, KeySet};
 use crate::sim::instrument::{InstrumentRole, PerInstrument};
 use crate::sim::runtime::{Command, Runtime, RuntimeError, SceneConfig, SurfaceMesh};
 use crate::sim::spleen::SceneError;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
-use winit::event_loop::{ActiveEventLoop, EventLoop};
+use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
@@ -116,6 +121,9 @@ pub struct RunSummary {
     pub real_time_factor: f64,
     /// Frames during which the physics was behind real time.
     pub behind_frames: u64,
+    /// Frames drawn at each render scale and frame-rate cap the frame
+    /// budget chose (see `ui::budget`).
+    pub budget: Vec<BudgetShare>,
     /// What steered the instruments: `"script"` or `"live"` (the trainee's input).
     pub input: &'static str,
     /// The most capsule surface points held in the grasper's jaws at any frame.
@@ -126,6 +134,15 @@ pub struct RunSummary {
     pub controls_end: ControlsState,
     /// The exercise metrics at the end.
     pub metrics: crate::sim::metrics::Report,
+}
+
+/// Frames drawn at one render scale and frame-rate cap, as written in
+/// [`RunSummary`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BudgetShare {
+    pub render_scale: f32,
+    pub frame_rate_cap_hz: f64,
+    pub frames: u64,
 }
 
 /// The trainee's controls at one moment, as written in [`RunSummary`].
@@ -192,6 +209,7 @@ pub fn run(opts: AppOptions) -> Result<RunSummary, AppError> {
         }
     }
     crate::render::environment::require_display().map_err(|_| AppError::NoDisplay)?;
+    super::budget::share_cores_with_the_physics();
     let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;
     let mut app = App { opts, running: None, error: None, summary: None };
     event_loop.run_app(&mut app).map_err(|e| AppError::Window(e.to_string()))?;
@@ -253,6 +271,10 @@ struct Running {
     /// Probe tip radius and hilum attachment radius (mm), for the exported trace.
     probe_radius: f64,
     support_radius: f64,
+    /// The render scale and frame-rate cap the physics can afford.
+    budget: FrameBudget,
+    /// The scene the physics runs (kept to load another organ into it).
+    scene: SceneConfig,
 }
 
 /// The simulator's key for a winit key code.
@@ -283,6 +305,8 @@ fn key(code: KeyCode) -> Option<Key> {
         KeyCode::PageDown => Key::PageDown,
         KeyCode::KeyZ => Key::Z,
         KeyCode::KeyX => Key::X,
+        KeyCode::KeyC => Key::C,
+        KeyCode::KeyM => Key::M,
         _ => return None,
     })
 }
@@ -368,9 +392,17 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
         if let Some(r) = &self.running {
-            r.window.request_redraw();
+            // No frame before the frame budget's interval is up: the CPU it
+            // would take belongs to the physics.
+            let due = r.last_frame + Duration::from_secs_f64(r.budget.min_interval());
+            if Instant::now() >= due {
+                r.window.request_redraw();
+                event_loop.set_control_flow(ControlFlow::Poll);
+            } else {
+                event_loop.set_control_flow(ControlFlow::WaitUntil(due));
+            }
         }
     }
 }
@@ -435,7 +467,7 @@ impl Running {
             Some(gpu.device.limits().max_texture_dimension_2d as usize),
         );
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, format, Default::default());
-        let runtime = Runtime::start_with_organ(config_scene, organ)
+        let runtime = Runtime::start_with_organ(config_scene.clone(), organ)
             .map_err(|e: RuntimeError| AppError::Physics(e.to_string()))?;
         let mesh = runtime.surface();
         let now = Instant::now();
@@ -471,7 +503,39 @@ impl Running {
             cursor: None,
             probe_radius,
             support_radius,
+            budget: FrameBudget::new(),
+            scene: config_scene,
         })
+    }
+
+    /// Replaces the organ by the one the clinician asked for: meshed and
+    /// checked as `keyhole --organ` does, with the current preset, and the
+    /// physics restarted on it. On an error the running scene is kept.
+    fn load_organ(&mut self, request: OrganRequest, preset: &crate::io::preset::Preset) -> Result<String, String> {
+        let file = request.source.file.clone().unwrap_or_default();
+        let mut scene = SceneConfig { preset: preset.clone(), organ: request.source, ..self.scene.clone() };
+        scene.attachment.radius = request.attach_radius.unwrap_or(SceneConfig::default().attachment.radius);
+        let organ = scene.build_organ().map_err(|e| format!("{}: {e}", file.display()))?;
+        let tets = organ.tets.tets.len();
+        let layout = Layout::around(&organ);
+        let renderer = Renderer::new(
+            &self.gpu.device,
+            self.config.format,
+            self.gpu.msaa_samples(self.config.format),
+            &scene::cavity(&organ),
+        );
+        let runtime = Runtime::start_with_organ(scene.clone(), organ).map_err(|e| e.to_string())?;
+        self.runtime = runtime;
+        self.mesh = self.runtime.surface();
+        self.looks = scene::looks(&scene);
+        self.probe_radius = scene.probe.size();
+        self.support_radius = scene.attachment.radius;
+        self.controls = layout.controls.clone();
+        self.layout = layout;
+        self.renderer = renderer;
+        self.scene = scene;
+        self.panels.forget_history();
+        Ok(format!("loaded {}: {} capsule nodes, {tets} tetrahedra", file.display(), self.mesh.rest.len()))
     }
 
     fn resize(&mut self, w: u32, h: u32) {
@@ -519,6 +583,12 @@ impl Running {
         if e.toggle_tension_colours {
             self.panels.tension_view = !self.panels.tension_view;
         }
+        if e.toggle_clinician_drawer {
+            self.panels.clinician_open = !self.panels.clinician_open;
+        }
+        if e.toggle_trainee_drawer {
+            self.panels.trainee_open = !self.panels.trainee_open;
+        }
         if e.toggle_pause {
             self.paused = !self.paused;
             self.send(Command::Pause(self.paused))?;
@@ -552,6 +622,8 @@ impl Running {
         if snap.behind_real_time {
             self.behind_frames += 1;
         }
+        let running = !snap.paused && snap.error.is_none() && snap.step > 0;
+        self.budget.frame(self.started.elapsed().as_secs_f64(), snap.real_time_factor, running);
         let held = snap.instruments[InstrumentRole::Grasper].held;
         self.grasper_held_max = self.grasper_held_max.max(held);
         if self.reports_to_a_driver() && self.frames > 0 {
@@ -588,29 +660,28 @@ impl Running {
         let size = (self.config.width, self.config.height);
         let tension = self.panels.tension_view.then_some(snap.tension_ratio.as_slice());
         let tools = InstrumentRole::ALL.map(|r| (snap.instruments[r].pose, self.looks[r]));
-        let geometry: FrameGeometry = scene::frame(&snap.positions, &self.mesh.triangles, tension, &tools);
+        let geometry: FrameGeometry =
+            scene::frame(&snap.positions, &self.mesh.rest, &self.mesh.triangles, tension, &tools);
+        let options = DrawOptions { render_scale: self.budget.render_scale(), ..DrawOptions::SCOPE };
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
-        self.renderer.draw(
-            &self.gpu.device,
-            &self.gpu.queue,
-            &mut encoder,
-            &target,
-            size,
-            &geometry,
-            &view,
-            Shading::Lit,
-        );
+        self.renderer.draw(&self.gpu.device, &self.gpu.queue, &mut encoder, &target, size, &geometry, &view, &options);
 
         // egui on top of the scene.
         let raw = self.egui_state.take_egui_input(&self.window);
-        let status = super::panels::Status {
+        let status = Status {
             active: self.controls.active,
             optics: self.controls.camera.optics,
             frame_ms: 1000.0 * dt,
+            render_scale: options.render_scale,
+            frame_rate_cap: self.budget.frame_rate(),
             scripted: self.scripted.is_some(),
         };
+        // The 3-D view is the whole window; the overlay and drawers lie on it.
         let mut view = egui::Rect::NOTHING;
-        let full = self.egui_ctx.run_ui(raw, |ui| view = self.panels.show(ui, &snap, &status));
+        let full = self.egui_ctx.run_ui(raw, |ui| {
+            view = ui.max_rect();
+            self.panels.show(ui, &snap, &status)
+        });
         self.egui_state.handle_platform_output(&self.window, full.platform_output);
         if let Some(export) = self.panels.export.take() {
             self.panels.message = match self.runtime.exercise(std::time::Duration::from_secs(2)) {
@@ -653,6 +724,11 @@ impl Running {
         self.gpu.queue.submit(extra.into_iter().chain([encoder.finish()]));
         self.gpu.queue.present(surface_texture);
         self.frames += 1;
+        if let Some(request) = self.panels.organ_request.take() {
+            self.panels.message = match self.load_organ(request, &snap.preset) {
+                Ok(m) | Err(m) => m,
+            };
+        }
         if self.frames == 1 && self.reports_to_a_driver() {
             // What a driver of a bounded live run (the XTest window test)
             // waits for, with where to point in the window.
@@ -700,6 +776,16 @@ impl Running {
             sim_time_s: snap.time,
             real_time_factor: rtf,
             behind_frames: self.behind_frames,
+            budget: self
+                .budget
+                .histogram()
+                .into_iter()
+                .map(|(render_scale, frame_rate_cap_hz, frames)| BudgetShare {
+                    render_scale,
+                    frame_rate_cap_hz,
+                    frames,
+                })
+                .collect(),
             input: if self.scripted.is_some() { "script" } else { "live" },
             grasper_held_max: self.grasper_held_max,
             controls_start: self.controls_start.clone(),

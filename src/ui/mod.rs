@@ -1,8 +1,11 @@
-//! The interactive simulator (feature `gui`): a winit window showing the
-//! laparoscopic view through [`crate::render`], egui panels for the trainee
-//! (force gauges, force plots, metrics, help) and the clinician (tissue
-//! presets, live law edits, save-as-new), the physics on its own thread
-//! ([`crate::sim::runtime`]) and an optional gamepad ([`gamepad`], gilrs).
+//! The interactive simulator (feature `gui`): a winit window filled by the
+//! laparoscopic view through [`crate::render`], a trainee overlay on it
+//! (force gauges, timer, warnings), drawers that open over it for the
+//! trainee (force plots, metrics, export) and the clinician (tissue
+//! presets, live law edits, save-as-new, "Load organ…"), the frame budget
+//! that keeps the physics at real time ([`budget`]), the physics on its own
+//! thread ([`crate::sim::runtime`]) and an optional gamepad ([`gamepad`],
+//! gilrs).
 //!
 //! [`run`] opens the window; with [`AppOptions::frames`] it runs a scripted
 //! instrument motion for that many frames, writes the metrics and exits —
@@ -12,8 +15,11 @@
 //! what the live-input window test drives with synthetic X events.
 
 mod app;
+pub mod budget;
 pub mod exercise;
 pub mod gamepad;
+mod organ_form;
+mod overlay;
 mod panels;
 
-pub use app::{run, AppError, AppOptions, ControlsState, PoseState, RunSummary};
+pub use app::{run, AppError, AppOptions, BudgetShare, ControlsState, PoseState, RunSummary};

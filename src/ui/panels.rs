@@ -1,12 +1,16 @@
-//! The egui panels: trainee force gauges and plots, exercise metrics and
-//! their export, the help overlay, and the clinician's preset panel.
+//! The drawers that open over the laparoscopic image: the trainee's (force
+//! plots, exercise metrics and their export; key M) and the clinician's
+//! (tissue presets, live law edits, save-as-new, the preset's curve, and
+//! "Load organ…"; key C), the help window (H), and the overlay that stays
+//! when they are shut ([`super::overlay`]). Everything is drawn over the
+//! image, which always fills the window.
 
+use super::organ_form::{OrganForm, OrganRequest};
+use super::overlay::{self, Status};
 use crate::io::preset::bundled::{self, Parameter};
 use crate::io::preset::Preset;
 use crate::render::scene::Layout;
-use crate::sim::controls::Optics;
 use crate::sim::instrument::InstrumentRole;
-use crate::sim::metrics::{ForceBand, Thresholds};
 use crate::sim::runtime::{Command, Snapshot};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 use std::collections::VecDeque;
@@ -16,14 +20,6 @@ use std::path::PathBuf;
 const HISTORY_S: f64 = 10.0;
 /// Most points kept in the force–depth trace.
 const TRACE_POINTS: usize = 20_000;
-
-/// What the status line shows.
-pub struct Status {
-    pub active: crate::sim::instrument::InstrumentRole,
-    pub optics: Optics,
-    pub frame_ms: f64,
-    pub scripted: bool,
-}
 
 /// Files to export the exercise to: `STEM.csv`, `STEM.json` and the probe
 /// trace as `STEM.recording.csv`.
@@ -62,6 +58,13 @@ struct PresetCurve {
 pub struct Panels {
     pub tension_view: bool,
     pub help: bool,
+    /// Which drawers are open.
+    pub clinician_open: bool,
+    pub trainee_open: bool,
+    /// An organ the clinician asked for (the app loads it: it restarts the
+    /// physics).
+    pub organ_request: Option<OrganRequest>,
+    organ_form: OrganForm,
     /// An export the trainee asked for (the app writes it: it needs the
     /// exercise from the physics thread).
     pub export: Option<Export>,
@@ -86,6 +89,10 @@ impl Panels {
         Self {
             tension_view: false,
             help: false,
+            clinician_open: false,
+            trainee_open: false,
+            organ_request: None,
+            organ_form: OrganForm::default(),
             export: None,
             commands: vec![],
             history: VecDeque::new(),
@@ -100,6 +107,14 @@ impl Panels {
             message: String::new(),
             curve: None,
         }
+    }
+
+    /// Clears the force history and traces (a new organ, a new scene).
+    pub fn forget_history(&mut self) {
+        self.history.clear();
+        self.depth_trace.clear();
+        self.last_step = 0;
+        self.curve = None;
     }
 
     pub fn take_commands(&mut self) -> Vec<Command> {
@@ -124,19 +139,34 @@ impl Panels {
         }
     }
 
-    /// Draws the panels; returns the rectangle (points) they leave for the
-    /// 3D view.
-    pub fn show(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) -> egui::Rect {
-        egui::Panel::right("trainee").default_size(340.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.trainee(ui, s, status));
-        });
-        egui::Panel::left("clinician").default_size(280.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.clinician(ui, s));
-        });
-        let view = ui.available_rect_before_wrap();
+    /// Draws the overlay and the open drawers over the image.
+    pub fn show(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
+        let ctx = &ui.ctx().clone();
+        overlay::show(ctx, s, status);
+        let frame = egui::Frame::side_top_panel(&ctx.global_style()).fill(egui::Color32::from_black_alpha(215));
+        if self.trainee_open {
+            egui::Panel::right("trainee").frame(frame).default_size(340.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.trainee(ui, s));
+            });
+        }
+        if self.clinician_open {
+            egui::Panel::left("clinician").frame(frame).default_size(300.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.clinician(ui, s));
+            });
+        }
+        let drawer_open = self.trainee_open || self.clinician_open;
+        if !self.message.is_empty() && !drawer_open {
+            egui::Area::new(egui::Id::unique("message"))
+                .anchor(egui::Align2::LEFT_BOTTOM, egui::vec2(8.0, -8.0))
+                .interactable(false)
+                .show(ctx, |ui| {
+                    egui::Frame::new().fill(egui::Color32::from_black_alpha(150)).inner_margin(6).show(ui, |ui| {
+                        ui.label(&self.message);
+                    });
+                });
+        }
         if self.help {
-            let ctx = ui.ctx().clone();
-            egui::Window::new("Controls").collapsible(false).show(&ctx, |ui| {
+            egui::Window::new("Controls").collapsible(false).show(ctx, |ui| {
                 egui::Grid::new("help").striped(true).show(ui, |ui| {
                     for (keys, what) in crate::sim::controls::help_lines() {
                         ui.monospace(keys);
@@ -146,42 +176,13 @@ impl Panels {
                 });
             });
         }
-        view
     }
 
-    fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot, status: &Status) {
+    fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot) {
         let t = s.metrics.thresholds;
         ui.heading("Tip forces");
-        for role in InstrumentRole::ALL {
-            let name = match role {
-                InstrumentRole::Probe => "Probe",
-                InstrumentRole::Grasper => "Grasper",
-            };
-            let i = &s.instruments[role];
-            let held = if role == InstrumentRole::Grasper && i.held > 0 {
-                format!(" · holding {} points", i.held)
-            } else {
-                String::new()
-            };
-            gauge(ui, &format!("{name}{held}"), i.force.length(), &t, status.active == role);
-        }
         let rtf = format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms);
-        if s.behind_real_time {
-            ui.colored_label(egui::Color32::from_rgb(230, 60, 40), format!("BEHIND REAL TIME — {rtf}"));
-        } else {
-            ui.label(rtf);
-        }
-        if let Some(e) = &s.error {
-            ui.colored_label(egui::Color32::from_rgb(230, 60, 40), format!("physics paused: {e}"));
-        }
-        ui.label(format!(
-            "frame {:.1} ms · optics {} · {}{}",
-            status.frame_ms,
-            if status.optics == Optics::Zero { "0°" } else { "30°" },
-            if s.paused { "paused" } else { "running" },
-            if status.scripted { " · scripted" } else { "" }
-        ));
-        ui.separator();
+        ui.label(rtf);
         ui.label("Tip force against time (N)");
         let probe: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[1]]).collect();
         let grasper: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[2]]).collect();
@@ -247,6 +248,13 @@ impl Panels {
     }
 
     fn clinician(&mut self, ui: &mut egui::Ui, s: &Snapshot) {
+        if let Some(r) = self.organ_form.show(ui, &mut self.message) {
+            self.organ_request = Some(r);
+        }
+        if !self.message.is_empty() {
+            ui.label(&self.message);
+        }
+        ui.separator();
         let preset = &s.preset;
         ui.heading("Tissue preset");
         ui.label(format!("current: {} ({})", preset.name, preset.capsule.law));
@@ -350,16 +358,4 @@ impl Panels {
             }
         });
     }
-}
-
-/// A tip-force gauge coloured by band.
-fn gauge(ui: &mut egui::Ui, name: &str, force: f64, t: &Thresholds, active: bool) {
-    let (colour, band) = match t.band(force) {
-        ForceBand::Safe => (egui::Color32::from_rgb(60, 170, 80), "safe"),
-        ForceBand::Caution => (egui::Color32::from_rgb(230, 180, 40), "caution"),
-        ForceBand::Danger => (egui::Color32::from_rgb(220, 50, 40), "DANGER"),
-    };
-    let label = format!("{}{name}: {force:.2} N ({band})", if active { "▶ " } else { "" });
-    let full_scale = 1.5 * t.limit_n.max(1e-3);
-    ui.add(egui::ProgressBar::new((force / full_scale).clamp(0.0, 1.0) as f32).fill(colour).text(label));
 }

@@ -104,6 +104,15 @@ pub struct RenderArgs {
     /// Flat colour per material (organ red, instruments green, cavity blue).
     #[arg(long)]
     pub mask: bool,
+    /// The scope's lens: `scope` (a 10 mm laparoscope's barrel distortion and vignetting) or `none`.
+    #[arg(long, default_value = "scope", value_parser = ["scope", "none"])]
+    pub lens: String,
+    /// The scope's optics angle (degrees).
+    #[arg(long, default_value_t = 0, value_parser = clap::builder::PossibleValuesParser::new(["0", "30"]).map(|s| s.parse::<u32>().unwrap_or(0)))]
+    pub optics: u32,
+    /// Draw no instrument shadows.
+    #[arg(long)]
+    pub no_shadows: bool,
     /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,

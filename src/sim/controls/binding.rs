@@ -41,11 +41,15 @@ pub enum Action {
     ToggleHelp,
     TogglePause,
     ToggleTensionColours,
+    /// Open or close the clinician's drawer (presets, organ, law edits).
+    ToggleClinicianDrawer,
+    /// Open or close the trainee's drawer (force plots, metrics, export).
+    ToggleTraineeDrawer,
     Reset,
 }
 
 impl Action {
-    pub const ALL: [Action; 29] = [
+    pub const ALL: [Action; 31] = [
         Action::HandleLeft,
         Action::HandleRight,
         Action::HandleUp,
@@ -74,6 +78,8 @@ impl Action {
         Action::ToggleHelp,
         Action::TogglePause,
         Action::ToggleTensionColours,
+        Action::ToggleClinicianDrawer,
+        Action::ToggleTraineeDrawer,
         Action::Reset,
     ];
 
@@ -108,6 +114,8 @@ impl Action {
             Action::ToggleHelp => "show / hide this help",
             Action::TogglePause => "pause / resume physics",
             Action::ToggleTensionColours => "colour capsule by tension",
+            Action::ToggleClinicianDrawer => "open / close the clinician drawer (tissue, organ)",
+            Action::ToggleTraineeDrawer => "open / close the trainee drawer (plots, metrics, export)",
             Action::Reset => "reset the scene",
         }
     }
@@ -206,6 +214,8 @@ pub fn bindings() -> Vec<Binding> {
         b(T::PadPressed(PadButton::Start), A::TogglePause),
         b(T::KeyPressed(Key::T), A::ToggleTensionColours),
         b(T::PadPressed(PadButton::East), A::ToggleTensionColours),
+        b(T::KeyPressed(Key::C), A::ToggleClinicianDrawer),
+        b(T::KeyPressed(Key::M), A::ToggleTraineeDrawer),
         b(T::KeyPressed(Key::Backspace), A::Reset),
     ]
 }

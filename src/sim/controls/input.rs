@@ -29,10 +29,12 @@ pub enum Key {
     PageDown,
     Z,
     X,
+    C,
+    M,
 }
 
 impl Key {
-    pub const ALL: [Key; 25] = [
+    pub const ALL: [Key; 27] = [
         Key::W,
         Key::A,
         Key::S,
@@ -58,6 +60,8 @@ impl Key {
         Key::PageDown,
         Key::Z,
         Key::X,
+        Key::C,
+        Key::M,
     ];
 
     /// The key's label for the help overlay.
@@ -88,6 +92,8 @@ impl Key {
             Key::PageDown => "PageDown",
             Key::Z => "Z",
             Key::X => "X",
+            Key::C => "C",
+            Key::M => "M",
         }
     }
 }

@@ -80,6 +80,8 @@ pub struct Events {
     pub toggle_help: bool,
     pub toggle_pause: bool,
     pub toggle_tension_colours: bool,
+    pub toggle_clinician_drawer: bool,
+    pub toggle_trainee_drawer: bool,
     pub reset: bool,
     /// The active instrument changed this frame.
     pub switched: bool,
@@ -241,6 +243,8 @@ impl Controls {
         events.toggle_help = pressed(Key::H) || pad_pressed(PadButton::Select);
         events.toggle_pause = pressed(Key::P) || pad_pressed(PadButton::Start);
         events.toggle_tension_colours = pressed(Key::T) || pad_pressed(PadButton::East);
+        events.toggle_clinician_drawer = pressed(Key::C);
+        events.toggle_trainee_drawer = pressed(Key::M);
         events.reset = pressed(Key::Backspace);
         Frame { events, ..self.frame() }
     }

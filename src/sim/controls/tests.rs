@@ -202,6 +202,8 @@ fn bindings_are_complete_and_unambiguous() {
                 | Action::ToggleHelp
                 | Action::TogglePause
                 | Action::ToggleTensionColours
+                | Action::ToggleClinicianDrawer
+                | Action::ToggleTraineeDrawer
                 | Action::Reset
         );
         let pressed = matches!(b.trigger, Trigger::KeyPressed(_) | Trigger::PadPressed(_));

@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 pub fn run(a: RenderArgs) -> Result<()> {
     use keyhole::render::offscreen::{render_default_scene, RenderRequest};
     use keyhole::render::Shading;
+    use keyhole::sim::controls::Optics;
     crate::commands::simulator::check_image_size(a.width, a.height)?;
     keyhole::bounds::in_range("--probe-depth (mm)", a.probe_depth, (-100.0, 100.0))?;
     check_writable(&Some(a.out.clone()), a.force)?;
@@ -21,6 +22,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
         probe_depth: a.probe_depth,
         tension: a.tension,
         shading: if a.mask { Shading::Mask } else { Shading::Lit },
+        lens: a.lens.parse().map_err(anyhow::Error::msg)?,
+        optics: if a.optics == 30 { Optics::Thirty } else { Optics::Zero },
+        shadows: !a.no_shadows,
+        render_scale: 1.0,
     };
     let started = std::time::Instant::now();
     let r = render_default_scene(&req)?;

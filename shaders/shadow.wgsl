@@ -1,0 +1,13 @@
+// Depth of the instruments seen from the scope's light: the shadow map
+// `scene.wgsl` compares against (`render::shadow`).
+
+struct Light {
+    view_proj: mat4x4<f32>,
+};
+
+@group(0) @binding(0) var<uniform> light: Light;
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>) -> @builtin(position) vec4<f32> {
+    return light.view_proj * vec4<f32>(position, 1.0);
+}

@@ -48,15 +48,12 @@ fn both_reference_spleens_mesh_graded_and_step_with_a_probe_in_contact() {
         // A solid: every tetrahedron positive, the capsule closed and manifold,
         // the volume the surface's (the README gives 230 and 191 mL).
         assert!(organ.tets.tets.iter().all(|&t| keyhole::math::tet_volume_of(x, t) > 0.0));
-        // Closed, manifold, oriented; a few triangle pairs may cross where the
-        // fitted lattice boundary folds at thin rims (a known limit, printed).
+        // Closed, manifold, oriented and free of crossing triangle pairs (the
+        // projection onto the surface once folded 14 pairs over the male
+        // spleen's thin pole and a notch of its border).
         match check_surface(&organ.capsule_mesh()) {
             Ok(report) => assert_eq!(report.genus, 0),
-            Err(keyhole::engine::organ::OrganError::SelfIntersecting { pairs, example, .. }) => {
-                eprintln!("{file}: the capsule has {pairs} crossing triangle pairs, e.g. {example:?}");
-                assert!(pairs < 50, "{file}: {pairs} crossing pairs");
-            }
-            Err(e) => panic!("{file}: the graded capsule is not a closed oriented manifold: {e}"),
+            Err(e) => panic!("{file}: the graded capsule is not a closed oriented manifold free of crossings: {e}"),
         }
         let (_, surface_report) = keyhole::engine::organ::load_organ_surface(&spleen(file), None).unwrap();
         let want = surface_report.volume_mm3 * 1e9;

@@ -68,7 +68,7 @@ fn bounds(p: [V3; 3]) -> (V3, V3) {
 }
 
 /// Whether an edge of triangle `p` passes strictly through triangle `q`.
-fn edges_cross(p: [V3; 3], q: [V3; 3]) -> bool {
+pub(super) fn edges_cross(p: [V3; 3], q: [V3; 3]) -> bool {
     let n = cross(sub(q[1], q[0]), sub(q[2], q[0]));
     let scale = norm(n);
     if scale == 0.0 {

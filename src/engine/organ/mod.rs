@@ -31,6 +31,7 @@ mod inside;
 mod intersect;
 mod lattice;
 mod load;
+mod project;
 mod refine;
 mod shape;
 #[cfg(test)]

@@ -10,6 +10,7 @@ use crate::math::{add, scale, tet_volume_of, V3};
 use super::check::volume_and_area;
 use super::inside::SurfaceGrid;
 use super::lattice::tetrahedralize;
+use super::project::project_new_capsule_nodes;
 use super::tet_mesh::{boundary_faces, TetMesh};
 use super::OrganError;
 
@@ -42,12 +43,18 @@ pub const BENCHMARK_CAPSULE_NODES: usize = 1002;
 ///    division coned to the opposite corner (4), any other pattern is its
 ///    divided faces coned to its centroid (a new node): conforming, and
 ///    positive because a tetrahedron is convex and the division planar;
-/// 4. the new capsule nodes are moved to their closest surface point
-///    (chord sag, a fraction of a millimetre), each one only if every
-///    tetrahedron round it keeps at least a third of its volume.
+/// 4. the new capsule nodes are moved towards their closest surface point
+///    (chord sag, mostly a fraction of a millimetre) as far as every
+///    tetrahedron round them keeps a third of its volume and no capsule
+///    triangle turns over or crosses another
+///    ([`project_new_capsule_nodes`]: on a rim thinner than the spacing
+///    the closest point lies sideways, and unguarded moves crossed 14
+///    triangle pairs on the male HuBMAP spleen).
 ///
 /// The capsule is the 1-to-4 division of the fitted lattice boundary, so
-/// it is a closed manifold with every node on or near the surface.
+/// it is a closed manifold with every node on or near the surface, and
+/// free of crossing triangles where that boundary is (measured on the
+/// reference spleens; the projection creates none).
 pub fn graded_tets(surface: &TriMesh, capsule_nodes: usize) -> Result<TetMesh, OrganError> {
     let (_, area) = volume_and_area(surface, [0.0; 3]);
     let target = ((capsule_nodes.max(50) + 6) / 4) as f64;
@@ -189,28 +196,5 @@ fn positive(t: [usize; 4], x: &[V3]) -> [usize; 4] {
         [t[0], t[2], t[1], t[3]]
     } else {
         t
-    }
-}
-
-/// Step 4 of [`graded_tets`]: new capsule nodes (numbered from `first_new`)
-/// to their closest surface point where the tetrahedra round them allow.
-fn project_new_capsule_nodes(mesh: &mut TetMesh, first_new: usize, grid: &SurfaceGrid<'_>) {
-    let mut on_capsule = vec![false; mesh.vertices.len()];
-    mesh.boundary.iter().flatten().for_each(|&n| on_capsule[n] = true);
-    let mut round: Vec<Vec<usize>> = vec![vec![]; mesh.vertices.len()];
-    for (k, t) in mesh.tets.iter().enumerate() {
-        t.iter().filter(|&&n| n >= first_new && on_capsule[n]).for_each(|&n| round[n].push(k));
-    }
-    for n in first_new..mesh.vertices.len() {
-        if !on_capsule[n] {
-            continue;
-        }
-        let before: Vec<f64> = round[n].iter().map(|&k| tet_volume_of(&mesh.vertices, mesh.tets[k])).collect();
-        let old = mesh.vertices[n];
-        mesh.vertices[n] = grid.closest(old).0;
-        let kept = round[n].iter().zip(&before).all(|(&k, &v)| tet_volume_of(&mesh.vertices, mesh.tets[k]) >= v / 3.0);
-        if !kept {
-            mesh.vertices[n] = old;
-        }
     }
 }

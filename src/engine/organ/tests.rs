@@ -515,3 +515,48 @@ fn reference_patches_glb_welds_into_the_closed_surface() {
         assert!((rp.volume_mm3 - rc.volume_mm3).abs() < 1e-6 * rc.volume_mm3);
     }
 }
+
+/// The boundary of `t` as a surface on its own vertices only.
+fn capsule_of(t: &TetMesh) -> TriMesh {
+    let mut index: HashMap<usize, usize> = HashMap::new();
+    let mut vertices = vec![];
+    let triangles = t
+        .boundary
+        .iter()
+        .map(|f| {
+            f.map(|n| {
+                *index.entry(n).or_insert_with(|| {
+                    vertices.push(t.vertices[n]);
+                    vertices.len() - 1
+                })
+            })
+        })
+        .collect();
+    TriMesh { vertices, triangles }
+}
+
+/// The graded capsule of a thin organ crosses nowhere (issue 17): the
+/// bundled spleen flattened (0.5 and 0.35 of its thickness) and widened
+/// (1.2 and 1.4 times), so that its rim is thinner than the lattice
+/// spacing. The unguarded projection onto the surface crossed 12, 22 and
+/// 22 pairs of capsule triangles there (measured; the lattice boundary and
+/// its 1-to-4 division none), as on the male HuBMAP spleen's thin pole;
+/// the guarded one leaves none, every tetrahedron positive.
+#[test]
+fn a_thin_organ_gets_a_graded_capsule_without_crossings() {
+    for (thickness, width) in [(0.5, 1.2), (0.35, 1.2), (0.35, 1.4)] {
+        let mut surface = generate_spleen(4);
+        normalise(&mut surface, Some(110.0));
+        surface.vertices.iter_mut().for_each(|p| {
+            p[1] *= width;
+            p[2] *= thickness;
+        });
+        let name = format!("thickness ×{thickness}, width ×{width}");
+        let t = graded_tets(&surface, BENCHMARK_CAPSULE_NODES).unwrap();
+        assert!(t.tets.iter().all(|&k| tet_volume_of(&t.vertices, k) > 0.0), "{name}: a flat tetrahedron");
+        let capsule = capsule_of(&t);
+        let report = check_surface(&capsule).unwrap_or_else(|e| panic!("{name}: {e}"));
+        eprintln!("{name}: {} capsule nodes, {} tets", capsule.vertices.len(), t.tets.len());
+        assert_eq!(report.genus, 0, "{name}");
+    }
+}

@@ -40,17 +40,19 @@ const KEPT_VOLUME_FRACTION: f64 = 1.0 / 3.0;
 ///   volume before the projection or more,
 /// * turns none of its capsule triangles over (the normal keeps a positive
 ///   component along its direction before the projection), and
-/// * makes none of its capsule triangles cross another capsule triangle
-///   that shares no edge with it (an edge of one strictly through the
-///   other, the test of [`check_surface`](super::check_surface), applied
-///   also to triangles that share one vertex);
+/// * adds no crossing between its capsule triangles and other capsule
+///   triangles sharing no edge with them (an edge of one strictly through
+///   the other, the test of [`check_surface`](super::check_surface),
+///   applied also to triangles that share one vertex): where there is none
+///   none is made, and one already there may be undone but not multiplied;
 ///
 /// in up to [`PROJECTION_SWEEPS`] sweeps, each from the node's current
-/// position. The capsule is free of crossings before the projection (the
-/// 1-to-4 division of a lattice boundary that has none: measured on the
-/// reference spleens, not guaranteed), and no move creates one, so it is
-/// free of them after. Where a guard stops a node the capsule stays on the
-/// chord, off the surface by at most the chord's sag.
+/// position (aiming at the closest point of where a partial move left it).
+/// On the reference spleens the capsule is free of crossings before the
+/// projection (the 1-to-4 division of a lattice boundary that has none:
+/// measured, not guaranteed), so it is free of them after. Where a guard
+/// stops a node short, the capsule stays between the chord and the
+/// surface, off the surface by at most the chord's sag.
 pub(super) fn project_new_capsule_nodes(mesh: &mut TetMesh, first_new: usize, grid: &SurfaceGrid<'_>) {
     let n_nodes = mesh.vertices.len();
     let mut on_capsule = vec![false; n_nodes];

@@ -513,9 +513,7 @@ impl Running {
     /// physics restarted on it. On an error the running scene is kept.
     fn load_organ(&mut self, request: OrganRequest, preset: &crate::io::preset::Preset) -> Result<String, String> {
         let file = request.source.file.clone().unwrap_or_default();
-        let mut scene = SceneConfig { preset: preset.clone(), organ: request.source, ..self.scene.clone() };
-        scene.attachment.radius = request.attach_radius.unwrap_or(SceneConfig::default().attachment.radius);
-        let organ = scene.build_organ().map_err(|e| format!("{}: {e}", file.display()))?;
+        let (scene, organ) = request.scene(&self.scene, preset)?;
         let tets = organ.tets.tets.len();
         let layout = Layout::around(&organ);
         let renderer = Renderer::new(

@@ -3,7 +3,10 @@
 //! attachment), checked here and handed to the window as an
 //! [`OrganSource`], which meshes and checks it as `keyhole --organ` does.
 
+use crate::io::preset::Preset;
 use crate::sim::organ_source::{MeshKind, OrganSource, Units, MAX_ORGAN_MM, MIN_ORGAN_MM};
+use crate::sim::runtime::SceneConfig;
+use crate::sim::spleen::OrganBody;
 use std::path::PathBuf;
 
 /// What the form holds between frames.
@@ -25,6 +28,19 @@ pub struct OrganForm {
 pub struct OrganRequest {
     pub source: OrganSource,
     pub attach_radius: Option<f64>,
+}
+
+impl OrganRequest {
+    /// The scene to restart the physics on: `current` with this organ, its
+    /// attachment radius (or the default) and `preset`, and the organ
+    /// meshed and checked; the error names the file.
+    pub fn scene(&self, current: &SceneConfig, preset: &Preset) -> Result<(SceneConfig, OrganBody), String> {
+        let mut scene = SceneConfig { preset: preset.clone(), organ: self.source.clone(), ..current.clone() };
+        scene.attachment.radius = self.attach_radius.unwrap_or(SceneConfig::default().attachment.radius);
+        let file = self.source.file.clone().unwrap_or_default();
+        let organ = scene.build_organ().map_err(|e| format!("{}: {e}", file.display()))?;
+        Ok((scene, organ))
+    }
 }
 
 impl OrganForm {
@@ -162,5 +178,61 @@ mod tests {
             assert!(e.contains(says), "{field}={bad}: {e}");
         }
         assert!(OrganForm::default().request().unwrap_err().contains("surface file"));
+    }
+
+    /// A 60 mm box written as an OBJ loads into the running scene's
+    /// configuration, meshed graded and attached; a missing file and an
+    /// open surface are refused with messages naming the file.
+    #[test]
+    fn a_request_becomes_a_meshed_scene_or_a_message() {
+        let dir = std::env::temp_dir().join(format!("keyhole-organ-form-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let corners: Vec<[f64; 3]> =
+            (0..8).map(|i| [60.0 * (i & 1) as f64, 45.0 * ((i >> 1) & 1) as f64, 30.0 * (i >> 2) as f64]).collect();
+        let faces = [
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
+        ];
+        let obj = |faces: &[[usize; 3]]| {
+            let mut t: String = corners.iter().map(|v| format!("v {} {} {}\n", v[0], v[1], v[2])).collect();
+            t += &faces.iter().map(|f| format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1)).collect::<String>();
+            t
+        };
+        let good = dir.join("box.obj");
+        std::fs::write(&good, obj(&faces)).unwrap();
+        let open = dir.join("open.obj");
+        std::fs::write(&open, obj(&faces[1..])).unwrap();
+        let form = |path: &std::path::Path| OrganForm {
+            path: path.display().to_string(),
+            units: Units::Mm,
+            attach_radius: "30".into(),
+            ..Default::default()
+        };
+        let current = SceneConfig::default();
+        let preset = crate::io::preset::bundled::bundled("cap1").unwrap();
+        let (scene, organ) = form(&good).request().unwrap().scene(&current, &preset).unwrap();
+        assert_eq!(scene.preset, preset);
+        assert_eq!(scene.attachment.radius, 30.0);
+        assert_eq!(scene.organ.file.as_deref(), Some(good.as_path()));
+        assert!(!organ.tets.tets.is_empty() && !organ.tets.boundary.is_empty());
+        let error = |path: &std::path::Path| match form(path).request().unwrap().scene(&current, &preset) {
+            Ok(_) => panic!("{} was accepted", path.display()),
+            Err(e) => e,
+        };
+        let missing = error(&dir.join("missing.obj"));
+        assert!(missing.contains("missing.obj"), "{missing}");
+        let refused = error(&open);
+        assert!(refused.contains("open.obj") && refused.contains("edge"), "{refused}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -129,6 +129,13 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
     assert_eq!(m["frames"], 60);
     assert!(m["physics_steps"].as_u64().unwrap() > 0, "the physics never stepped: {m}");
     assert!(m["frame_ms_mean"].as_f64().unwrap() > 0.0);
+    // The frame budget accounts for every frame, at scales and rates it allows.
+    let budget = m["budget"].as_array().unwrap();
+    assert_eq!(budget.iter().map(|b| b["frames"].as_u64().unwrap()).sum::<u64>(), 60, "{m}");
+    for b in budget {
+        let (scale, hz) = (b["render_scale"].as_f64().unwrap(), b["frame_rate_cap_hz"].as_f64().unwrap());
+        assert!((0.25..=1.0).contains(&scale) && (20.0..=60.0).contains(&hz), "{b}");
+    }
     let probe = &m["metrics"]["instruments"][0];
     assert_eq!(probe["name"], "probe");
     assert!(probe["path_length_mm"].as_f64().unwrap() > 1.0, "the scripted probe did not move: {m}");

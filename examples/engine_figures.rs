@@ -15,7 +15,8 @@
 //! argument to skip the slow rows, `default` to step only the default
 //! spleen scene, `organs` for the default and the two reference spleens only, e.g. under a profiler; `contact=triangles` for contact on
 //! points inside the capsule triangles too, `contact=edges` on the capsule
-//! edge midpoints, the simulator's choice).
+//! edge midpoints, the simulator's choice; `reuse=plain` to step without
+//! the contact-aware factor reuse, `engine::solver`'s low-rank correction).
 
 use keyhole::engine::factor::FactorKind;
 use keyhole::engine::interior::Demiray3d;
@@ -51,6 +52,11 @@ fn spleen_row(label: &str, organ: &OrganBody, steps: usize) -> Res<()> {
     if let Some(kind) = factor_kind() {
         scene.system.set_factor_kind(kind);
     }
+    // `reuse=plain`: no low-rank correction of reused factors for contact
+    // changes (the engine before contact-aware reuse), for comparison.
+    if std::env::args().any(|a| a == "reuse=plain") {
+        scene.system.set_low_rank_correction(false);
+    }
     let (mut iterations, mut worst) = (0usize, 0.0f64);
     let factorisations = scene.system.factorisations();
     scene.system.reset_timings();
@@ -72,7 +78,7 @@ fn spleen_row(label: &str, organ: &OrganBody, steps: usize) -> Res<()> {
     let per = |d: std::time::Duration| 1e3 * d.as_secs_f64() / steps as f64;
     let contacts = scene.contacts();
     println!(
-        "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1}",
+        "{:>12} {:>6} {:>6} {:>6} {:>8.1} {:>8.1} {:>6.2} {:>6.3} {:>9.1e} {:>4} | {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5.1} {:>6.3} {:>5.1}",
         label,
         x.len(),
         organ.surface_nodes.len(),
@@ -89,6 +95,8 @@ fn spleen_row(label: &str, organ: &OrganBody, steps: usize) -> Res<()> {
         per(tm.solve),
         per(tm.evaluate),
         tm.evaluations as f64 / steps as f64,
+        per(tm.low_rank),
+        if tm.corrected_solves > 0 { tm.correction_rank as f64 / tm.corrected_solves as f64 } else { 0.0 },
     );
     if let (true, Some((nnz, supernodal))) = (label == "default", sys.factor_size()) {
         println!(
@@ -171,7 +179,7 @@ fn main() -> Res<()> {
         tolerance()
     );
     println!(
-        "{:>12} {:>6} {:>6} {:>6} {:>8} {:>8} {:>6} {:>6} {:>9} {:>4} | {:>6} {:>6} {:>6} {:>6} {:>6} {:>5}",
+        "{:>12} {:>6} {:>6} {:>6} {:>8} {:>8} {:>6} {:>6} {:>9} {:>4} | {:>6} {:>6} {:>6} {:>6} {:>6} {:>5} {:>6} {:>5}",
         "mesh",
         "nodes",
         "caps_v",
@@ -187,11 +195,14 @@ fn main() -> Res<()> {
         "fact",
         "solve",
         "eval",
-        "evals"
+        "evals",
+        "lowrk",
+        "rank"
     );
     println!(
         "   (steps/s: wall clock; cpu_st/s: per CPU second of the stepping thread (with 2 threads the helper's \
-         time is not counted); ms/st and breakdown: wall)"
+         time is not counted); ms/st and breakdown: wall; lowrk: the low-rank contact correction of reused \
+         factors, rank: its mean rank where applied)"
     );
     let steps = if quick { 200 } else { 1000 };
     if std::env::args().any(|a| a == "default") {

@@ -27,6 +27,10 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par, Side};
 
+/// Most right-hand sides one solve takes (the direction, or the three
+/// columns of a node's block in [`super::solver`]'s low-rank correction).
+pub const MAX_RHS: usize = 3;
+
 /// How the numeric factor is laid out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FactorKind {
@@ -70,11 +74,11 @@ impl Factor {
         let factor_scratch =
             MemBuffer::try_new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()))
                 .map_err(|e| format!("{e:?}"))?;
-        let solve_scratch =
-            MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq)).map_err(|e| format!("{e:?}"))?;
+        let solve_scratch = MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(MAX_RHS, Par::Seq))
+            .map_err(|e| format!("{e:?}"))?;
         let values = vec![0.0; symbolic.len_val()];
         let single = vec![0.0; symbolic.len_val()];
-        let rhs_single = Mat::zeros(pattern.nrows(), 1);
+        let rhs_single = Mat::zeros(pattern.nrows(), MAX_RHS);
         Ok(Self { symbolic, values, factor_scratch, solve_scratch, valid: false, single, rhs_single })
     }
 
@@ -118,9 +122,11 @@ impl Factor {
         self.valid
     }
 
-    /// Solves `A x = rhs` in place with the last (valid) factor.
+    /// Solves `A x = rhs` in place with the last (valid) factor (at most
+    /// [`MAX_RHS`] columns).
     pub fn solve_in_place(&mut self, rhs: MatMut<'_, f64>) {
         debug_assert!(self.valid, "solve with no valid factor");
+        assert!(rhs.ncols() <= MAX_RHS, "at most {MAX_RHS} right-hand sides");
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,
             rhs,
@@ -140,19 +146,28 @@ impl Factor {
     /// accurate as before. Measured on the default spleen
     /// (`examples/engine_figures`): Newton iterations per step 1.17 → 1.15,
     /// solve time 0.53–0.75 → 0.36–0.39 ms per step.
+    ///
+    /// At most [`MAX_RHS`] columns, solved together (one pass over `L` for
+    /// all of them).
     pub fn solve_in_place_single(&mut self, mut rhs: MatMut<'_, f64>) {
         debug_assert!(self.valid, "solve with no valid factor");
-        for i in 0..rhs.nrows() {
-            self.rhs_single[(i, 0)] = rhs[(i, 0)] as f32;
+        let cols = rhs.ncols();
+        assert!(cols <= MAX_RHS, "at most {MAX_RHS} right-hand sides");
+        for j in 0..cols {
+            for i in 0..rhs.nrows() {
+                self.rhs_single[(i, j)] = rhs[(i, j)] as f32;
+            }
         }
         LltRef::new(&self.symbolic, &self.single).solve_in_place_with_conj(
             Conj::No,
-            self.rhs_single.as_mut(),
+            self.rhs_single.as_mut().subcols_mut(0, cols),
             Par::Seq,
             MemStack::new(&mut self.solve_scratch),
         );
-        for i in 0..rhs.nrows() {
-            rhs[(i, 0)] = f64::from(self.rhs_single[(i, 0)]);
+        for j in 0..cols {
+            for i in 0..rhs.nrows() {
+                rhs[(i, j)] = f64::from(self.rhs_single[(i, j)]);
+            }
         }
     }
 }

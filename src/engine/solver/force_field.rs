@@ -1,6 +1,7 @@
 //! The force-field interface: the [`ForceField`] trait, the Hessian sink it
 //! writes stiffness into, and the chunked parallel element loops.
 
+use super::low_rank::Recorder;
 use super::{EngineError, V3};
 
 /// Marks a Hessian entry that is not stored (upper triangle or prescribed dof).
@@ -18,6 +19,11 @@ pub struct HessianSink<'s> {
     pub(super) values: &'s mut [f64],
     /// Factor applied to every entry added (1 unless [`HessianSink::scaled`]).
     pub(super) scale: f64,
+    /// Whether entries go into `values` (not for a sink that only records).
+    pub(super) write: bool,
+    /// Where the stencil Hessians of a [`ForceField::low_rank`] field are
+    /// also recorded (see [`super::low_rank`]).
+    pub(super) record: Option<Recorder<'s>>,
 }
 
 impl HessianSink<'_> {
@@ -32,6 +38,12 @@ impl HessianSink<'_> {
             stencil_slots: self.stencil_slots,
             values: self.values,
             scale: self.scale * factor,
+            write: self.write,
+            record: self.record.as_mut().map(|r| Recorder {
+                field: r.field,
+                stencils: r.stencils,
+                terms: &mut *r.terms,
+            }),
         }
     }
 
@@ -40,6 +52,12 @@ impl HessianSink<'_> {
     /// path: no search, one add per stored entry.
     #[inline]
     pub fn add_stencil(&mut self, stencil: usize, hess: &[f64]) {
+        if let Some(r) = self.record.as_mut() {
+            r.push(stencil, hess, self.scale);
+        }
+        if !self.write {
+            return;
+        }
         let slots = &self.stencil_slots[stencil];
         debug_assert_eq!(slots.len(), hess.len());
         for (&s, &v) in slots.iter().zip(hess) {
@@ -52,7 +70,12 @@ impl HessianSink<'_> {
     /// Adds the 3×3 block `∂²E/∂x_a∂x_b` (row-major) for nodes `a`, `b`, for
     /// fields whose coupling is not known in advance. The pair must belong to
     /// one of the field's stencils. Blocks touching prescribed nodes are dropped.
+    /// Not for [`ForceField::low_rank`] fields (they add whole stencils).
     pub fn add_block(&mut self, a: usize, b: usize, block: &[[f64; 3]; 3]) {
+        debug_assert!(self.record.is_none(), "a low-rank field adds whole stencils");
+        if !self.write {
+            return;
+        }
         let (Some(ra), Some(cb)) = (self.dof[a], self.dof[b]) else { return };
         for (i, row) in block.iter().enumerate() {
             for (j, &v) in row.iter().enumerate() {
@@ -218,6 +241,16 @@ pub trait ForceField {
     /// Adds the gradient into `grad` and, if given, the Hessian into `hess`;
     /// returns the energy.
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError>;
+    /// Whether the field's Hessian is a sum of stencil terms of at most
+    /// three nodes each, few of them non-zero at a time, that switch on and
+    /// off as the state moves (contact, friction). The solver then applies
+    /// the stencils that changed since its last factorisation as a low-rank
+    /// correction ([`super::low_rank`]) instead of refactorising. Such a
+    /// field adds its Hessian with [`HessianSink::add_stencil`] only, and
+    /// is asked for it (`hess` given) at gradient evaluations too.
+    fn low_rank(&self) -> bool {
+        false
+    }
 }
 
 /// A shared reference or an `Arc` is the same field: a scene can hand the
@@ -235,6 +268,9 @@ macro_rules! same_field {
             }
             fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
                 (**self).accumulate(x, grad, hess)
+            }
+            fn low_rank(&self) -> bool {
+                (**self).low_rank()
             }
         }
     )*};

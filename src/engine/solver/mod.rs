@@ -19,7 +19,9 @@
 //! when the Hessian is not positive definite, and Armijo backtracking on
 //! the potential (a step that inverts an element or overflows a law is
 //! rejected, never taken). Time steps reuse a factorisation while it still
-//! contracts the residual fast (modified Newton) and solve with it in single
+//! contracts the residual fast (modified Newton), correct it exactly for
+//! the contact stencils that came or went since it was made (a low-rank
+//! Woodbury correction, [`low_rank`]), and solve with it in single
 //! precision (see [`super::factor`]). Prescribed nodes keep the
 //! positions given to them; the gradient there is the reaction the
 //! constraint (a clamp, a stuck probe face) exerts.
@@ -51,6 +53,7 @@ pub enum EngineError {
 
 mod anchors;
 mod force_field;
+mod low_rank;
 mod newton;
 #[cfg(test)]
 mod tests;
@@ -58,6 +61,7 @@ mod tests;
 pub use anchors::Anchors;
 use force_field::NO_SLOT;
 pub use force_field::{assemble_elements, parallel_energy, parallel_gradient, ForceField, HessianSink};
+use low_rank::{LowRank, Recorder, StencilTerm};
 pub use newton::{NewtonOptions, SolveReport, SolverTimings};
 
 /// Nodes, constraints and force fields, with a reusable sparse pattern.
@@ -71,6 +75,8 @@ pub struct TissueSystem<'f> {
     diag_slots: Vec<usize>,
     /// Per force field, per stencil: value slots of its dense Hessian.
     stencil_slots: Vec<Vec<Vec<usize>>>,
+    /// Per force field: its stencils if it is [`ForceField::low_rank`].
+    low_rank_stencils: Vec<Option<Vec<Vec<usize>>>>,
     /// The Cholesky factor, built (symbolic analysis and buffers) at the
     /// first factorisation.
     factor: Option<Factor>,
@@ -80,6 +86,9 @@ pub struct TissueSystem<'f> {
     work: Work,
     step_buffers: StepBuffers,
     reuse_factorisation: bool,
+    /// Whether reused factors take low-rank corrections for changed
+    /// contact stencils ([`low_rank`]).
+    low_rank_correction: bool,
 }
 
 #[derive(Default)]
@@ -108,6 +117,9 @@ struct Work {
     timings: SolverTimings,
     /// Newton direction (right-hand side solved in place).
     dir: Option<Mat<f64>>,
+    /// The correction of a reused factor for changed contact stencils
+    /// (`None` when no field is [`ForceField::low_rank`]).
+    low_rank: Option<LowRank>,
 }
 
 /// The inertia and damping part of the incremental potential.
@@ -198,6 +210,23 @@ impl<'f> TissueSystem<'f> {
                     .collect()
             })
             .collect();
+        let mut low_rank_stencils = Vec::with_capacity(fields.len());
+        for f in &fields {
+            low_rank_stencils.push(if f.low_rank() {
+                let stencils = f.stencils();
+                if let Some(st) = stencils.iter().find(|st| st.len() > low_rank::MAX_STENCIL_NODES) {
+                    return Err(EngineError::Invalid(format!(
+                        "a low-rank force field has a stencil of {} nodes (at most {})",
+                        st.len(),
+                        low_rank::MAX_STENCIL_NODES
+                    )));
+                }
+                Some(stencils)
+            } else {
+                None
+            });
+        }
+        let any_low_rank = low_rank_stencils.iter().any(Option::is_some);
         let nnz = row_idx.len();
         let structure = SymbolicSparseColMat::new_checked(n_dof, n_dof, col_ptr, None, row_idx);
         let work = Work {
@@ -210,6 +239,7 @@ impl<'f> TissueSystem<'f> {
             refactorisations: 0,
             timings: SolverTimings::default(),
             dir: Some(Mat::zeros(n_dof, 1)),
+            low_rank: any_low_rank.then(|| LowRank::new(n_nodes)),
         };
         Ok(Self {
             fields,
@@ -219,11 +249,13 @@ impl<'f> TissueSystem<'f> {
             structure,
             diag_slots,
             stencil_slots,
+            low_rank_stencils,
             factor: None,
             factor_kind: FactorKind::Auto,
             work,
             step_buffers: StepBuffers::default(),
             reuse_factorisation: true,
+            low_rank_correction: true,
         })
     }
 
@@ -246,7 +278,7 @@ impl<'f> TissueSystem<'f> {
         let mut values = vec![0.0; self.structure.row_idx().len()];
         let mut grad = vec![[0.0; 3]; self.n_nodes];
         let mut diag = vec![0.0; self.n_dof];
-        self.assemble(x, &mut values, &mut grad, &mut diag, None)?;
+        self.assemble(x, &mut values, &mut grad, &mut diag, None, None)?;
         let n = self.n_dof;
         let mut dense = vec![0.0; n * n];
         let (col_ptr, row_idx) = (self.structure.col_ptr(), self.structure.row_idx());
@@ -304,6 +336,8 @@ impl<'f> TissueSystem<'f> {
         e
     }
 
+    /// Gradient and Hessian of the (incremental) potential; the stencils of
+    /// low-rank fields are also recorded into `record` when given.
     fn assemble(
         &self,
         x: &[V3],
@@ -311,11 +345,19 @@ impl<'f> TissueSystem<'f> {
         grad: &mut [V3],
         diag: &mut [f64],
         inertia: Option<&Inertia>,
+        mut record: Option<&mut Vec<StencilTerm>>,
     ) -> Result<f64, EngineError> {
         values.iter_mut().for_each(|v| *v = 0.0);
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
+        if let Some(r) = record.as_deref_mut() {
+            r.clear();
+        }
         let mut e = 0.0;
-        for (f, slots) in self.fields.iter().zip(&self.stencil_slots) {
+        for (k, (f, slots)) in self.fields.iter().zip(&self.stencil_slots).enumerate() {
+            let recorder = match (record.as_deref_mut(), &self.low_rank_stencils[k]) {
+                (Some(terms), Some(stencils)) => Some(Recorder { field: k as u32, stencils, terms }),
+                _ => None,
+            };
             let mut sink = HessianSink {
                 dof: &self.dof,
                 col_ptr: self.structure.col_ptr(),
@@ -323,6 +365,8 @@ impl<'f> TissueSystem<'f> {
                 stencil_slots: slots,
                 values,
                 scale: 1.0,
+                write: true,
+                record: recorder,
             };
             e += f.accumulate(x, grad, Some(&mut sink))?;
         }

@@ -45,6 +45,12 @@ pub struct SolverTimings {
     pub evaluations: usize,
     /// Number of direction solves.
     pub solves: usize,
+    /// Low-rank corrections of reused factors for changed contact stencils
+    /// (`A⁻¹ E` solves, the small dense system, applying it).
+    pub low_rank: std::time::Duration,
+    /// Direction solves with a correction, and the sum of their ranks.
+    pub corrected_solves: usize,
+    pub correction_rank: usize,
 }
 
 impl<'f> TissueSystem<'f> {
@@ -156,7 +162,9 @@ impl<'f> TissueSystem<'f> {
         // reused (modified Newton) until it stops paying: the matrix changes
         // slowly from step to step, and factorising is most of a step's cost.
         let mut use_cached = self.reuse_factorisation && key.is_some() && work.cached == Some(key);
-        let Work { values, shifted, grad, x0, diag, cached, refactorisations, timings, dir } = work;
+        let Work { values, shifted, grad, x0, diag, cached, refactorisations, timings, dir, low_rank } = work;
+        // The correction for contact stencils that changed since the factorisation.
+        let mut low_rank = low_rank.as_mut().filter(|_| self.low_rank_correction && inertia.is_some());
         let clock = std::time::Instant::now;
         let dir = dir.get_or_insert_with(|| Mat::zeros(self.n_dof, 1));
         let mut residual = f64::INFINITY;
@@ -164,6 +172,8 @@ impl<'f> TissueSystem<'f> {
         // Potential at `x` when `grad` already holds its gradient (the line
         // search evaluated both at the accepted point).
         let mut evaluated: Option<f64> = None;
+        // Whether the factor made in this iteration serves the next ones too.
+        let mut reuse_fresh = false;
         let mut it = 0;
         while it <= opts.max_iterations {
             let started = clock();
@@ -171,12 +181,14 @@ impl<'f> TissueSystem<'f> {
                 (true, Some(phi)) => phi,
                 (true, None) => {
                     timings.evaluations += 1;
-                    let phi = self.assemble_gradient(x, grad, inertia)?;
+                    let phi =
+                        self.assemble_gradient(x, grad, inertia, low_rank.as_deref_mut().map(|l| &mut l.current))?;
                     timings.evaluate += started.elapsed();
                     phi
                 }
                 (false, _) => {
-                    let phi = self.assemble(x, values, grad, diag, inertia)?;
+                    let record = low_rank.as_deref_mut().map(|l| &mut l.assembled);
+                    let phi = self.assemble(x, values, grad, diag, inertia, record)?;
                     timings.hessian += started.elapsed();
                     phi
                 }
@@ -199,6 +211,17 @@ impl<'f> TissueSystem<'f> {
                 use_cached = false;
                 continue;
             }
+            // Contact stencils that changed since the factorisation enter the
+            // reused factor as a low-rank correction (a large change refactorises).
+            if let (true, Some(l)) = (use_cached, low_rank.as_deref_mut()) {
+                let started = clock();
+                let ok = l.prepare(&self.dof, self.factor.as_mut().expect("cached factor"), true);
+                timings.low_rank += started.elapsed();
+                if !ok {
+                    use_cached = false;
+                    continue;
+                }
+            }
             previous_residual = residual;
             if !use_cached {
                 let started = clock();
@@ -220,6 +243,14 @@ impl<'f> TissueSystem<'f> {
                 }
                 *cached = Some(key);
                 *refactorisations += 1;
+                if let Some(l) = low_rank.as_deref_mut() {
+                    l.factorised(self.n_dof);
+                }
+                // A time step goes on with the fresh factor (modified Newton,
+                // corrected for contact changes) rather than factorising at
+                // every further iteration: it contracts at least as fast as a
+                // reused one, and the contraction test still guards it.
+                reuse_fresh = self.reuse_factorisation && key.is_some() && low_rank.is_some();
                 timings.factorise += started.elapsed();
             }
             let started = clock();
@@ -241,6 +272,15 @@ impl<'f> TissueSystem<'f> {
             }
             timings.solve += started.elapsed();
             timings.solves += 1;
+            if let (true, Some(l)) = (use_cached, low_rank.as_deref_mut()) {
+                if l.rank() > 0 {
+                    let started = clock();
+                    l.correct(dir.as_mut(), &self.dof);
+                    timings.low_rank += started.elapsed();
+                    timings.corrected_solves += 1;
+                    timings.correction_rank += l.rank();
+                }
+            }
             let slope: f64 = grad
                 .iter()
                 .zip(&self.dof)
@@ -257,8 +297,11 @@ impl<'f> TissueSystem<'f> {
                     timings.evaluations += 1;
                     // With a reused factorisation the next iteration needs only
                     // the gradient, so evaluate it with the trial energy.
-                    let trial =
-                        if use_cached { self.assemble_gradient(x, grad, inertia) } else { self.potential(x, inertia) };
+                    let trial = if use_cached {
+                        self.assemble_gradient(x, grad, inertia, low_rank.as_deref_mut().map(|l| &mut l.current))
+                    } else {
+                        self.potential(x, inertia)
+                    };
                     timings.evaluate += started.elapsed();
                     match trial {
                         Ok(p)
@@ -283,18 +326,47 @@ impl<'f> TissueSystem<'f> {
                 }
                 return Err(EngineError::NoConvergence { iterations: it, residual, tolerance: opts.force_tol });
             }
+            if std::mem::take(&mut reuse_fresh) {
+                use_cached = true;
+            }
             it += 1;
         }
         Err(EngineError::NoConvergence { iterations: opts.max_iterations, residual, tolerance: opts.force_tol })
     }
 
     /// Gradient of the (incremental) potential only, for modified-Newton
-    /// iterations that reuse a factorisation.
-    fn assemble_gradient(&self, x: &[V3], grad: &mut [V3], inertia: Option<&Inertia>) -> Result<f64, EngineError> {
+    /// iterations that reuse a factorisation; with `record`, the stencil
+    /// Hessians of the low-rank fields at `x` are recorded there (for the
+    /// factor's correction, [`super::low_rank`]).
+    fn assemble_gradient(
+        &self,
+        x: &[V3],
+        grad: &mut [V3],
+        inertia: Option<&Inertia>,
+        mut record: Option<&mut Vec<StencilTerm>>,
+    ) -> Result<f64, EngineError> {
         grad.iter_mut().for_each(|g| *g = [0.0; 3]);
+        if let Some(r) = record.as_deref_mut() {
+            r.clear();
+        }
         let mut e = 0.0;
-        for f in &self.fields {
-            e += f.accumulate(x, grad, None)?;
+        for (k, f) in self.fields.iter().enumerate() {
+            match (record.as_deref_mut(), &self.low_rank_stencils[k]) {
+                (Some(terms), Some(stencils)) => {
+                    let mut sink = HessianSink {
+                        dof: &self.dof,
+                        col_ptr: &[],
+                        row_idx: &[],
+                        stencil_slots: &[],
+                        values: &mut [],
+                        scale: 1.0,
+                        write: false,
+                        record: Some(Recorder { field: k as u32, stencils, terms }),
+                    };
+                    e += f.accumulate(x, grad, Some(&mut sink))?;
+                }
+                _ => e += f.accumulate(x, grad, None)?,
+            }
         }
         if let Some(m) = inertia {
             e += self.inertia_terms(x, m, Some(grad), None);
@@ -309,6 +381,14 @@ impl<'f> TissueSystem<'f> {
         if !on {
             self.work.cached = None;
         }
+    }
+
+    /// Whether reused factors take the low-rank correction for contact
+    /// stencils that changed since their factorisation ([`super::low_rank`];
+    /// default on). Off, a changed contact set is left to the stale factor
+    /// and the refactorisation test, as before the correction existed.
+    pub fn set_low_rank_correction(&mut self, on: bool) {
+        self.low_rank_correction = on;
     }
 
     /// Where the solves since [`TissueSystem::new`] (or the last

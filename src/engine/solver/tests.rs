@@ -104,3 +104,119 @@ fn factorisation_reuse_gives_the_same_trajectory() {
     let dev = a.iter().zip(&b).flat_map(|(p, q)| (0..3).map(move |i| (p[i] - q[i]).abs())).fold(0.0, f64::max);
     assert!(dev < 1e-5, "trajectories differ by {dev} mm");
 }
+
+/// A floor at a shared height pushing membrane points up: a penalty on the
+/// nodes and on the edge midpoints, switching on and off like instrument
+/// contact (and [`ForceField::low_rank`] like it).
+struct Floor {
+    points: Vec<(Vec<usize>, Vec<f64>)>,
+    level: std::sync::Arc<std::sync::RwLock<f64>>,
+    k: f64,
+}
+
+impl Floor {
+    fn eval(&self, x: &[V3], mut grad: Option<&mut [V3]>, mut hess: Option<&mut HessianSink>) -> f64 {
+        let level = *self.level.read().unwrap();
+        let mut e = 0.0;
+        for (s, (nodes, w)) in self.points.iter().enumerate() {
+            let depth = level - nodes.iter().zip(w).map(|(&n, w)| w * x[n][2]).sum::<f64>();
+            if depth <= 0.0 {
+                continue;
+            }
+            e += 0.5 * self.k * depth * depth;
+            if let Some(g) = grad.as_deref_mut() {
+                for (&n, w) in nodes.iter().zip(w) {
+                    g[n][2] -= self.k * depth * w;
+                }
+            }
+            if let Some(h) = hess.as_deref_mut() {
+                let m = 3 * nodes.len();
+                let mut block = vec![0.0; m * m];
+                for a in 0..nodes.len() {
+                    for b in 0..nodes.len() {
+                        block[(3 * a + 2) * m + 3 * b + 2] = self.k * w[a] * w[b];
+                    }
+                }
+                h.add_stencil(s, &block);
+            }
+        }
+        e
+    }
+}
+
+impl ForceField for Floor {
+    fn stencils(&self) -> Vec<Vec<usize>> {
+        self.points.iter().map(|p| p.0.clone()).collect()
+    }
+    fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
+        Ok(self.eval(x, None, None))
+    }
+    fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
+        Ok(self.eval(x, Some(grad), hess))
+    }
+    fn low_rank(&self) -> bool {
+        true
+    }
+}
+
+/// The contact-aware reuse (a reused factor corrected for the contact
+/// points that came or went, `low_rank`) changes the cost, not the answer:
+/// with a floor rising under a clamped membrane and falling again, every
+/// step lands where full Newton (no reuse) puts it, and the correction was
+/// in use.
+#[test]
+fn a_step_with_contact_changing_lands_where_full_newton_does() {
+    let law = FungDemiray::new(0.041384, 0.91093).unwrap();
+    let (mesh, ring) = annulus(2.25, 22.35, 24);
+    let last = *ring.iter().max().unwrap();
+    let fixed: Vec<bool> = ring.iter().map(|&r| r == 0 || r == last).collect();
+    let mass = vec![1e-4; mesh.vertices.len()];
+    let mut edges: Vec<[usize; 2]> = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| (0..3).map(move |k| [t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3])]))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    let points: Vec<(Vec<usize>, Vec<f64>)> = (0..mesh.vertices.len())
+        .map(|n| (vec![n], vec![1.0]))
+        .chain(edges.iter().map(|e| (e.to_vec(), vec![0.5, 0.5])))
+        .collect();
+    let run = |reuse: bool, correction: bool| {
+        let level = std::sync::Arc::new(std::sync::RwLock::new(-1.0));
+        let floor = Floor { points: points.clone(), level: level.clone(), k: 0.5 };
+        let mut sys =
+            TissueSystem::new(&fixed, vec![Box::new(Capsule::new(&law, &mesh).unwrap()), Box::new(floor)]).unwrap();
+        sys.set_reuse_factorisation(reuse);
+        sys.set_low_rank_correction(correction);
+        let mut x = mesh.vertices.clone();
+        for (p, &r) in x.iter_mut().zip(&ring) {
+            p[2] = 0.5 * (1.0 - r as f64 / last as f64);
+        }
+        let mut v = vec![[0.0; 3]; x.len()];
+        let mut states = vec![];
+        for s in 1..=80 {
+            // Up from below the membrane to 0.35 mm (the contact front moves
+            // in from the clamped rim), then down again (points leave).
+            *level.write().unwrap() = 0.35 * (std::f64::consts::PI * s as f64 / 60.0).sin();
+            let opts = NewtonOptions { force_tol: 1e-8, max_iterations: 60 };
+            sys.step(&mut x, &mut v, &mass, 0.002, [0.0; 3], 10.0, opts).unwrap();
+            states.push(x.clone());
+        }
+        (states, sys.factorisations(), sys.timings())
+    };
+    let (corrected, f_corrected, t_corrected) = run(true, true);
+    let (full, f_full, _) = run(false, false);
+    let (_, f_plain, _) = run(true, false);
+    println!("factorisations: corrected reuse {f_corrected}, plain reuse {f_plain}, full Newton {f_full}");
+    assert!(t_corrected.corrected_solves > 0, "the correction was never applied");
+    let dev = corrected
+        .iter()
+        .zip(&full)
+        .flat_map(|(a, b)| a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |i| (p[i] - q[i]).abs())))
+        .fold(0.0, f64::max);
+    assert!(dev < 1e-5, "trajectories differ by {dev} mm");
+    assert!(f_corrected < f_full, "reuse did not save factorisations: {f_corrected} vs {f_full}");
+    // The point of the correction: contact changes no longer force most refactorisations.
+    assert!(f_corrected < f_plain, "the correction saved no factorisations: {f_corrected} vs {f_plain}");
+}

@@ -148,4 +148,11 @@ impl ForceField for Contact {
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         Ok(self.penalty(x, Some(grad), hess))
     }
+
+    /// A point's term is non-zero only while it touches an instrument: the
+    /// solver corrects a reused factor for points that came or went
+    /// (`engine::solver`'s low-rank correction) instead of refactorising.
+    fn low_rank(&self) -> bool {
+        true
+    }
 }

@@ -211,6 +211,13 @@ impl ForceField for Friction {
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         self.accumulate_into(x, grad, hess, true)
     }
+
+    /// A point's term is non-zero only while it touches an instrument: the
+    /// solver corrects a reused factor for points that came or went
+    /// (`engine::solver`'s low-rank correction) instead of refactorising.
+    fn low_rank(&self) -> bool {
+        true
+    }
 }
 
 impl Friction {

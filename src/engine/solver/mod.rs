@@ -53,7 +53,7 @@ pub enum EngineError {
 
 mod anchors;
 mod force_field;
-mod low_rank;
+pub mod low_rank;
 mod newton;
 #[cfg(test)]
 mod tests;

@@ -27,7 +27,9 @@
 //! the elastic part does; the convergence test always uses the exact
 //! gradient, so the converged answer does not depend on any of this. When
 //! the changed stencils touch more than [`MAX_NODES`] nodes the system
-//! refactorises instead.
+//! refactorises instead; and a residual that did not halve is not blamed on
+//! the factor when the contact set changed during the last iteration
+//! ([`LowRank::contact_moved`]: the new points are corrected for next).
 
 use crate::engine::factor::Factor;
 use faer::{Mat, MatMut};
@@ -113,6 +115,8 @@ pub struct LowRank {
     lu: Vec<f64>,
     perm: Vec<usize>,
     t: Vec<f64>,
+    /// The stencils in contact at the last correction (or factorisation).
+    last_keys: Vec<(u32, u32)>,
 }
 
 impl LowRank {
@@ -136,6 +140,7 @@ impl LowRank {
             lu: vec![0.0; kk * kk],
             perm: vec![0; kk],
             t: vec![0.0; kk],
+            last_keys: Vec::with_capacity(256),
         }
     }
 
@@ -149,9 +154,19 @@ impl LowRank {
         }
         self.z_nodes.clear();
         self.k = 0;
+        self.last_keys.clear();
+        self.last_keys.extend(self.factored.iter().map(|t| t.key));
         if self.z.nrows() != n_dof {
             self.z = Mat::zeros(n_dof, 3 * MAX_NODES);
         }
+    }
+
+    /// Whether the stencils in contact now (the last gradient evaluation)
+    /// differ from those at the last correction or factorisation: a point
+    /// came or went during the last Newton iteration.
+    pub fn contact_moved(&mut self) -> bool {
+        sort_terms(&mut self.current);
+        !self.current.iter().map(|t| t.key).eq(self.last_keys.iter().copied())
     }
 
     /// Rank of the correction the last [`LowRank::prepare`] made.
@@ -234,6 +249,8 @@ impl LowRank {
             self.node_col[n] = col;
             self.z_nodes.push(n);
         }
+        self.last_keys.clear();
+        self.last_keys.extend(self.current.iter().map(|t| t.key));
         let k = 3 * self.nodes.len();
         self.k = k;
         if k == 0 {
@@ -541,6 +558,29 @@ mod tests {
         lr.current.extend([t0, t1]);
         assert!(lr.prepare(&dof, &mut factor, false));
         assert_eq!(lr.rank(), 0);
+    }
+
+    /// `contact_moved` compares the contact set with the last correction's
+    /// (or the factor's), not with the factor's always.
+    #[test]
+    fn a_moved_contact_set_is_seen_against_the_last_correction() {
+        let n = 6;
+        let (pattern, lower, _) = chain(n);
+        let dof: Vec<Option<usize>> = (0..n).map(|a| Some(3 * a)).collect();
+        let mut factor = Factor::new(&pattern, FactorKind::Auto).unwrap();
+        assert!(factor.factorise(&pattern, &lower));
+        let t = |key: u32| point_term(key, &[key as usize], &[1.0], [0.0, 0.0, 1.0], 10.0);
+        let mut lr = LowRank::new(n);
+        lr.assembled.extend([t(0), t(1)]);
+        lr.factorised(3 * n);
+        lr.current.extend([t(0), t(1)]);
+        assert!(!lr.contact_moved());
+        lr.current.clear();
+        lr.current.extend([t(0), t(2)]);
+        assert!(lr.contact_moved());
+        assert!(lr.prepare(&dof, &mut factor, false));
+        assert_eq!(lr.rank(), 6);
+        assert!(!lr.contact_moved(), "same set as the last correction");
     }
 
     #[test]

@@ -174,6 +174,9 @@ impl<'f> TissueSystem<'f> {
         let mut evaluated: Option<f64> = None;
         // Whether the factor made in this iteration serves the next ones too.
         let mut reuse_fresh = false;
+        // Contraction failures put down to a changed contact set.
+        const MAX_EXCUSED: usize = 2;
+        let mut excused = 0;
         let mut it = 0;
         while it <= opts.max_iterations {
             let started = clock();
@@ -206,10 +209,17 @@ impl<'f> TissueSystem<'f> {
             if it == opts.max_iterations {
                 break;
             }
-            // A stale matrix that no longer contracts the residual fast is replaced.
+            // A stale matrix that no longer contracts the residual fast is
+            // replaced; unless contact points came or went in the last
+            // iteration (twice at most a solve): the residual then grew from
+            // the new contact set, which the correction below takes in.
             if use_cached && residual > 0.5 * previous_residual {
-                use_cached = false;
-                continue;
+                let moved = low_rank.as_deref_mut().is_some_and(|l| l.contact_moved());
+                if !(moved && excused < MAX_EXCUSED) {
+                    use_cached = false;
+                    continue;
+                }
+                excused += 1;
             }
             // Contact stencils that changed since the factorisation enter the
             // reused factor as a low-rank correction (a large change refactorises).

@@ -41,6 +41,10 @@ pub const MAX_NODES: usize = 24;
 /// Most nodes in one low-rank stencil (a surface point inside a triangle).
 pub const MAX_STENCIL_NODES: usize = 3;
 
+/// Stencil terms in contact the buffers are made for (each point touching
+/// an instrument has a contact and a friction term).
+pub const TERMS: usize = 512;
+
 const NONE: usize = usize::MAX;
 
 /// The dense Hessian of one stencil of a low-rank field, as assembled.
@@ -120,18 +124,18 @@ pub struct LowRank {
 }
 
 impl LowRank {
-    /// Buffers for a system of `n_nodes` nodes (the term lists grow while
-    /// warming up, then stay).
+    /// Buffers for a system of `n_nodes` nodes (room for [`TERMS`] terms in
+    /// contact; beyond, a term list grows once, then stays).
     pub fn new(n_nodes: usize) -> Self {
         let kk = 3 * MAX_NODES;
         Self {
-            factored: Vec::with_capacity(256),
-            assembled: Vec::with_capacity(256),
-            current: Vec::with_capacity(256),
+            factored: Vec::with_capacity(TERMS),
+            assembled: Vec::with_capacity(TERMS),
+            current: Vec::with_capacity(TERMS),
             node_col: vec![NONE; n_nodes],
             z_nodes: Vec::with_capacity(MAX_NODES),
             z: Mat::zeros(0, 0),
-            changes: Vec::with_capacity(512),
+            changes: Vec::with_capacity(2 * TERMS),
             nodes: Vec::with_capacity(MAX_NODES),
             local: vec![NONE; n_nodes],
             k: 0,
@@ -140,7 +144,7 @@ impl LowRank {
             lu: vec![0.0; kk * kk],
             perm: vec![0; kk],
             t: vec![0.0; kk],
-            last_keys: Vec::with_capacity(256),
+            last_keys: Vec::with_capacity(TERMS),
         }
     }
 

@@ -58,13 +58,15 @@ pub struct OrganBody {
 /// triangles are not much smaller than the tip goes through the net of
 /// nodes: the 10 mm ball did from 5–7 mm on the 8 mm lattice. Points inside
 /// the triangles hold it past the seed's 16 mm (tested), at a price: more
-/// points enter and leave contact as a tip moves, so the reused
-/// factorisation goes stale sooner (on the default graded spleen, about 0.09
-/// refactorisations and 1.5 Newton iterations per step against 0.01 and
-/// 1.15, less than half the step rate: `engine_figures contact=triangles`).
-/// So it is a choice per organ: the
-/// simulator's coarse lattice samples triangles; the engine's default
-/// graded mesh, whose capsule is finer, keeps node contact.
+/// points enter and leave contact as a tip moves. The reused factorisation
+/// takes the points that came or went in by a low-rank correction
+/// ([`crate::engine::solver::low_rank`]), so what remains of the price is
+/// mostly the points' evaluation: on the default graded spleen edge
+/// sampling runs at about two thirds of node sampling's step rate
+/// (`engine_figures quick organs contact=edges|nodes`, README "Engine
+/// speed"). The simulator samples edges (`SceneConfig::contact_sampling`):
+/// on the graded spleen the 10 mm ball stays out at 16 mm
+/// (`tests/graded_contact.rs`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ContactSampling {
     /// The capsule's nodes.

@@ -21,7 +21,7 @@ pub mod offscreen;
 pub mod readback;
 pub mod renderer;
 pub mod scene;
-mod shadow;
+pub mod shadow;
 
 pub use gpu::{Gpu, RenderError};
 pub use lens::Lens;

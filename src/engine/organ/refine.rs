@@ -47,7 +47,7 @@ pub const BENCHMARK_CAPSULE_NODES: usize = 1002;
 ///    (chord sag, mostly a fraction of a millimetre) as far as every
 ///    tetrahedron round them keeps a third of its volume and no capsule
 ///    triangle turns over or crosses another
-///    ([`project_new_capsule_nodes`]: on a rim thinner than the spacing
+///    (`project::project_new_capsule_nodes`: on a rim thinner than the spacing
 ///    the closest point lies sideways, and unguarded moves crossed 14
 ///    triangle pairs on the male HuBMAP spleen).
 ///

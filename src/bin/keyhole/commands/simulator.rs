@@ -161,6 +161,12 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
                 String::new()
             }
         );
+        let shares: Vec<String> = s
+            .budget
+            .iter()
+            .map(|b| format!("{} at {:.0} % and ≤ {:.0} Hz", b.frames, 100.0 * b.render_scale, b.frame_rate_cap_hz))
+            .collect();
+        eprintln!("frame budget: frames {}", shares.join(", "));
     }
     Ok(())
 }

@@ -43,6 +43,9 @@ pub struct AppOptions {
     /// each frame on stderr (frame, physics time, insertions, grasp) for
     /// whoever drives it.
     pub live_input: bool,
+    /// Lower the render scale and frame rate while the physics is behind
+    /// real time ([`super::budget`]); off: full resolution at up to 60 Hz.
+    pub frame_budget: bool,
     /// Where to write the exercise metrics (JSON) at the end.
     pub metrics_out: Option<PathBuf>,
     /// Overwrite an existing metrics file.
@@ -71,6 +74,7 @@ impl Default for AppOptions {
             frames: None,
             seconds: None,
             live_input: false,
+            frame_budget: true,
             metrics_out: None,
             force: false,
             preset: None,
@@ -503,7 +507,7 @@ impl Running {
             cursor: None,
             probe_radius,
             support_radius,
-            budget: FrameBudget::new(),
+            budget: if opts.frame_budget { FrameBudget::new() } else { FrameBudget::fixed() },
             scene: config_scene,
         })
     }

@@ -58,6 +58,8 @@ pub struct FrameBudget {
     fell_behind_at: Option<(usize, f64)>,
     /// Frames drawn at each level (for the run's summary).
     frames_at: Vec<u64>,
+    /// Never leaves full resolution at 60 Hz (`keyhole --no-frame-budget`).
+    fixed: bool,
 }
 
 impl Default for FrameBudget {
@@ -78,7 +80,13 @@ impl FrameBudget {
             comfortable_since: None,
             fell_behind_at: None,
             frames_at: vec![0; Self::LEVELS],
+            fixed: false,
         }
+    }
+
+    /// A budget that always draws at full resolution and up to 60 Hz.
+    pub fn fixed() -> Self {
+        FrameBudget { fixed: true, ..Self::new() }
     }
 
     /// The internal render scale to draw the next frame at.
@@ -101,7 +109,7 @@ impl FrameBudget {
     /// says nothing about the budget).
     pub fn frame(&mut self, now: f64, real_time_factor: f64, running: bool) {
         self.frames_at[self.level] += 1;
-        if !running || !real_time_factor.is_finite() || now - self.last_decision < DECISION_S {
+        if self.fixed || !running || !real_time_factor.is_finite() || now - self.last_decision < DECISION_S {
             return;
         }
         if real_time_factor < TARGET_REAL_TIME {
@@ -160,6 +168,9 @@ mod tests {
         assert_eq!((b.render_scale(), b.frame_rate()), (1.0, 60.0));
         run(&mut b, 30.0, 5.0, |_| 0.96);
         assert_eq!(b.level, 0, "0.96 of real time is within the target");
+        let mut fixed = FrameBudget::fixed();
+        run(&mut fixed, 0.0, 10.0, |_| 0.2);
+        assert_eq!((fixed.render_scale(), fixed.frame_rate()), (1.0, 60.0));
     }
 
     #[test]

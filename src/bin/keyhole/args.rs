@@ -39,6 +39,11 @@ pub struct SimulatorArgs {
     /// With --live-input: exit after S seconds of wall clock (from the first frame).
     #[arg(long, requires = "live_input")]
     pub seconds: Option<f64>,
+    /// Draw every frame at full resolution and up to 60 Hz however far the
+    /// physics falls behind (for comparison; by default the frame budget
+    /// lowers both while the physics is below 0.95 of real time).
+    #[arg(long)]
+    pub no_frame_budget: bool,
     /// Write the exercise metrics (JSON) here on exit.
     #[arg(long)]
     pub metrics_out: Option<PathBuf>,

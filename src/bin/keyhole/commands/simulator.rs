@@ -125,6 +125,7 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
         frames: a.frames,
         seconds: a.seconds,
         live_input: a.live_input,
+        frame_budget: !a.no_frame_budget,
         metrics_out: a.metrics_out,
         force: a.force,
         preset,

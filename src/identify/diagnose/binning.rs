@@ -58,6 +58,8 @@ fn bin_by(s: &Samples, k: usize, within_phases: bool) -> Samples {
         }
         out.series.push(start..out.len());
     }
+    // Means of a ramp lie on the same line: the rates are the full data's.
+    out.rates = s.rates.clone();
     out
 }
 
@@ -89,6 +91,7 @@ mod tests {
             cycle: vec![1; n],
             phase,
             series: std::iter::once(0..n).collect(),
+            rates: vec![None],
         }
     }
 

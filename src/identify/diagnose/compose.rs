@@ -2,7 +2,8 @@
 //! physical order of [`Stage`]: kinematic effects map the recorded depth to
 //! the membrane's (contact-point offset `d − δ`, then the rig's deflection
 //! `d = d_m + cF`); the elastic law, with pre-stretch, bending, cycle
-//! softening (preconditioning) and damage, gives the elastic force; the
+//! softening (preconditioning), the recording's rate factor
+//! (`rate_dependence`, [`super::rate`]) and damage, gives the elastic force; the
 //! relaxation convolves it (Prony or power law, [`super::relaxation`]); the
 //! force offset and the load cell's drift add last. This module owns the
 //! parameter layout of a combination ([`Model`]) and its prediction; it must
@@ -42,6 +43,7 @@ struct Slots {
     prony: Vec<(usize, usize)>,
     power: Option<(usize, usize, usize)>,
     drift: Option<usize>,
+    rate: Option<usize>,
 }
 
 /// A combination of catalogue entries as one forward model over the samples.
@@ -129,6 +131,7 @@ impl<'s> Model<'s> {
                 }
                 Kind::PowerLawRelaxation => slots.power = Some((first, first + 1, first + 2)),
                 Kind::LoadCellDrift => slots.drift = Some(first),
+                Kind::RateDependence => slots.rate = Some(first),
             }
         }
         if samples.bulk.is_some() {
@@ -200,14 +203,18 @@ impl<'s> Model<'s> {
         let k_plate = sl.plate.map_or(0.0, |i| plate_stiffness(theta[i], s.geometry));
         let delta = sl.delta.map_or(0.0, |i| theta[i]);
         let mut fe = vec![0.0; s.len()];
+        // The whole elastic response (membrane and plate) scales with the rate.
+        let rate_factor = super::rate::factors(&s.rates, sl.rate.map_or(0.0, |i| theta[i]));
         // Damage remembers the largest membrane depth reached so far, across
         // the recordings of one specimen (taken in the order given).
         let (mut d_max, mut u_max) = (0.0f64, 0.0f64);
-        for r in &s.series {
+        for (ri, r) in s.series.iter().enumerate() {
+            let rf = rate_factor.get(ri).copied().unwrap_or(1.0);
+            let k_plate = k_plate * rf;
             // The last sample's membrane depth over measured depth, to start the next.
             let mut ratio = f64::NAN;
             for i in r.clone() {
-                let scale = match sl.precond {
+                let scale = rf * match sl.precond {
                     Some((a, b)) => {
                         let c = s.cycle[i].max(1) as f64;
                         mu * (1.0 - theta[a] * (1.0 - (-(c - 1.0) / theta[b]).exp()))
@@ -295,6 +302,7 @@ mod tests {
             cycle: vec![1; n],
             phase,
             series: std::iter::once(0..n).collect(),
+            rates: vec![Some(2.0)],
         }
     }
 
@@ -314,6 +322,7 @@ mod tests {
             Kind::DisplacementOffset,
             Kind::Pretension,
             Kind::BendingStiffness,
+            Kind::RateDependence,
         ];
         let m = Model::new(&all, 2, &s);
         assert_eq!(m.effects[0].stage(), Stage::Kinematic);
@@ -326,5 +335,33 @@ mod tests {
         for (a, b) in f.iter().zip(&f0) {
             assert!((a - b).abs() < 1e-12, "{a} vs {b}");
         }
+    }
+
+    /// Two recordings of one ramp, the second 10× faster: with
+    /// `rate_dependence` the second's elastic force (offset aside) is the
+    /// first's times 10^m, with a compliant rig as well (the membrane depth
+    /// then differs, so only the plain case is compared sample by sample).
+    #[test]
+    fn the_rate_factor_scales_each_recording_by_its_rate() {
+        let one = ramp_hold();
+        let mut s = one.clone();
+        let n = one.len();
+        s.depth.extend_from_slice(&one.depth);
+        s.force.extend_from_slice(&one.force);
+        s.time.extend(one.time.iter().map(|t| t / 10.0));
+        s.cycle.extend_from_slice(&one.cycle);
+        s.phase.extend_from_slice(&one.phase);
+        s.series.push(n..2 * n);
+        s.rates = vec![Some(2.0), Some(20.0)];
+        let m = Model::new(&[Kind::RateDependence], 0, &s);
+        assert_eq!(m.effects[0].stage(), Stage::Elastic);
+        let f = m.predict_all(&[0.2, 2.0, 0.0, 0.1]).unwrap();
+        let k = 10f64.powf(0.1);
+        for i in 0..n {
+            assert!((f[n + i] - k * f[i]).abs() <= 1e-12 * f[i].abs().max(1e-12), "{i}: {} vs {}", f[n + i], k * f[i]);
+        }
+        let mc = Model::new(&[Kind::RateDependence, Kind::InstrumentCompliance], 0, &s);
+        let fc = mc.predict_all(&[0.2, 2.0, 0.0, 0.1, 0.5]).unwrap();
+        assert!(fc[2 * n - 1] > fc[n - 1] && fc[2 * n - 1] < k * fc[n - 1], "{} {}", fc[2 * n - 1], fc[n - 1]);
     }
 }

@@ -28,6 +28,9 @@ pub struct Samples {
     pub phase: Vec<Phase>,
     /// Index ranges of each recording (series) in the flat arrays.
     pub series: Vec<std::ops::Range<usize>>,
+    /// Ramp rate (mm/s) of each series, `None` without a time axis
+    /// ([`super::rate::ramp_rate`]).
+    pub rates: Vec<Option<f64>>,
 }
 
 /// The time scales a recording can resolve: the sampling interval and the
@@ -53,6 +56,7 @@ impl Samples {
             cycle: vec![],
             phase: vec![],
             series: vec![],
+            rates: vec![],
         }
     }
     pub fn len(&self) -> usize {
@@ -135,6 +139,7 @@ pub enum Kind {
     DisplacementOffset,
     InstrumentCompliance,
     LoadCellDrift,
+    RateDependence,
 }
 
 /// One extra parameter of an entry: name, admissible range, whether each
@@ -169,7 +174,7 @@ impl Extra {
 pub const MAX_PRONY_TERMS: usize = 4;
 
 impl Kind {
-    pub const ALL: [Kind; 10] = [
+    pub const ALL: [Kind; 11] = [
         Kind::None,
         Kind::ViscoelasticRelaxation,
         Kind::PowerLawRelaxation,
@@ -180,6 +185,7 @@ impl Kind {
         Kind::DisplacementOffset,
         Kind::InstrumentCompliance,
         Kind::LoadCellDrift,
+        Kind::RateDependence,
     ];
 
     pub fn id(self) -> &'static str {
@@ -194,6 +200,7 @@ impl Kind {
             Kind::DisplacementOffset => "displacement_offset",
             Kind::InstrumentCompliance => "instrument_compliance",
             Kind::LoadCellDrift => "load_cell_drift",
+            Kind::RateDependence => "rate_dependence",
         }
     }
 
@@ -204,17 +211,23 @@ impl Kind {
     pub fn stage(self) -> Stage {
         match self {
             Kind::DisplacementOffset | Kind::InstrumentCompliance => Stage::Kinematic,
-            Kind::None | Kind::Preconditioning | Kind::Damage | Kind::BendingStiffness | Kind::Pretension => {
-                Stage::Elastic
-            }
+            Kind::None
+            | Kind::Preconditioning
+            | Kind::Damage
+            | Kind::BendingStiffness
+            | Kind::Pretension
+            | Kind::RateDependence => Stage::Elastic,
             Kind::ViscoelasticRelaxation | Kind::PowerLawRelaxation => Stage::Relaxation,
             Kind::LoadCellDrift => Stage::Additive,
         }
     }
 
-    /// Entries that describe one mechanism two ways and never combine.
+    /// Entries that describe one mechanism two ways and never combine: the
+    /// two relaxations, and either relaxation with `rate_dependence` (the
+    /// ramp-only limit of power-law relaxation, [`super::rate`]).
     pub fn excludes(self, other: Kind) -> bool {
-        self == other || (self.stage() == Stage::Relaxation && other.stage() == Stage::Relaxation)
+        let rate_like = |k: Kind| k.stage() == Stage::Relaxation || k == Kind::RateDependence;
+        self == other || (rate_like(self) && rate_like(other))
     }
 
     pub fn description(self) -> &'static str {
@@ -241,6 +254,9 @@ impl Kind {
                 "the probe/load cell deflects: measured d = membrane depth + c·F (compliance c)"
             }
             Kind::LoadCellDrift => "the load cell's zero drifts linearly in time: f = … + ε + β t",
+            Kind::RateDependence => {
+                "power-law rate sensitivity across recordings: the apparent modulus of a recording at ramp rate v is μ (v/v₁)^m, v₁ the first recording's rate"
+            }
         }
     }
 
@@ -290,6 +306,9 @@ impl Kind {
                 vec![Extra::new("c_mm_per_N", (0.0, 20.0), (true, false), &[0.1, 0.4, 1.0, 3.0], 1e-5)]
             }
             Kind::LoadCellDrift => vec![Extra::new("drift_N_per_s", (-1.0, 1.0), (false, false), &[0.0], 1e-8)],
+            Kind::RateDependence => {
+                vec![Extra::new("rate_exponent", (0.0, 1.0), (true, false), &[0.02, 0.1, 0.3], 1e-5)]
+            }
         }
     }
 
@@ -306,6 +325,7 @@ impl Kind {
             Kind::DisplacementOffset => Some("delta_mm"),
             Kind::InstrumentCompliance => Some("c_mm_per_N"),
             Kind::LoadCellDrift => Some("drift_N_per_s"),
+            Kind::RateDependence => Some("rate_exponent"),
         }
     }
 
@@ -317,6 +337,7 @@ impl Kind {
             Kind::Damage => s.revisits_depth(),
             Kind::LoadCellDrift => s.phase.contains(&Phase::Hold) || s.cycles() >= 2,
             Kind::Pretension | Kind::BendingStiffness => s.bulk.is_none(),
+            Kind::RateDependence => super::rate::not_applicable(&s.rates).is_none(),
             _ => true,
         }
     }
@@ -349,6 +370,9 @@ impl Kind {
             Kind::DisplacementOffset => "an independent contact detection (force threshold or imaging at touch-down)",
             Kind::InstrumentCompliance => "a push against a rigid surface to calibrate the rig's deflection",
             Kind::LoadCellDrift => "the load cell's reading with the probe lifted off at the end",
+            Kind::RateDependence => {
+                "a hold at constant depth (a rate-dependent modulus alone predicts no relaxation) or a third rate (log force against log rate is a straight line)"
+            }
         }
     }
 }

@@ -3,8 +3,8 @@
 //! how much of the mismatch remains. This module owns the pipeline behind
 //! `keyhole diagnose` ([`diagnose`]); its stages live in [`noise`],
 //! [`binning`] (long recordings as means, within the time limit),
-//! [`locate`], [`hypotheses`] (the catalogue), [`compose`] (the forward model
-//! of a combination), [`optimum`] (each fit to its optimum), [`selection`]
+//! [`locate`], [`hypotheses`] (the catalogue), [`rate`] (the ramp rate of
+//! each recording), [`compose`] (the forward model of a combination), [`optimum`] (each fit to its optimum), [`selection`]
 //! (which effects earn their place) and [`report`] (text, JSON, the extended
 //! preset). It must not read or write files, print, or draw.
 
@@ -15,6 +15,7 @@ pub mod hypotheses;
 pub mod locate;
 pub mod noise;
 pub mod optimum;
+pub mod rate;
 pub mod relaxation;
 pub mod report;
 pub mod selection;
@@ -132,7 +133,9 @@ impl Diagnosis {
 
 /// Builds the joint sample set of several recordings of one specimen. A
 /// recording without a time column gets time from its `rate_mm_per_s`
-/// (path length / rate), else the sample index.
+/// (path length / rate), else the sample index (and then no known ramp
+/// rate). Each recording's ramp rate is its depth/time slope
+/// ([`rate::ramp_rate`]).
 pub fn samples_from(recordings: &[Recording]) -> Result<Samples, DiagnoseError> {
     let first = recordings.first().ok_or(DiagnoseError::NoRecordings)?;
     if let Some(index) = recordings.iter().position(|r| matches!(r.rig, Rig::Compression { .. })) {
@@ -162,6 +165,7 @@ pub fn samples_from(recordings: &[Recording]) -> Result<Samples, DiagnoseError> 
             });
         }
         let n = r.len();
+        let timed = r.time_s.is_some() || r.rate_mm_per_s.is_some_and(|v| v > 0.0);
         let time = match (&r.time_s, r.rate_mm_per_s) {
             (Some(t), _) => t.clone(),
             (None, Some(rate)) if rate > 0.0 => {
@@ -176,6 +180,7 @@ pub fn samples_from(recordings: &[Recording]) -> Result<Samples, DiagnoseError> 
         let phase = locate::phases(&r.displacement_mm);
         let cycle = r.cycle.clone().unwrap_or_else(|| locate::infer_cycles(&phase));
         let start = s.len();
+        s.rates.push(rate::ramp_rate(&r.displacement_mm, &time, &phase, timed));
         s.depth.extend_from_slice(&r.displacement_mm);
         s.force.extend_from_slice(&r.force_n);
         s.time.extend(time);
@@ -353,6 +358,9 @@ pub fn diagnose(
     let work = search.work + scored.iter().map(|h| h.work).sum::<u64>();
     let verdict = steps.first().map(|st| st.added).unwrap_or(Kind::None);
     let mut notes: Vec<String> = binned.into_iter().collect();
+    if options.only.as_ref().is_none_or(|o| o.contains(&Kind::RateDependence)) {
+        notes.extend(rate::not_applicable(&s.rates));
+    }
     for (i, r) in recordings.iter().enumerate() {
         if let Some(m) = crate::identify::geometry::mismatch(r) {
             let which = if recordings.len() > 1 { format!("recording {}: ", i + 1) } else { String::new() };

@@ -4,7 +4,7 @@
 //! single and compound accuracy reported separately. This module owns the
 //! scoring of outcomes and the evaluation report.
 
-use super::{generate_effects, Truth};
+use super::{generate_effects, Case, Truth};
 use crate::identify::diagnose::hypotheses::Kind;
 use crate::identify::diagnose::{self, Diagnosis};
 use crate::io::recording::Recording;
@@ -78,6 +78,11 @@ impl Outcome {
 /// Generates a case blind: the analysis sees only the CSV text.
 pub fn run_case(effects: &[Kind], seed: u64, samples: usize) -> Result<Outcome, String> {
     let case = generate_effects(effects, seed, samples).map_err(|e| e.to_string())?;
+    run_generated(case, seed)
+}
+
+/// Analyses a generated case blind (from its CSV text only).
+pub fn run_generated(case: Case, seed: u64) -> Result<Outcome, String> {
     let blind: Vec<Recording> = case
         .recordings
         .iter()

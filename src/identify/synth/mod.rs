@@ -12,7 +12,7 @@
 pub mod evaluate;
 pub mod protocol;
 
-pub use evaluate::{evaluate, run_case, Evaluation, Outcome};
+pub use evaluate::{evaluate, run_case, run_generated, Evaluation, Outcome};
 pub use protocol::Protocol;
 
 use crate::identify::diagnose::hypotheses::{plate_stiffness, Kind};
@@ -121,6 +121,9 @@ fn protocol_for(effects: &[Kind], rng: &mut StdRng, three_terms: bool) -> Protoc
     if three_terms {
         return Protocol::Staircase { hold_s: 100 };
     }
+    if has(Kind::RateDependence) {
+        return Protocol::TwoRates(10);
+    }
     if has(Kind::Damage) {
         return Protocol::RisingCycles;
     }
@@ -134,7 +137,7 @@ fn protocol_for(effects: &[Kind], rng: &mut StdRng, three_terms: bool) -> Protoc
     if relax {
         return match rng.random_range(0..4) {
             0 => Protocol::LoadHoldUnload,
-            1 => Protocol::TwoRates,
+            1 => Protocol::TwoRates(8),
             2 => Protocol::Staircase { hold_s: 30 },
             _ => Protocol::CyclesWithHold(2),
         };
@@ -152,8 +155,17 @@ fn protocol_for(effects: &[Kind], rng: &mut StdRng, three_terms: bool) -> Protoc
         2 => Protocol::Cycles(3),
         3 => Protocol::Staircase { hold_s: 30 },
         4 => Protocol::CyclesWithHold(2),
-        _ => Protocol::TwoRates,
+        _ => Protocol::TwoRates(8),
     }
+}
+
+/// What a caller may fix instead of drawing it (the tests' exact cases).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    /// The protocol (drawn to suit the effects otherwise).
+    pub protocol: Option<Protocol>,
+    /// The rate exponent `m` of `rate_dependence` (drawn in 0.05–0.2 otherwise).
+    pub rate_exponent: Option<f64>,
 }
 
 /// Generates one case with every effect of `effects` hidden at once.
@@ -178,8 +190,17 @@ fn protocol_for(effects: &[Kind], rng: &mut StdRng, three_terms: bool) -> Protoc
 /// 0.7–2 over 3–4 cycles; damage s 0.15–0.35 on rising cycles; bending with
 /// plate stiffness 0.01–0.03 N/mm; pre-strain 2–6 %; contact-point offset
 /// 0.6–1.5 mm either way; rig compliance 0.15–0.5 mm/N; load-cell drift of
-/// 0.02–0.05 N over the recording, either sign.
+/// 0.02–0.05 N over the recording, either sign; rate dependence with
+/// exponent 0.05–0.2 on two recordings 10× apart in rate, the modulus of
+/// each scaled by `(v/v₁)^m` at the path's exact rate (the analysis
+/// estimates the rate from the samples' slope).
 pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<Case, SynthError> {
+    generate_with(effects, seed, samples, &Overrides::default())
+}
+
+/// [`generate_effects`] with some draws fixed by `fixed` (the random
+/// stream is drawn the same either way).
+pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overrides) -> Result<Case, SynthError> {
     if samples < 60 {
         return Err(SynthError::TooFewSamples(samples));
     }
@@ -204,6 +225,7 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
     let rate = pick(&mut rng, 0.5, 2.0);
     let three_terms = effects == [Kind::ViscoelasticRelaxation] && rng.random_bool(0.25);
     let protocol = protocol_for(&effects, &mut rng, three_terms);
+    let protocol = fixed.protocol.unwrap_or(protocol);
     let mut params: Vec<(String, f64)> = vec![];
     let mut set = |n: &str, v: f64| {
         params.push((n.to_string(), v));
@@ -212,6 +234,7 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
     let mut prony: Vec<(f64, f64)> = vec![];
     let (mut power, mut soft, mut c0, mut dplate, mut e0, mut delta, mut comp, mut dmg, mut drift_total) =
         (None, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut rate_m = 0.0;
     let mut mains = vec![];
     for &k in &effects {
         let main = match k {
@@ -272,6 +295,11 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
                 drift_total = sign * pick(&mut rng, 0.02, 0.05);
                 drift_total
             }
+            Kind::RateDependence => {
+                let m = pick(&mut rng, 0.05, 0.2);
+                rate_m = set("rate_exponent", fixed.rate_exponent.unwrap_or(m));
+                rate_m
+            }
         };
         mains.push(main);
     }
@@ -291,8 +319,16 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
         params.push(("drift_N_per_s".into(), drift));
         mains[effects.iter().position(|k| *k == Kind::LoadCellDrift).expect("present")] = drift;
     }
-    // Elastic force along a (fine) depth history with its cycles.
-    let elastic = |d_rec: &[f64], cyc: &[u32]| -> Result<Vec<f64>, SynthError> {
+    // Each path's modulus factor (v/v₁)^m, at the path's exact first-segment rate.
+    let path_rate = |p: &protocol::Path| {
+        let ((t0, d0), (t1, d1)) = (p.knots[0], p.knots[1]);
+        (d1 - d0).abs() / (t1 - t0)
+    };
+    let v1 = path_rate(&paths[0]);
+    // Elastic force along a (fine) depth history with its cycles, the
+    // modulus (membrane and plate) scaled by `rf`.
+    let elastic = |d_rec: &[f64], cyc: &[u32], rf: f64| -> Result<Vec<f64>, SynthError> {
+        let kplate = kplate * rf;
         let d_off: Vec<f64> = d_rec.iter().map(|d| d - delta).collect();
         let (d_mem, u): (Vec<f64>, Vec<f64>) = if has(Kind::InstrumentCompliance) {
             d_off
@@ -302,7 +338,7 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
                     if d <= 0.0 {
                         return (d, 0.0);
                     }
-                    let m = mu * soften(c);
+                    let m = rf * mu * soften(c);
                     let rec = |k: usize| fine_m[k] + comp * (m * fine_u[k] + kplate * fine_m[k]);
                     let (mut lo, mut hi) = (0usize, fine_m.len() - 1);
                     while hi - lo > 1 {
@@ -324,7 +360,7 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
         let mut out = Vec::with_capacity(u.len());
         let (mut m_max, mut u_max) = (0.0f64, 0.0f64);
         for i in 0..u.len() {
-            let mut f = mu * soften(cyc[i]) * u[i] + kplate * d_mem[i].max(0.0);
+            let mut f = rf * mu * soften(cyc[i]) * u[i] + kplate * d_mem[i].max(0.0);
             if has(Kind::Damage) {
                 if d_mem[i] >= m_max {
                     m_max = d_mem[i];
@@ -339,6 +375,7 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
     };
     let mut recordings = vec![];
     for path in &paths {
+        let rf = (path_rate(path) / v1).powf(rate_m);
         let t_end = path.duration();
         let times: Vec<f64> = (0..per).map(|k| t_end * k as f64 / (per - 1) as f64).collect();
         let (depth, cycle): (Vec<f64>, Vec<u32>) = times.iter().map(|&t| path.at(t)).unzip();
@@ -347,14 +384,14 @@ pub fn generate_effects(effects: &[Kind], seed: u64, samples: usize) -> Result<C
             let fine_t: Vec<f64> =
                 (0..(per - 1) * sub + 1).map(|j| t_end * j as f64 / ((per - 1) * sub) as f64).collect();
             let (fine_d, fine_c): (Vec<f64>, Vec<u32>) = fine_t.iter().map(|&t| path.at(t)).unzip();
-            let fe = elastic(&fine_d, &fine_c)?;
+            let fe = elastic(&fine_d, &fine_c, rf)?;
             let f = match power {
                 Some((g, t0, alpha)) => power_law_direct(&fine_t, &fe, g, t0, alpha),
                 None => qlv_trapezoid(&fine_t, &fe, &prony),
             };
             (0..per).map(|k| f[k * sub]).collect()
         } else {
-            elastic(&depth, &cycle)?
+            elastic(&depth, &cycle, rf)?
         };
         let force: Vec<f64> =
             force.iter().zip(&times).map(|(f, t)| f + offset + drift * t + normal.sample(&mut rng)).collect();

@@ -19,8 +19,9 @@ pub enum Protocol {
     /// Cycles to 60 %, 80 % and 100 % of the depth and a last one to 100 %
     /// (the Mullins protocol), with a 10 s hold at each peak.
     RisingCycles,
-    /// Two recordings of one load–unload triangle, the second 8× faster.
-    TwoRates,
+    /// Two recordings of one load–unload triangle, the second this many
+    /// times faster.
+    TwoRates(u32),
 }
 
 impl Protocol {
@@ -32,7 +33,7 @@ impl Protocol {
             Protocol::CyclesWithHold(n) => format!("{n} cycles with hold"),
             Protocol::Staircase { hold_s } => format!("staircase ({hold_s} s holds)"),
             Protocol::RisingCycles => "rising cycles".into(),
-            Protocol::TwoRates => "two rates".into(),
+            Protocol::TwoRates(k) => format!("two rates ({k}×)"),
         }
     }
 
@@ -132,12 +133,12 @@ pub fn paths(p: Protocol, dmax: f64, rate: f64) -> Vec<Path> {
                 path.go(0.0, rate, c as u32 + 1);
             }
         }
-        Protocol::TwoRates => {
+        Protocol::TwoRates(k) => {
             let mut fast = Path::new();
             path.go(dmax, rate, 1);
             path.go(0.0, rate, 1);
-            fast.go(dmax, 8.0 * rate, 1);
-            fast.go(0.0, 8.0 * rate, 1);
+            fast.go(dmax, k as f64 * rate, 1);
+            fast.go(0.0, k as f64 * rate, 1);
             return vec![path, fast];
         }
     }

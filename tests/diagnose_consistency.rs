@@ -59,6 +59,7 @@ fn value(name: &str) -> f64 {
         // About 4 mm of rig deflection at the peak force: the instructive miss.
         "c_mm_per_N" => 2.0,
         "drift_N_per_s" => 2e-4,
+        "rate_exponent" => 0.1,
         n => panic!("no test value for {n}"),
     }
 }
@@ -96,6 +97,7 @@ fn every_entry_fits_its_own_data_to_the_noise() {
         (Kind::DisplacementOffset, 0, Protocol::Cycles(3)),
         (Kind::InstrumentCompliance, 0, Protocol::Loading),
         (Kind::LoadCellDrift, 0, Protocol::LoadHoldUnload),
+        (Kind::RateDependence, 0, Protocol::TwoRates(10)),
     ];
     let mut failures = vec![];
     for (i, (kind, terms, p)) in cases.into_iter().enumerate() {

@@ -361,7 +361,10 @@ mod tests {
             assert!((f[n + i] - k * f[i]).abs() <= 1e-12 * f[i].abs().max(1e-12), "{i}: {} vs {}", f[n + i], k * f[i]);
         }
         let mc = Model::new(&[Kind::RateDependence, Kind::InstrumentCompliance], 0, &s);
-        let fc = mc.predict_all(&[0.2, 2.0, 0.0, 0.1, 0.5]).unwrap();
+        let mut theta = vec![0.2, 2.0, 0.0, 0.0, 0.0];
+        theta[mc.index("rate_exponent").unwrap()] = 0.1;
+        theta[mc.index("c_mm_per_N").unwrap()] = 0.5;
+        let fc = mc.predict_all(&theta).unwrap();
         assert!(fc[2 * n - 1] > fc[n - 1] && fc[2 * n - 1] < k * fc[n - 1], "{} {}", fc[2 * n - 1], fc[n - 1]);
     }
 }

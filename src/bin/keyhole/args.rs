@@ -357,7 +357,9 @@ pub enum FitGeometry {
 
 #[derive(Args)]
 pub struct DiagnoseArgs {
-    /// Recordings of one sample (keyhole-recording v1 CSV), analysed jointly.
+    /// Recordings of one sample (keyhole-recording v1 CSV), analysed jointly. Two or more
+    /// at different ramp rates (e.g. `slow.csv fast.csv`) let `rate_dependence` be tried,
+    /// the first recording's rate the reference; one recording cannot show it.
     #[arg(required = true)]
     pub recordings: Vec<PathBuf>,
     /// Baseline from this preset (what the simulator predicts) instead of a fit.
@@ -387,7 +389,8 @@ pub struct DiagnoseArgs {
 pub struct SynthArgs {
     /// Hidden effect: a catalogue id (none, viscoelastic_relaxation, power_law_relaxation,
     /// preconditioning, damage, bending_stiffness, pretension, displacement_offset,
-    /// instrument_compliance, load_cell_drift), or two joined by `+` for a compound case.
+    /// instrument_compliance, load_cell_drift, rate_dependence), or two joined by `+` for a
+    /// compound case. rate_dependence writes two recordings 10× apart in rate.
     #[arg(long, default_value = "none")]
     pub effect: String,
     /// Seed of the random parameters, protocol and noise.

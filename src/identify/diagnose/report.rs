@@ -101,6 +101,7 @@ impl Diagnosis {
             "ambiguous_with": self.ambiguous_with.iter().map(|k| k.id()).collect::<Vec<_>>(),
             "noise_N": num(self.noise_n),
             "n_samples": self.samples.len(),
+            "ramp_rates_mm_per_s": self.samples.rates.iter().map(|r| r.map_or(Value::Null, num)).collect::<Vec<_>>(),
             "baseline": {
                 "rms_N": num(self.baseline_rms()),
                 "chi2_red": num(self.baseline_chi2_red()),
@@ -182,6 +183,15 @@ pub fn text_report(d: &Diagnosis) -> String {
         d.samples.series.len(),
         d.noise_n
     );
+    if d.samples.series.len() > 1 {
+        let rates: Vec<String> =
+            d.samples.rates.iter().map(|r| r.map_or("unknown".to_string(), |v| format!("{v:.4}"))).collect();
+        let _ = writeln!(
+            o,
+            "ramp rates (depth/time slope): {} mm/s; rate_dependence's reference is the first",
+            rates.join(", ")
+        );
+    }
     let _ = writeln!(
         o,
         "baseline ({}): {}; rms {:.4e} N, reduced χ² {:.2}",

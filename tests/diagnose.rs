@@ -128,3 +128,33 @@ fn preset_baseline_is_the_simulators_prediction() {
         .unwrap_err();
     assert!(e.to_string().contains("Fung"), "{e}");
 }
+
+/// A rate pair on the command line: `synth --effect rate_dependence` writes
+/// two recordings 10× apart in rate; `diagnose A B` names the rate
+/// dependence and reports both rates, and one of them alone says why the
+/// entry is not tried (a note, not an error).
+#[test]
+fn a_rate_pair_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("pair.csv");
+    let s = |p: &std::path::Path| p.display().to_string();
+    let o = keyhole(&["synth", "--effect", "rate_dependence", "--seed", "5", "--samples", "400", "--out", &s(&csv)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (s(&dir.path().join("pair-1.csv")), s(&dir.path().join("pair-2.csv")));
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("pair.truth.json")).unwrap()).unwrap();
+    let m_true = truth["params"]["rate_exponent"].as_f64().unwrap();
+    let o = keyhole(&["diagnose", &a, &b, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["verdict"], "rate_dependence", "{v:#}");
+    let rates: Vec<f64> = v["ramp_rates_mm_per_s"].as_array().unwrap().iter().map(|r| r.as_f64().unwrap()).collect();
+    assert!((rates[1] / rates[0] - 10.0).abs() < 1e-6, "{rates:?}");
+    let e = &v["effects"][0];
+    let (m, se) = (e["params"]["rate_exponent"].as_f64().unwrap(), e["stderr"]["rate_exponent"].as_f64().unwrap());
+    assert!((m - m_true).abs() <= 3.0 * se, "m {m} ± {se} vs {m_true}");
+    let o = keyhole(&["diagnose", &a]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("rate_dependence is not tried: one recording"), "{text}");
+}

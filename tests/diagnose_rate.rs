@@ -52,7 +52,10 @@ fn a_rate_dependent_pair_is_named_with_its_exponent() {
         // The JSON names it among the effects with its exponent.
         let j = d.to_json();
         let effects = j["effects"].as_array().unwrap();
-        assert!(effects.iter().any(|e| e["id"] == "rate_dependence" && e["params"]["rate_exponent"].is_number()), "{j}");
+        assert!(
+            effects.iter().any(|e| e["id"] == "rate_dependence" && e["params"]["rate_exponent"].is_number()),
+            "{j}"
+        );
     }
     assert!(failures.is_empty(), "seeds {failures:?}");
 }
@@ -77,7 +80,13 @@ fn one_recording_cannot_show_rate_dependence_and_says_why() {
     let note = d.notes.iter().find(|n| n.contains("rate_dependence is not tried")).expect("a note says why");
     assert!(note.contains("one recording"), "{note}");
     // Two recordings at one rate: too close to separate m from μ.
-    let same = synth::generate_with(&[], 4, SAMPLES, &Overrides { protocol: Some(Protocol::TwoRates(1)), ..Default::default() }).unwrap();
+    let same = synth::generate_with(
+        &[],
+        4,
+        SAMPLES,
+        &Overrides { protocol: Some(Protocol::TwoRates(1)), ..Default::default() },
+    )
+    .unwrap();
     let d = diagnose::diagnose(&same.recordings, &diagnose::Options::default(), None).unwrap();
     assert!(d.scored(Kind::RateDependence).is_none());
     assert!(d.notes.iter().any(|n| n.contains("differ by less")), "{:?}", d.notes);

@@ -214,13 +214,14 @@ impl<'s> Model<'s> {
             // The last sample's membrane depth over measured depth, to start the next.
             let mut ratio = f64::NAN;
             for i in r.clone() {
-                let scale = rf * match sl.precond {
-                    Some((a, b)) => {
-                        let c = s.cycle[i].max(1) as f64;
-                        mu * (1.0 - theta[a] * (1.0 - (-(c - 1.0) / theta[b]).exp()))
-                    }
-                    None => mu,
-                };
+                let scale = rf
+                    * match sl.precond {
+                        Some((a, b)) => {
+                            let c = s.cycle[i].max(1) as f64;
+                            mu * (1.0 - theta[a] * (1.0 - (-(c - 1.0) / theta[b]).exp()))
+                        }
+                        None => mu,
+                    };
                 let mut dm = s.depth[i] - delta;
                 if let Some(ci) = sl.compliance {
                     let measured = dm;

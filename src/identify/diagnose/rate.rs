@@ -93,7 +93,18 @@ mod tests {
     #[test]
     fn the_rate_of_a_triangle_is_its_slope_and_holds_do_not_count() {
         let time: Vec<f64> = (0..=40).map(|k| k as f64 * 0.5).collect();
-        let depth: Vec<f64> = time.iter().map(|&t| if t <= 5.0 { 2.0 * t } else if t <= 15.0 { 10.0 } else { 10.0 - 2.0 * (t - 15.0) }).collect();
+        let depth: Vec<f64> = time
+            .iter()
+            .map(|&t| {
+                if t <= 5.0 {
+                    2.0 * t
+                } else if t <= 15.0 {
+                    10.0
+                } else {
+                    10.0 - 2.0 * (t - 15.0)
+                }
+            })
+            .collect();
         let phase = super::super::locate::phases(&depth);
         let r = ramp_rate(&depth, &time, &phase, true).unwrap();
         assert!((r - 2.0).abs() < 1e-12, "{r}");

@@ -65,7 +65,8 @@ pub fn not_applicable(rates: &[Option<f64>]) -> Option<String> {
     }
     let known: Vec<f64> = rates.iter().flatten().copied().collect();
     let (lo, hi) = known.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
-    if !(hi >= MIN_RATE_RATIO * lo) {
+    // Rates are finite and positive (see `ramp_rate`).
+    if hi < MIN_RATE_RATIO * lo {
         return Some(format!(
             "{WHAT} the recordings' ramp rates ({}) differ by less than {MIN_RATE_RATIO}×, too little to separate the rate exponent from the modulus",
             known.iter().map(|r| format!("{r:.4} mm/s")).collect::<Vec<_>>().join(", ")

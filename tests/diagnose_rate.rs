@@ -91,3 +91,18 @@ fn one_recording_cannot_show_rate_dependence_and_says_why() {
     assert!(d.scored(Kind::RateDependence).is_none());
     assert!(d.notes.iter().any(|n| n.contains("differ by less")), "{:?}", d.notes);
 }
+
+/// Rate dependence beside a kinematic effect (the evaluation's rate pairs):
+/// a misread contact point or a compliant rig on a 10× rate pair, both named.
+#[test]
+fn rate_dependence_combines_with_a_kinematic_effect() {
+    for (other, seed) in [(Kind::DisplacementOffset, 1u64), (Kind::InstrumentCompliance, 2)] {
+        let (case, d) = pair(&[other, Kind::RateDependence], 0.1, seed);
+        let mut named = d.effects();
+        named.sort();
+        println!("{} + rate_dependence: {:?} rms/σ {:.3}", other.id(), named, d.extended().rms() / case.truth.noise_n);
+        let mut truth = case.truth.effects.clone();
+        truth.sort();
+        assert_eq!(named, truth, "{}", other.id());
+    }
+}

@@ -12,7 +12,7 @@ use crate::progress::Progress;
 use rayon::prelude::*;
 
 /// The two-effect cases of the evaluation, in composition order.
-pub const COMPOUND_PAIRS: [(Kind, Kind); 10] = [
+pub const COMPOUND_PAIRS: [(Kind, Kind); 12] = [
     (Kind::DisplacementOffset, Kind::ViscoelasticRelaxation),
     (Kind::Preconditioning, Kind::ViscoelasticRelaxation),
     (Kind::Pretension, Kind::ViscoelasticRelaxation),
@@ -23,6 +23,8 @@ pub const COMPOUND_PAIRS: [(Kind, Kind); 10] = [
     (Kind::BendingStiffness, Kind::ViscoelasticRelaxation),
     (Kind::Damage, Kind::ViscoelasticRelaxation),
     (Kind::InstrumentCompliance, Kind::LoadCellDrift),
+    (Kind::DisplacementOffset, Kind::RateDependence),
+    (Kind::InstrumentCompliance, Kind::RateDependence),
 ];
 
 /// One evaluated case.

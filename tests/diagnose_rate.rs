@@ -106,3 +106,12 @@ fn rate_dependence_combines_with_a_kinematic_effect() {
         assert_eq!(named, truth, "{}", other.id());
     }
 }
+
+#[test]
+fn an_impossible_rate_exponent_is_refused_by_name() {
+    for m in [f64::NAN, -0.1, 1.5] {
+        let fixed = Overrides { protocol: None, rate_exponent: Some(m) };
+        let e = synth::generate_with(&[Kind::RateDependence], 1, 400, &fixed).unwrap_err();
+        assert!(e.to_string().contains("rate exponent"), "{e}");
+    }
+}

@@ -59,6 +59,8 @@ pub enum SynthError {
     TooFewSamples(usize),
     #[error("at most {max} samples can be generated, got {got}")]
     TooManySamples { got: usize, max: usize },
+    #[error("the rate exponent {0} is outside 0 to 1 (the catalogue's range for rate_dependence)")]
+    RateExponent(f64),
     #[error("{0} and {1} describe one mechanism two ways and are not generated together")]
     Incompatible(&'static str, &'static str),
 }
@@ -206,6 +208,9 @@ pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overri
     }
     if samples > MAX_SAMPLES {
         return Err(SynthError::TooManySamples { got: samples, max: MAX_SAMPLES });
+    }
+    if let Some(m) = fixed.rate_exponent.filter(|m| !(0.0..=1.0).contains(m)) {
+        return Err(SynthError::RateExponent(m));
     }
     let effects: Vec<Kind> = effects.iter().copied().filter(|k| *k != Kind::None).collect();
     for (i, a) in effects.iter().enumerate() {

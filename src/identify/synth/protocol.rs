@@ -20,7 +20,7 @@ pub enum Protocol {
     /// (the Mullins protocol), with a 10 s hold at each peak.
     RisingCycles,
     /// Two recordings of one load–unload triangle, the second this many
-    /// times faster.
+    /// times faster (at least 1).
     TwoRates(u32),
 }
 
@@ -134,6 +134,8 @@ pub fn paths(p: Protocol, dmax: f64, rate: f64) -> Vec<Path> {
             }
         }
         Protocol::TwoRates(k) => {
+            // A ratio of 0 would never move: read as 1 (one rate twice).
+            let k = k.max(1);
             let mut fast = Path::new();
             path.go(dmax, rate, 1);
             path.go(0.0, rate, 1);

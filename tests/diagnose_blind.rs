@@ -30,3 +30,14 @@ fn blind_set_names_every_hidden_effect() {
         assert_eq!(ev.outcomes.iter().filter(|o| !o.compound() && o.truth.effect == k).count(), 1, "{k:?}");
     }
 }
+
+/// The generator's curve solve at tolerance 1e-11 failed on these cases of
+/// the 44 + 48 evaluation at seed 7 (shooting did not converge near 1 mm);
+/// its retry at rounded depths generates them.
+#[test]
+fn the_generator_survives_a_failed_continuation() {
+    for (kind, seed) in [(Kind::Preconditioning, 7000035), (Kind::RateDependence, 7000064)] {
+        let case = synth::generate(kind, seed, 2000).unwrap_or_else(|e| panic!("{kind:?} seed {seed}: {e}"));
+        assert!(case.recordings.iter().all(|r| r.force_n.iter().all(|f| f.is_finite())));
+    }
+}

@@ -71,6 +71,9 @@ pub const MAX_SAMPLES: usize = 200_000;
 /// Reference tolerance of the generator (the analysis uses 1e-9 on a grid).
 const GENERATOR_RTOL: f64 = 1e-11;
 
+/// Depth step (mm) of the generator's retry when a curve's continuation fails.
+const RETRY_DEPTH_STEP: f64 = 1e-4;
+
 /// Below this depth (mm) the generator scales the force from a solve at it:
 /// the shooting solver's bootstrap can fail at depths of a few hundredths of
 /// a millimetre at tolerance 1e-11, and there the force (≈ 1e-6 N) follows
@@ -80,17 +83,31 @@ const SMALL_DEPTH: f64 = 0.25;
 /// Unit-modulus membrane force at each depth, solved directly at each one
 /// (depths below [`SMALL_DEPTH`] scaled by the small-depth law: Föppl `d³`
 /// for a stress-free membrane, linear `d` for a pre-tensioned one).
+///
+/// The continuation through thousands of nearly equal depths can fail at
+/// tolerance 1e-11 (seeds 7000035 and 7000064 of the evaluation: shooting
+/// did not converge near 1 mm); then the curve is solved again at depths
+/// rounded to [`RETRY_DEPTH_STEP`] (an error of at most `F′ · 5e-5 mm`,
+/// about 1e-5 N, far below the 2–6 mN noise), still at 1e-11, and last at
+/// tolerance 1e-10 (ten times the analysis's).
 fn unit_forces(gamma: f64, lambda0: f64, depths: &[f64]) -> Result<Vec<f64>, SynthError> {
     let law = FungDemiray::new(1.0, gamma)?;
-    let opts = SolverOptions::with_rtol(GENERATOR_RTOL);
     let solve_at: Vec<f64> = depths.iter().map(|&d| if d > 0.0 && d < SMALL_DEPTH { SMALL_DEPTH } else { d }).collect();
     let positive: Vec<f64> = solve_at.iter().map(|d| d.max(SMALL_DEPTH)).collect();
-    let sols = if lambda0 == 1.0 {
-        IndentationSolver::new(&law, Geometry::SEED_RIG, opts)?.solve_curve(&positive)?
-    } else {
-        let pre = Prestretched::new(&law, lambda0)?;
-        IndentationSolver::new(&pre, Geometry::SEED_RIG, opts)?.solve_curve(&positive)?
+    let rounded: Vec<f64> =
+        positive.iter().map(|d| ((d / RETRY_DEPTH_STEP).round() * RETRY_DEPTH_STEP).max(SMALL_DEPTH)).collect();
+    let solve = |at: &[f64], rtol: f64| -> Result<Vec<crate::mechanics::membrane::Solution>, SynthError> {
+        let opts = SolverOptions::with_rtol(rtol);
+        Ok(if lambda0 == 1.0 {
+            IndentationSolver::new(&law, Geometry::SEED_RIG, opts)?.solve_curve(at)?
+        } else {
+            let pre = Prestretched::new(&law, lambda0)?;
+            IndentationSolver::new(&pre, Geometry::SEED_RIG, opts)?.solve_curve(at)?
+        })
     };
+    let sols = solve(&positive, GENERATOR_RTOL)
+        .or_else(|_| solve(&rounded, GENERATOR_RTOL))
+        .or_else(|_| solve(&rounded, 10.0 * GENERATOR_RTOL))?;
     let power = if lambda0 == 1.0 { 3 } else { 1 };
     Ok(sols
         .iter()

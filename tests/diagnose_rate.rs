@@ -115,3 +115,19 @@ fn an_impossible_rate_exponent_is_refused_by_name() {
         assert!(e.to_string().contains("rate exponent"), "{e}");
     }
 }
+
+/// Relaxation with bending on two rates (8×), a case of the seed-7
+/// evaluation: `rate_dependence` is added first, and the relaxation must
+/// still be able to join it (when the two excluded each other the final
+/// model stopped at 13× the noise); the backward check then drops the rate
+/// dependence.
+#[test]
+fn a_relaxation_read_first_as_rate_dependence_is_still_found() {
+    let effects = [Kind::BendingStiffness, Kind::ViscoelasticRelaxation];
+    let r = synth::run_case(&effects, 7000072, 2000).unwrap();
+    let mut named = r.named.clone();
+    named.sort();
+    println!("named {named:?}, rms/σ {:.3}", r.extended_rms / r.truth.noise_n);
+    assert_eq!(named, effects.to_vec());
+    assert!(r.rms_ok());
+}

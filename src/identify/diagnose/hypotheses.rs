@@ -223,11 +223,15 @@ impl Kind {
     }
 
     /// Entries that describe one mechanism two ways and never combine: the
-    /// two relaxations, and either relaxation with `rate_dependence` (the
-    /// ramp-only limit of power-law relaxation, [`super::rate`]).
+    /// two relaxations. `rate_dependence` does combine with a relaxation
+    /// (a rate-stiffened instantaneous modulus beside the relaxation): when
+    /// it excluded them, relaxation on two rates with a second effect was
+    /// first read as `rate_dependence`, and the search could then never
+    /// add the relaxation (seed-7 evaluation, 2026-12-18: two compound
+    /// cases ended at 13× and 18× the noise); the backward check now drops
+    /// whichever no longer earns its place.
     pub fn excludes(self, other: Kind) -> bool {
-        let rate_like = |k: Kind| k.stage() == Stage::Relaxation || k == Kind::RateDependence;
-        self == other || (rate_like(self) && rate_like(other))
+        self == other || (self.stage() == Stage::Relaxation && other.stage() == Stage::Relaxation)
     }
 
     pub fn description(self) -> &'static str {

@@ -128,6 +128,8 @@ fn a_relaxation_read_first_as_rate_dependence_is_still_found() {
     let mut named = r.named.clone();
     named.sort();
     println!("named {named:?}, rms/σ {:.3}", r.extended_rms / r.truth.noise_n);
-    assert_eq!(named, effects.to_vec());
+    let mut want = effects.to_vec();
+    want.sort();
+    assert_eq!(named, want);
     assert!(r.rms_ok());
 }

@@ -159,23 +159,7 @@ fn the_lattice_mesh_is_there_for_comparison() {
 
 /// An axis-aligned box of side `s` mm at `at`, outward wound (12 triangles).
 fn cube(at: [f64; 3], s: f64) -> TriMesh {
-    let vertices =
-        (0..8).map(|i| [at[0] + s * (i & 1) as f64, at[1] + s * ((i >> 1) & 1) as f64, at[2] + s * (i >> 2) as f64]);
-    let triangles = vec![
-        [0, 2, 1],
-        [1, 2, 3],
-        [4, 5, 6],
-        [5, 7, 6],
-        [0, 1, 4],
-        [1, 5, 4],
-        [2, 6, 3],
-        [3, 6, 7],
-        [0, 4, 2],
-        [2, 4, 6],
-        [1, 3, 5],
-        [3, 7, 5],
-    ];
-    TriMesh { vertices: vertices.collect(), triangles }
+    keyhole::engine::mesh::cuboid(at, [s; 3])
 }
 
 fn joined(a: TriMesh, b: TriMesh) -> TriMesh {
@@ -189,14 +173,7 @@ fn joined(a: TriMesh, b: TriMesh) -> TriMesh {
 /// The error loading `mesh` written as an OBJ file (mm) gives.
 fn load_error(name: &str, mesh: &TriMesh) -> String {
     let path = std::env::temp_dir().join(format!("keyhole-organ-loading-{}-{name}.obj", std::process::id()));
-    let mut text = String::new();
-    for v in &mesh.vertices {
-        text += &format!("v {} {} {}\n", v[0], v[1], v[2]);
-    }
-    for t in &mesh.triangles {
-        text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, mesh.to_obj()).unwrap();
     let r = OrganSource { units: Units::Mm, ..source(path.clone()) }.build(4, 8.0, Attachment::default());
     std::fs::remove_file(&path).ok();
     let msg = r.err().unwrap_or_else(|| panic!("{name}: the bad mesh was accepted")).to_string();

@@ -92,7 +92,7 @@ mod tests {
     #[test]
     fn the_light_sits_on_the_fibre_ring_and_points_where_the_scope_looks() {
         let l = ScopeLight::of(&view());
-        assert!((l.position - view().eye).length() - FIBRE_OFFSET_MM < 1e-12);
+        assert!(((l.position - view().eye).length() - FIBRE_OFFSET_MM).abs() < 1e-12);
         assert_eq!(l.direction, DVec3::Y);
         // Full light on the axis, none behind the lens, a smooth edge.
         assert_eq!(l.cone(l.position + DVec3::Y * 50.0), 1.0);

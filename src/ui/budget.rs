@@ -89,14 +89,19 @@ impl FrameBudget {
         FrameBudget { fixed: true, ..Self::new() }
     }
 
+    /// The render scale and frame-rate cap (Hz) of rung `level`.
+    fn rung(level: usize) -> (f32, f64) {
+        (SCALES[level.min(SCALES.len() - 1)], FRAME_RATES[level.saturating_sub(SCALES.len() - 1)])
+    }
+
     /// The internal render scale to draw the next frame at.
     pub fn render_scale(&self) -> f32 {
-        SCALES[self.level.min(SCALES.len() - 1)]
+        Self::rung(self.level).0
     }
 
     /// The most frames a second to draw.
     pub fn frame_rate(&self) -> f64 {
-        FRAME_RATES[self.level.saturating_sub(SCALES.len() - 1)]
+        Self::rung(self.level).1
     }
 
     /// The shortest interval between frames (s).
@@ -140,8 +145,8 @@ impl FrameBudget {
         (0..Self::LEVELS)
             .filter(|&l| self.frames_at[l] > 0)
             .map(|l| {
-                let b = FrameBudget { level: l, ..self.clone() };
-                (b.render_scale(), b.frame_rate(), self.frames_at[l])
+                let (scale, rate) = Self::rung(l);
+                (scale, rate, self.frames_at[l])
             })
             .collect()
     }

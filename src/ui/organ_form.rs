@@ -187,31 +187,12 @@ mod tests {
     fn a_request_becomes_a_meshed_scene_or_a_message() {
         let dir = std::env::temp_dir().join(format!("keyhole-organ-form-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let corners: Vec<[f64; 3]> =
-            (0..8).map(|i| [60.0 * (i & 1) as f64, 45.0 * ((i >> 1) & 1) as f64, 30.0 * (i >> 2) as f64]).collect();
-        let faces = [
-            [0, 2, 1],
-            [1, 2, 3],
-            [4, 5, 6],
-            [5, 7, 6],
-            [0, 1, 4],
-            [1, 5, 4],
-            [2, 6, 3],
-            [3, 6, 7],
-            [0, 4, 2],
-            [2, 4, 6],
-            [1, 3, 5],
-            [3, 7, 5],
-        ];
-        let obj = |faces: &[[usize; 3]]| {
-            let mut t: String = corners.iter().map(|v| format!("v {} {} {}\n", v[0], v[1], v[2])).collect();
-            t += &faces.iter().map(|f| format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1)).collect::<String>();
-            t
-        };
+        let mut mesh = crate::engine::mesh::cuboid([0.0; 3], [60.0, 45.0, 30.0]);
         let good = dir.join("box.obj");
-        std::fs::write(&good, obj(&faces)).unwrap();
+        std::fs::write(&good, mesh.to_obj()).unwrap();
         let open = dir.join("open.obj");
-        std::fs::write(&open, obj(&faces[1..])).unwrap();
+        mesh.triangles.remove(0);
+        std::fs::write(&open, mesh.to_obj()).unwrap();
         let form = |path: &std::path::Path| OrganForm {
             path: path.display().to_string(),
             units: Units::Mm,

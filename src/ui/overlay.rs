@@ -41,9 +41,8 @@ pub fn show(ctx: &egui::Context, s: &Snapshot, status: &Status) {
                     for role in InstrumentRole::ALL {
                         let i = &s.instruments[role];
                         let name = match role {
-                            InstrumentRole::Probe => "probe".to_string(),
                             InstrumentRole::Grasper if i.held > 0 => format!("grasper · {} held", i.held),
-                            InstrumentRole::Grasper => "grasper".to_string(),
+                            _ => role.name().to_string(),
                         };
                         gauge(ui, &name, i.force.length(), &t, status.active == role);
                     }
@@ -84,8 +83,7 @@ pub fn warnings(s: &Snapshot) -> Vec<String> {
     for role in InstrumentRole::ALL {
         let f = s.instruments[role].force.length();
         if t.band(f) == ForceBand::Danger {
-            let name = if role == InstrumentRole::Probe { "probe" } else { "grasper" };
-            out.push(format!("too much force on the {name}: {f:.1} N (limit {:.1} N)", t.limit_n));
+            out.push(format!("too much force on the {}: {f:.1} N (limit {:.1} N)", role.name(), t.limit_n));
         }
     }
     if let Some(r) = s.tension_ratio.iter().copied().reduce(f32::max).filter(|&r| r >= 1.0) {

@@ -180,9 +180,9 @@ impl Panels {
 
     fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot) {
         let t = s.metrics.thresholds;
-        ui.heading("Tip forces");
-        let rtf = format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms);
-        ui.label(rtf);
+        ui.heading("Physics");
+        ui.label(format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms));
+        ui.separator();
         ui.label("Tip force against time (N)");
         let probe: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[1]]).collect();
         let grasper: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[2]]).collect();

@@ -6,5 +6,5 @@ mod shapes;
 mod tri_mesh;
 
 pub(crate) use shapes::refine_on_unit_sphere;
-pub use shapes::{annulus, disc, icosphere};
+pub use shapes::{annulus, cuboid, disc, icosphere};
 pub use tri_mesh::TriMesh;

@@ -1,5 +1,6 @@
 //! Generated surface meshes: the graded annulus and disc of the membrane
-//! patches and the icosphere of the capsules.
+//! patches, the icosphere of the capsules, and an axis-aligned box (the
+//! simplest closed surface the organ loader accepts).
 
 use std::collections::HashMap;
 
@@ -149,6 +150,33 @@ pub(crate) fn refine_on_unit_sphere(vertices: &mut Vec<V3>, triangles: &mut Vec<
     }
 }
 
+/// The axis-aligned box from `origin` to `origin + size`, outward wound:
+/// corner `i` is at `origin + size × (i & 1, (i >> 1) & 1, i >> 2)`, two
+/// triangles a face (12 in all).
+pub fn cuboid(origin: V3, size: V3) -> TriMesh {
+    let vertices = (0..8)
+        .map(|i: usize| {
+            let c = [(i & 1) as f64, ((i >> 1) & 1) as f64, (i >> 2) as f64];
+            std::array::from_fn(|a| origin[a] + size[a] * c[a])
+        })
+        .collect();
+    let triangles = vec![
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    TriMesh { vertices, triangles }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +226,26 @@ mod tests {
             let on_rim = ring[a] == rim && ring[b] == rim;
             assert_eq!(n, if on_rim { 1 } else { 2 }, "edge {a}-{b}");
         }
+    }
+
+    #[test]
+    fn a_cuboid_is_closed_outward_with_its_volume() {
+        let m = cuboid([1.0, -2.0, 3.0], [60.0, 45.0, 30.0]);
+        let volume: f64 = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|k| m.vertices[k]);
+                (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                    + a[2] * (b[0] * c[1] - b[1] * c[0]))
+                    / 6.0
+            })
+            .sum();
+        assert!((volume - 60.0 * 45.0 * 30.0).abs() < 1e-6, "{volume}");
+        assert!(crate::engine::organ::check_surface(&m).is_ok());
+        let obj = m.to_obj();
+        assert_eq!(obj.lines().count(), 20);
+        assert!(obj.starts_with("v 1 -2 3\n") && obj.ends_with("f 4 8 6\n"), "{obj}");
     }
 
     #[test]

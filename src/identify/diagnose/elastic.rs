@@ -126,8 +126,12 @@ impl Spline {
 /// is solved only at nodes `γ = k·`[`GAMMA_STEP`], `λ0 = 1 + m·`[`PRESTRAIN_STEP`]
 /// (each node once per thread, shared by every model of a diagnosis), and a
 /// curve between nodes is the four-point (Lagrange cubic) interpolation in
-/// each of γ and λ0 — an error of order `h⁴ ∂⁴U/∂γ⁴ / 24`, about 4e-5 of the
-/// largest force near γ = 0 for these steps (measured; see the ignored test) — so a fit that moves γ costs no new solve.
+/// each of γ and λ0 — an error of order `h⁴ ∂⁴U/∂γ⁴ / 24`, at most 4e-6 of
+/// the largest force for these steps (near γ = 0, where the stencil is
+/// one-sided; `tests::interpolation_between_nodes_matches_a_direct_solve`),
+/// far below any recording's noise — so a fit that moves γ costs no new
+/// solve. The γ step was 0.125 until 2026-12-18: 4.2e-5 of the force off at
+/// γ = 0.04.
 #[derive(Debug)]
 pub struct ElasticCore {
     pub geometry: Geometry,
@@ -149,7 +153,7 @@ const CORE_NODES: usize = 97;
 /// (`tests::a_bulk_core_follows_the_bulk_model`).
 const BULK_NODES: usize = 385;
 /// Node spacing in γ.
-pub const GAMMA_STEP: f64 = 0.125;
+pub const GAMMA_STEP: f64 = 0.0625;
 /// Node spacing in the pre-strain λ0 − 1.
 pub const PRESTRAIN_STEP: f64 = 0.005;
 
@@ -362,9 +366,10 @@ mod tests {
     }
 
     /// Between nodes, the interpolated unit curve agrees with a direct solve
-    /// at the same (γ, λ0) to 1e-6 of the force.
+    /// at the same (γ, λ0) to 1e-5 of the force, near γ = 0 (one-sided
+    /// stencil), at a large γ and with pre-strain. With the former γ step
+    /// 0.125 it was 4.2e-5 off at γ = 0.04.
     #[test]
-    #[ignore = "known: at γ = 0.04 the interpolation is 4.2e-5 of the force off (16.04504 vs 16.04572 at 12 mm), above the 1e-5 asked; the pre-strain case is unchecked"]
     fn interpolation_between_nodes_matches_a_direct_solve() {
         let core = ElasticCore::new(Geometry::SEED_RIG, 12.0);
         for (gamma, lambda0) in [(2.0371, 1.0), (0.04, 1.0), (3.3, 1.0213)] {
@@ -386,6 +391,7 @@ mod tests {
             let scale = direct[2].force.abs();
             for (d, s) in depths.iter().zip(&direct) {
                 let f = u.eval(*d).0;
+                println!("γ {gamma} λ0 {lambda0} d {d}: {:.1e} of the force at 12 mm", (f - s.force).abs() / scale);
                 assert!((f - s.force).abs() < 1e-5 * scale, "γ {gamma} λ0 {lambda0} d {d}: {f} vs {}", s.force);
             }
         }

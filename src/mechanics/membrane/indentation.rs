@@ -243,7 +243,7 @@ pub struct IndentationSolver<'a, L: MembraneLaw + ?Sized> {
 
 /// Scaled shooting unknowns and their Newton state along a continuation.
 #[derive(Clone, Copy, Debug)]
-struct Shot {
+pub(super) struct Shot {
     delta: f64,
     q: [f64; 2],
 }
@@ -257,7 +257,7 @@ impl Point<2> for Shot {
     }
 }
 
-type Mat2 = [[f64; 2]; 2];
+pub(super) type Mat2 = [[f64; 2]; 2];
 
 impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
     pub fn new(law: &'a L, geometry: Geometry, options: SolverOptions) -> Result<Self, SolveError> {
@@ -424,6 +424,15 @@ impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
         Err(self.shot_error(delta, last))
     }
 
+    /// A first solution at `δ` from the unscaled guess `(η*, λ1* − 1)` at the
+    /// probe edge (a slack membrane's tension-field cone, [`super::slack`]).
+    pub(super) fn bootstrap_from(&self, delta: f64, eta: f64, e1: f64) -> Result<(Shot, Option<Mat2>), SolveError> {
+        let mut jac = None;
+        let q = [eta / delta, e1 / (delta * delta)];
+        let (shot, _, _) = self.newton(delta, q, &mut jac).map_err(|e| self.shot_error(delta, Some(e)))?;
+        Ok((shot, jac))
+    }
+
     /// The solver's error for a failed solve at `δ`; the residual of
     /// [`SolveError::NoConvergence`] is the last iterate's, in mm (as
     /// [`Solution::residual_mm`]).
@@ -467,15 +476,29 @@ impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
     /// repeat; results are returned in input order. Depths `≤ 0` mean the
     /// probe is not pushing the membrane: zero force.
     pub fn solve_curve(&self, depths: &[f64]) -> Result<Vec<Solution>, SolveError> {
+        self.solve_curve_after(depths, 0.0, |delta| self.bootstrap(delta.min(0.01)))
+    }
+
+    /// [`Self::solve_curve`] for a membrane that carries no force until the
+    /// probe depth exceeds `onset` (mm; a slack membrane, see
+    /// [`super::slack`]): depths `≤ onset` get zero force, and the
+    /// continuation starts at the shallowest depth beyond it from
+    /// `first(δ)`, a converged shot at or near `δ = d/A`.
+    pub(super) fn solve_curve_after(
+        &self,
+        depths: &[f64],
+        onset: f64,
+        first: impl Fn(f64) -> Result<(Shot, Option<Mat2>), SolveError>,
+    ) -> Result<Vec<Solution>, SolveError> {
         for &d in depths {
             self.geometry.check_depth(d)?;
         }
         let big_a = self.geometry.clamp_radius;
-        let mut order: Vec<usize> = (0..depths.len()).filter(|&i| depths[i] > 0.0).collect();
+        let mut order: Vec<usize> = (0..depths.len()).filter(|&i| depths[i] > onset).collect();
         order.sort_by(|&i, &j| depths[i].total_cmp(&depths[j]));
         let mut out: Vec<Option<Solution>> = vec![None; depths.len()];
         for (i, &d) in depths.iter().enumerate() {
-            if d <= 0.0 {
+            if d <= onset {
                 out[i] = Some(Solution {
                     depth: d,
                     force: 0.0,
@@ -497,8 +520,7 @@ impl<'a, L: MembraneLaw + ?Sized> IndentationSolver<'a, L> {
                 continue;
             }
             if history.is_empty() {
-                let d0 = delta.min(0.01);
-                let (shot, j) = self.bootstrap(d0)?;
+                let (shot, j) = first(delta)?;
                 history.push(shot);
                 jac = j;
             }

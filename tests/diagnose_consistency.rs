@@ -55,6 +55,7 @@ fn value(name: &str) -> f64 {
         "damage_s" => 0.25,
         "D_N_mm" => 0.02 / keyhole::identify::diagnose::hypotheses::plate_stiffness(1.0, Geometry::SEED_RIG),
         "prestrain" => 0.04,
+        "slack_depth_mm" => 2.5,
         "delta_mm" => 1.0,
         // About 4 mm of rig deflection at the peak force: the instructive miss.
         "c_mm_per_N" => 2.0,
@@ -94,6 +95,7 @@ fn every_entry_fits_its_own_data_to_the_noise() {
         (Kind::Damage, 0, Protocol::RisingCycles),
         (Kind::BendingStiffness, 0, Protocol::Loading),
         (Kind::Pretension, 0, Protocol::Loading),
+        (Kind::SlackMembrane, 0, Protocol::Cycles(2)),
         (Kind::DisplacementOffset, 0, Protocol::Cycles(3)),
         (Kind::InstrumentCompliance, 0, Protocol::Loading),
         (Kind::LoadCellDrift, 0, Protocol::LoadHoldUnload),

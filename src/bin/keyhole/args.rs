@@ -393,7 +393,7 @@ pub struct DiagnoseArgs {
 #[derive(Args)]
 pub struct SynthArgs {
     /// Hidden effect: a catalogue id (none, viscoelastic_relaxation, power_law_relaxation,
-    /// preconditioning, damage, bending_stiffness, pretension, displacement_offset,
+    /// preconditioning, damage, bending_stiffness, pretension, slack_membrane, displacement_offset,
     /// instrument_compliance, load_cell_drift, rate_dependence), or two joined by `+` for a
     /// compound case. rate_dependence writes two recordings 10× apart in rate.
     #[arg(long, default_value = "none")]

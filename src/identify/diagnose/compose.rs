@@ -13,6 +13,7 @@ use super::elastic::{at, membrane_depth, plate_stiffness, ElasticCore};
 use super::hypotheses::{Extra, Kind, Samples, Stage, BASE_BOUNDS, BASE_NAMES};
 use super::relaxation::{power_law_terms, qlv_prony};
 use crate::identify::fit::FitError;
+use crate::mechanics::membrane::Geometry;
 use std::cell::Cell;
 
 /// One parameter of a combination: the entry's own description of it
@@ -37,6 +38,7 @@ struct Slots {
     delta: Option<usize>,
     compliance: Option<usize>,
     prestrain: Option<usize>,
+    slack: Option<usize>,
     plate: Option<usize>,
     precond: Option<(usize, usize)>,
     damage: Option<usize>,
@@ -123,6 +125,7 @@ impl<'s> Model<'s> {
                 Kind::DisplacementOffset => slots.delta = Some(first),
                 Kind::InstrumentCompliance => slots.compliance = Some(first),
                 Kind::Pretension => slots.prestrain = Some(first),
+                Kind::SlackMembrane => slots.slack = Some(first),
                 Kind::BendingStiffness => slots.plate = Some(first),
                 Kind::Preconditioning => slots.precond = Some((first, first + 1)),
                 Kind::Damage => slots.damage = Some(first),
@@ -136,6 +139,17 @@ impl<'s> Model<'s> {
         }
         if samples.bulk.is_some() {
             bulk_scales(&mut params, samples);
+        } else {
+            // The slack onset's range and starts scale with the rig's span (the
+            // catalogue's are for the seed rig's 20.1 mm).
+            let g = samples.geometry;
+            let k =
+                (g.clamp_radius - g.probe_radius) / (Geometry::SEED_RIG.clamp_radius - Geometry::SEED_RIG.probe_radius);
+            for p in params.iter_mut().filter(|p| p.owner == Kind::SlackMembrane) {
+                p.spec.hi *= k;
+                p.spec.starts.iter_mut().for_each(|v| *v *= k);
+                p.spec.step *= k;
+            }
         }
         let t_max = samples.series.iter().map(|r| samples.time[r.end - 1] - samples.time[r.start]).fold(1e-9, f64::max);
         Model {
@@ -199,7 +213,10 @@ impl<'s> Model<'s> {
         let sl = &self.slots;
         let (mu, gamma, eps) = (theta[0], theta[1], theta[2]);
         let lambda0 = sl.prestrain.map_or(1.0, |i| 1.0 + theta[i]);
-        let u = self.core.unit(gamma, lambda0)?;
+        let u = match sl.slack {
+            Some(i) => self.core.unit_slack(gamma, theta[i])?,
+            None => self.core.unit(gamma, lambda0)?,
+        };
         let k_plate = sl.plate.map_or(0.0, |i| plate_stiffness(theta[i], s.geometry));
         let delta = sl.delta.map_or(0.0, |i| theta[i]);
         let mut fe = vec![0.0; s.len()];
@@ -325,6 +342,12 @@ mod tests {
             Kind::BendingStiffness,
             Kind::RateDependence,
         ];
+        // Slack excludes pre-tension: its null value is checked on its own.
+        let slack = Model::new(&[Kind::SlackMembrane, Kind::Damage], 0, &s);
+        let fs = slack.predict_all(&[0.2, 2.0, 0.01, 0.0, 0.0]).unwrap();
+        for (a, b) in fs.iter().zip(&f0) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
         let m = Model::new(&all, 2, &s);
         assert_eq!(m.effects[0].stage(), Stage::Kinematic);
         assert_eq!(*m.effects.last().unwrap(), Kind::LoadCellDrift);

@@ -10,7 +10,7 @@
 use crate::identify::fit::FitError;
 use crate::mechanics::bulk::BulkGeometry;
 use crate::mechanics::material::FungDemiray;
-use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolverOptions};
+use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SlackIndentation, SolverOptions};
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -156,6 +156,9 @@ const BULK_NODES: usize = 385;
 pub const GAMMA_STEP: f64 = 0.0625;
 /// Node spacing in the pre-strain λ0 − 1.
 pub const PRESTRAIN_STEP: f64 = 0.005;
+/// Node spacing in a slack membrane's onset depth `d_t` (mm), the
+/// parameter of `slack_membrane` ([`ElasticCore::unit_slack`]).
+pub const SLACK_STEP: f64 = 0.25;
 
 type NodeKey = (u64, u64, u64, i64, i64);
 
@@ -231,6 +234,12 @@ impl ElasticCore {
         let depths = &self.grid[1..];
         let sols = if m == 0 {
             IndentationSolver::new(&law, self.geometry, self.options)?.solve_curve(depths)?
+        } else if m < 0 {
+            // A slack node, on the grid shifted by its onset depth (capped at the rig's deepest).
+            let onset = -m as f64 * SLACK_STEP;
+            let limit = self.geometry.max_depth();
+            let shifted: Vec<f64> = depths.iter().map(|x| (onset + x).min(limit)).collect();
+            SlackIndentation::with_onset(&law, onset, self.geometry, self.options)?.solve_curve(&shifted)?
         } else {
             let pre = Prestretched::new(&law, lambda0)?;
             IndentationSolver::new(&pre, self.geometry, self.options)?.solve_curve(depths)?
@@ -287,14 +296,63 @@ impl ElasticCore {
         cache.insert(key, spline.clone());
         Ok(spline)
     }
+
+    /// The unit curve of a slack membrane that becomes taut at probe depth
+    /// `onset` (mm): zero up to `onset`, then the tension-field curve
+    /// ([`crate::mechanics::membrane::slack`]). The nodes are solved on the
+    /// grid shifted by their own onset, `U_m(d_t,m + x)`, and interpolated
+    /// (four points in γ and in `d_t`) at fixed distance `x` beyond the
+    /// onset: the curves' kink at the onset then stays on a node instead of
+    /// moving between them, and the shifted curves vary smoothly with `d_t`
+    /// (the strain the probe adds beyond taut goes as `2 d_t x + x²`).
+    /// `onset = 0` is the plain membrane.
+    pub fn unit_slack(&self, gamma: f64, onset: f64) -> Result<Rc<Spline>, FitError> {
+        if onset == 0.0 || self.bulk.is_some() {
+            return self.unit(gamma, 1.0);
+        }
+        let key = (gamma.to_bits(), (-onset).to_bits());
+        if let Some(s) = self.cache.borrow().get(&key) {
+            return Ok(s.clone());
+        }
+        if !(gamma >= 0.0 && gamma.is_finite() && onset > 0.0 && onset.is_finite()) {
+            return Err(FitError::NoConvergence(format!(
+                "γ = {gamma}, slack onset {onset} mm outside the law's range"
+            )));
+        }
+        let (k0, wk) = stencil(gamma, GAMMA_STEP);
+        let (m0, wm) = stencil(onset, SLACK_STEP);
+        let mut y = vec![0.0; CORE_NODES];
+        for (a, &wa) in wk.iter().enumerate() {
+            for (b, &wb) in wm.iter().enumerate() {
+                let node = self.node(k0 + a as i64, -(m0 + b as i64))?;
+                for (yi, ni) in y.iter_mut().zip(node.iter()) {
+                    *yi += wa * wb * ni;
+                }
+            }
+        }
+        let x = self.grid.iter().map(|g| g + onset).collect();
+        let spline = Rc::new(Spline::natural(x, y));
+        let mut cache = self.cache.borrow_mut();
+        if cache.len() > 64 {
+            cache.clear();
+        }
+        cache.insert(key, spline.clone());
+        Ok(spline)
+    }
 }
 
-/// `U` at depth `d` (zero force when the probe is not pushing).
+/// `U` at depth `d`: zero where the probe is not pushing (`d ≤ 0`) or the
+/// membrane is not yet taut (before a slack curve's first node).
 pub fn at(u: &Spline, d: f64) -> f64 {
-    if d <= 0.0 {
-        0.0
+    value_and_slope(u, d).0
+}
+
+/// `U` and `dU/dd` at depth `d`, zero before the curve's first node.
+fn value_and_slope(u: &Spline, d: f64) -> (f64, f64) {
+    if d <= u.x[0].max(0.0) {
+        (0.0, 0.0)
     } else {
-        u.eval(d).0
+        u.eval(d)
     }
 }
 
@@ -310,7 +368,7 @@ pub fn membrane_depth(u: &Spline, mu: f64, k_plate: f64, c: f64, d: f64, guess: 
     let (mut lo, mut hi) = (0.0, d);
     let mut x = if guess > 0.0 && guess < d { guess } else { d };
     for _ in 0..60 {
-        let (f, df) = u.eval(x);
+        let (f, df) = value_and_slope(u, x);
         let g = x + c * (mu * f + k_plate * x) - d;
         if g.abs() <= 1e-13 * d {
             break;
@@ -395,6 +453,34 @@ mod tests {
                 assert!((f - s.force).abs() < 1e-5 * scale, "γ {gamma} λ0 {lambda0} d {d}: {f} vs {}", s.force);
             }
         }
+    }
+
+    /// A slack unit curve between nodes (in γ and in the onset depth) agrees
+    /// with a direct tension-field solve to 1e-5 of the force, is zero up to
+    /// its onset, and at onset 0 is the plain curve.
+    #[test]
+    fn slack_interpolation_matches_a_direct_solve() {
+        let core = ElasticCore::new(Geometry::SEED_RIG, 12.0);
+        for (gamma, onset) in [(2.0371, 1.37), (0.04, 0.11), (3.3, 4.61)] {
+            let u = core.unit_slack(gamma, onset).unwrap();
+            let law = FungDemiray::new(1.0, gamma).unwrap();
+            let depths = [onset + 0.3, onset + 3.0, 8.0, 12.0];
+            let direct = SlackIndentation::with_onset(&law, onset, Geometry::SEED_RIG, SolverOptions::with_rtol(1e-10))
+                .unwrap()
+                .solve_curve(&depths)
+                .unwrap();
+            let scale = direct[3].force.abs();
+            for (d, s) in depths.iter().zip(&direct) {
+                let f = at(&u, *d);
+                println!("γ {gamma} d_t {onset} d {d:.2}: {:.1e} of the force at 12 mm", (f - s.force).abs() / scale);
+                assert!((f - s.force).abs() < 1e-5 * scale, "γ {gamma} d_t {onset} d {d}: {f} vs {}", s.force);
+            }
+            assert_eq!(at(&u, onset * 0.999), 0.0);
+            assert_eq!(at(&u, 0.5 * onset), 0.0);
+        }
+        let plain = core.unit(2.0, 1.0).unwrap();
+        let zero = core.unit_slack(2.0, 0.0).unwrap();
+        assert_eq!(at(&plain, 7.3), at(&zero, 7.3));
     }
 
     #[test]

@@ -136,6 +136,7 @@ pub enum Kind {
     Damage,
     BendingStiffness,
     Pretension,
+    SlackMembrane,
     DisplacementOffset,
     InstrumentCompliance,
     LoadCellDrift,
@@ -174,7 +175,7 @@ impl Extra {
 pub const MAX_PRONY_TERMS: usize = 4;
 
 impl Kind {
-    pub const ALL: [Kind; 11] = [
+    pub const ALL: [Kind; 12] = [
         Kind::None,
         Kind::ViscoelasticRelaxation,
         Kind::PowerLawRelaxation,
@@ -182,6 +183,7 @@ impl Kind {
         Kind::Damage,
         Kind::BendingStiffness,
         Kind::Pretension,
+        Kind::SlackMembrane,
         Kind::DisplacementOffset,
         Kind::InstrumentCompliance,
         Kind::LoadCellDrift,
@@ -197,6 +199,7 @@ impl Kind {
             Kind::Damage => "damage",
             Kind::BendingStiffness => "bending_stiffness",
             Kind::Pretension => "pretension",
+            Kind::SlackMembrane => "slack_membrane",
             Kind::DisplacementOffset => "displacement_offset",
             Kind::InstrumentCompliance => "instrument_compliance",
             Kind::LoadCellDrift => "load_cell_drift",
@@ -216,6 +219,7 @@ impl Kind {
             | Kind::Damage
             | Kind::BendingStiffness
             | Kind::Pretension
+            | Kind::SlackMembrane
             | Kind::RateDependence => Stage::Elastic,
             Kind::ViscoelasticRelaxation | Kind::PowerLawRelaxation => Stage::Relaxation,
             Kind::LoadCellDrift => Stage::Additive,
@@ -223,7 +227,8 @@ impl Kind {
     }
 
     /// Entries that describe one mechanism two ways and never combine: the
-    /// two relaxations. `rate_dependence` does combine with a relaxation
+    /// two relaxations, and pre-tension with slack (the clamped membrane's
+    /// size against its free size, one way or the other). `rate_dependence` does combine with a relaxation
     /// (a rate-stiffened instantaneous modulus beside the relaxation): when
     /// it excluded them, relaxation on two rates with a second effect was
     /// first read as `rate_dependence`, and the search could then never
@@ -231,7 +236,10 @@ impl Kind {
     /// cases ended at 13× and 18× the noise); the backward check now drops
     /// whichever no longer earns its place.
     pub fn excludes(self, other: Kind) -> bool {
-        self == other || (self.stage() == Stage::Relaxation && other.stage() == Stage::Relaxation)
+        let clamp = |k: Kind| matches!(k, Kind::Pretension | Kind::SlackMembrane);
+        self == other
+            || (self.stage() == Stage::Relaxation && other.stage() == Stage::Relaxation)
+            || (clamp(self) && clamp(other))
     }
 
     pub fn description(self) -> &'static str {
@@ -252,6 +260,9 @@ impl Kind {
             }
             Kind::Pretension => {
                 "the membrane was pre-stretched by λ0 in its clamp (solved in the boundary value problem)"
+            }
+            Kind::SlackMembrane => {
+                "the membrane was clamped slack (free radius A/λ0, λ0 < 1): no force until the probe draws it taut at depth d_t, then a tension-field start with the hoop wrinkled (solved in the boundary value problem)"
             }
             Kind::DisplacementOffset => "the contact point was misread: the membrane is reached at d = δ, not d = 0",
             Kind::InstrumentCompliance => {
@@ -303,6 +314,11 @@ impl Kind {
             Kind::Pretension => {
                 vec![Extra::new("prestrain", (0.0, 0.5), (true, false), &[0.01, 0.03, 0.08], 1e-5)]
             }
+            // The onset depth d_t (mm) for the seed rig's span; `Model::new`
+            // scales the range and starts to the rig's.
+            Kind::SlackMembrane => {
+                vec![Extra::new("slack_depth_mm", (0.0, 8.0), (true, false), &[0.3, 1.0, 2.5, 5.0], 1e-5)]
+            }
             Kind::DisplacementOffset => {
                 vec![Extra::new("delta_mm", (-5.0, 5.0), (false, false), &[-1.5, -0.5, 0.5, 1.5], 1e-5)]
             }
@@ -326,6 +342,7 @@ impl Kind {
             Kind::Damage => Some("damage_s"),
             Kind::BendingStiffness => Some("D_N_mm"),
             Kind::Pretension => Some("prestrain"),
+            Kind::SlackMembrane => Some("slack_depth_mm"),
             Kind::DisplacementOffset => Some("delta_mm"),
             Kind::InstrumentCompliance => Some("c_mm_per_N"),
             Kind::LoadCellDrift => Some("drift_N_per_s"),
@@ -340,7 +357,7 @@ impl Kind {
             Kind::Preconditioning => s.cycles() >= 3,
             Kind::Damage => s.revisits_depth(),
             Kind::LoadCellDrift => s.phase.contains(&Phase::Hold) || s.cycles() >= 2,
-            Kind::Pretension | Kind::BendingStiffness => s.bulk.is_none(),
+            Kind::Pretension | Kind::SlackMembrane | Kind::BendingStiffness => s.bulk.is_none(),
             Kind::RateDependence => super::rate::not_applicable(&s.rates).is_none(),
             _ => true,
         }
@@ -371,6 +388,9 @@ impl Kind {
             Kind::Damage => "a reload beyond the previous largest depth (virgin stiffness returns there)",
             Kind::BendingStiffness => "dense data below 3 mm and a thicker or thinner wall of the same tissue",
             Kind::Pretension => "the sample's free size before clamping, or data below 3 mm",
+            Kind::SlackMembrane => {
+                "the sample's free size before clamping, or radial wrinkles near the clamp seen at first contact"
+            }
             Kind::DisplacementOffset => "an independent contact detection (force threshold or imaging at touch-down)",
             Kind::InstrumentCompliance => "a push against a rigid surface to calibrate the rig's deflection",
             Kind::LoadCellDrift => "the load cell's reading with the probe lifted off at the end",

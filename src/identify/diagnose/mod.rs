@@ -380,7 +380,10 @@ pub fn diagnose(
         let (what, alternatives) = if s.bulk.is_some() {
             ("specimen", "displacement_offset (misread contact point)")
         } else {
-            ("membrane", "displacement_offset (misread contact point) and pretension")
+            (
+                "membrane",
+                "displacement_offset (misread contact point), pretension and slack_membrane (no force until taut)",
+            )
         };
         notes.push(format!(
             "the baseline is unphysical: with offset {:.4} N it predicts the probe pulling on the {what} (force down to {:.4} N) for depths below {:.2} mm; physical alternatives to a free offset: {alternatives}, scored in the table",

@@ -408,14 +408,15 @@ pub fn unphysical_region(s: &Samples, params: &[(String, f64)], sigma: f64) -> O
 
 /// Fits the physical alternatives to a free negative offset with the offset
 /// held at zero (the baseline itself, a misread contact point, a
-/// pre-tensioned membrane) and says how close each comes.
+/// pre-tensioned membrane, a slack one that carries nothing until taut) and
+/// says how close each comes.
 pub fn physical_alternatives(s: &Samples, base: &Scored, sigma: f64) -> String {
     let n = s.len() as f64;
     let seed = base.seed().unwrap_or_default();
     let kinds: &[Kind] = if s.bulk.is_some() {
         &[Kind::None, Kind::DisplacementOffset]
     } else {
-        &[Kind::None, Kind::DisplacementOffset, Kind::Pretension]
+        &[Kind::None, Kind::DisplacementOffset, Kind::Pretension, Kind::SlackMembrane]
     };
     let lines: Vec<String> = kinds
         .par_iter()

@@ -12,7 +12,7 @@ use crate::progress::Progress;
 use rayon::prelude::*;
 
 /// The two-effect cases of the evaluation, in composition order.
-pub const COMPOUND_PAIRS: [(Kind, Kind); 12] = [
+pub const COMPOUND_PAIRS: [(Kind, Kind); 14] = [
     (Kind::DisplacementOffset, Kind::ViscoelasticRelaxation),
     (Kind::Preconditioning, Kind::ViscoelasticRelaxation),
     (Kind::Pretension, Kind::ViscoelasticRelaxation),
@@ -25,6 +25,8 @@ pub const COMPOUND_PAIRS: [(Kind, Kind); 12] = [
     (Kind::InstrumentCompliance, Kind::LoadCellDrift),
     (Kind::DisplacementOffset, Kind::RateDependence),
     (Kind::InstrumentCompliance, Kind::RateDependence),
+    (Kind::SlackMembrane, Kind::ViscoelasticRelaxation),
+    (Kind::Preconditioning, Kind::SlackMembrane),
 ];
 
 /// One evaluated case.

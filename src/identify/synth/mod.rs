@@ -18,7 +18,9 @@ pub use protocol::Protocol;
 use crate::identify::diagnose::hypotheses::{plate_stiffness, Kind};
 use crate::io::recording::Recording;
 use crate::mechanics::material::FungDemiray;
-use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolveError, SolverOptions};
+use crate::mechanics::membrane::{
+    Geometry, IndentationSolver, Prestretched, SlackIndentation, SolveError, SolverOptions,
+};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -90,8 +92,21 @@ const SMALL_DEPTH: f64 = 0.25;
 /// rounded to [`RETRY_DEPTH_STEP`] (an error of at most `F′ · 5e-5 mm`,
 /// about 1e-5 N, far below the 2–6 mN noise), still at 1e-11, and last at
 /// tolerance 1e-10 (ten times the analysis's).
-fn unit_forces(gamma: f64, lambda0: f64, depths: &[f64]) -> Result<Vec<f64>, SynthError> {
+fn unit_forces(gamma: f64, clamp: Clamp, depths: &[f64]) -> Result<Vec<f64>, SynthError> {
     let law = FungDemiray::new(1.0, gamma)?;
+    if let Clamp::Slack { onset } = clamp {
+        // No small-depth shortcut: a slack membrane carries nothing below its onset.
+        let positive: Vec<f64> = depths.iter().map(|d| d.max(0.0)).collect();
+        let rounded: Vec<f64> = positive.iter().map(|d| (d / RETRY_DEPTH_STEP).round() * RETRY_DEPTH_STEP).collect();
+        let solve = |at: &[f64], rtol: f64| -> Result<Vec<f64>, SynthError> {
+            let solver = SlackIndentation::with_onset(&law, onset, Geometry::SEED_RIG, SolverOptions::with_rtol(rtol))?;
+            Ok(solver.solve_curve(at)?.iter().map(|s| s.force).collect())
+        };
+        return solve(&positive, GENERATOR_RTOL)
+            .or_else(|_| solve(&rounded, GENERATOR_RTOL))
+            .or_else(|_| solve(&rounded, 10.0 * GENERATOR_RTOL));
+    }
+    let Clamp::Stretched { lambda0 } = clamp else { unreachable!("slack handled above") };
     let solve_at: Vec<f64> = depths.iter().map(|&d| if d > 0.0 && d < SMALL_DEPTH { SMALL_DEPTH } else { d }).collect();
     let positive: Vec<f64> = solve_at.iter().map(|d| d.max(SMALL_DEPTH)).collect();
     let rounded: Vec<f64> =
@@ -122,6 +137,14 @@ fn unit_forces(gamma: f64, lambda0: f64, depths: &[f64]) -> Result<Vec<f64>, Syn
             }
         })
         .collect())
+}
+
+/// How the membrane sits in its clamp: pre-stretched by `λ0 ≥ 1` (1: stress
+/// free), or slack, taut only beyond the probe depth `onset` (mm).
+#[derive(Debug, Clone, Copy)]
+enum Clamp {
+    Stretched { lambda0: f64 },
+    Slack { onset: f64 },
 }
 
 fn pick(rng: &mut StdRng, lo: f64, hi: f64) -> f64 {
@@ -207,7 +230,9 @@ pub struct Overrides {
 /// with τ in 0.5–3, 5–30 and 60–300 s on a staircase with 100 s holds; power
 /// law g 0.2–0.4, t0 0.5–5 s, α 0.2–0.8; preconditioning s 0.12–0.30, c0
 /// 0.7–2 over 3–4 cycles; damage s 0.15–0.35 on rising cycles; bending with
-/// plate stiffness 0.01–0.03 N/mm; pre-strain 2–6 %; contact-point offset
+/// plate stiffness 0.01–0.03 N/mm; pre-strain 2–6 %; a slack membrane taut
+/// from a probe depth of 1–5 mm (λ0 0.97–0.999; solved by the tension-field
+/// solver at every sample depth); contact-point offset
 /// 0.6–1.5 mm either way; rig compliance 0.15–0.5 mm/N; load-cell drift of
 /// 0.02–0.05 N over the recording, either sign; rate dependence with
 /// exponent 0.05–0.2 on two recordings 10× apart in rate, the modulus of
@@ -256,6 +281,7 @@ pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overri
     let mut prony: Vec<(f64, f64)> = vec![];
     let (mut power, mut soft, mut c0, mut dplate, mut e0, mut delta, mut comp, mut dmg, mut drift_total) =
         (None, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut slack_onset = 0.0;
     let mut rate_m = 0.0;
     let mut mains = vec![];
     for &k in &effects {
@@ -303,6 +329,10 @@ pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overri
                 e0 = set("prestrain", pick(&mut rng, 0.02, 0.06));
                 e0
             }
+            Kind::SlackMembrane => {
+                slack_onset = set("slack_depth_mm", pick(&mut rng, 1.0, 5.0));
+                slack_onset
+            }
             Kind::DisplacementOffset => {
                 let sign = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
                 delta = set("delta_mm", sign * pick(&mut rng, 0.6, 1.5));
@@ -329,11 +359,15 @@ pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overri
     let paths = protocol::paths(protocol, dmax, rate);
     let per = samples / paths.len();
     let kplate = plate_stiffness(dplate, Geometry::SEED_RIG);
-    let lambda0 = 1.0 + e0;
+    let clamp = if has(Kind::SlackMembrane) {
+        Clamp::Slack { onset: slack_onset }
+    } else {
+        Clamp::Stretched { lambda0: 1.0 + e0 }
+    };
     let soften = |c: u32| 1.0 - soft * (1.0 - (-(c as f64 - 1.0) / c0).exp());
     // Compliant rig: unit curve on 4,000 membrane depths, inverted per cycle.
     let fine_m: Vec<f64> = (0..=4000).map(|i| (dmax + 2.0) * i as f64 / 4000.0).collect();
-    let fine_u = if has(Kind::InstrumentCompliance) { unit_forces(gamma, lambda0, &fine_m)? } else { vec![] };
+    let fine_u = if has(Kind::InstrumentCompliance) { unit_forces(gamma, clamp, &fine_m)? } else { vec![] };
     // The drift runs from the start of each recording (tared at its start).
     let longest_t: f64 = paths.iter().map(|p| p.duration()).fold(0.0, f64::max);
     let drift = drift_total / longest_t.max(1e-9);
@@ -376,7 +410,7 @@ pub fn generate_with(effects: &[Kind], seed: u64, samples: usize, fixed: &Overri
                 })
                 .unzip()
         } else {
-            let u = unit_forces(gamma, lambda0, &d_off)?;
+            let u = unit_forces(gamma, clamp, &d_off)?;
             (d_off, u)
         };
         let mut out = Vec::with_capacity(u.len());

@@ -10,8 +10,9 @@
 //! wrinkled ([`Cone`]) and the indentation solver that goes on from there
 //! ([`SlackIndentation`]); the shooting itself is [`super::IndentationSolver`]'s.
 //!
-//! **The relaxed energy** (Pipkin 1986, *IMA J. Appl. Math.* 36, 85–99,
-//! eqs. (2.4)–(2.7); Steigmann 1990, *Proc. R. Soc. A* 429, 141–173, § 3):
+//! **The relaxed energy** (Pipkin 1986, "The relaxed energy density for
+//! isotropic elastic membranes", *IMA J. Appl. Math.* 36, 85–99; Steigmann
+//! 1990, "Tension-field theory", *Proc. R. Soc. A* 429, 141–173):
 //! with `w(λ1, λ2)` the law's energy per unit free area, the wrinkled
 //! membrane's energy is `w` where both principal tensions are non-negative
 //! (taut), `w(λ1, ω(λ1))` where `λ2` is below the natural width `ω(λ1)` of a

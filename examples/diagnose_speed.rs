@@ -13,11 +13,16 @@ use keyhole::io::recording::Recording;
 fn main() {
     let samples: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(2000);
     println!("{:<60} {:>8} {:>10} {:>11} {:>40}", "hidden effects", "samples", "seconds", "hypotheses", "named");
-    let cases: [(&[Kind], u64); 4] = [
+    // The last two: a slack membrane (the tension-field entry, whose nodes
+    // are the dearest to solve) and a two-rate pair, where rate_dependence
+    // is tried as well (2,000 samples over both recordings).
+    let cases: [(&[Kind], u64); 6] = [
         (&[Kind::ViscoelasticRelaxation], 11),
         (&[Kind::Preconditioning], 12),
         (&[Kind::None], 13),
         (&[Kind::DisplacementOffset, Kind::ViscoelasticRelaxation], 14),
+        (&[Kind::SlackMembrane], 15),
+        (&[Kind::RateDependence, Kind::ViscoelasticRelaxation], 16),
     ];
     for (kinds, seed) in cases {
         let case = synth::generate_effects(kinds, seed, samples).expect("case generates");

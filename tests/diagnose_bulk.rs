@@ -113,6 +113,34 @@ fn a_relaxing_bulk_curve_is_diagnosed_as_relaxation_with_its_time_constant() {
     assert!((fitted_tau / tau - 1.0).abs() < 0.3, "τ = {fitted_tau}: {report}");
 }
 
+/// Two recordings of one specimen, the second 10× faster and stiffer by
+/// 10^m (m = 0.08): `rate_dependence` applies to a specimen too, and is
+/// named with its exponent; the same pair without the factor is `none`.
+#[test]
+fn a_rate_dependent_bulk_pair_is_named_with_its_exponent() {
+    let (t, d) = protocol();
+    let m = 0.08;
+    let n = noise(2 * t.len(), 3e-3 * peak());
+    let fe: Vec<f64> = d.iter().map(|&x| bulk::force(&geometry(), E, x)).collect();
+    let fast_t: Vec<f64> = t.iter().map(|s| s / 10.0).collect();
+    let pair = |factor: f64| {
+        let slow: Vec<f64> = fe.iter().zip(&n[..t.len()]).map(|(f, e)| f + e).collect();
+        let fast: Vec<f64> = fe.iter().zip(&n[t.len()..]).map(|(f, e)| factor * f + e).collect();
+        [recording(t.clone(), d.clone(), slow), recording(fast_t.clone(), d.clone(), fast)]
+    };
+    let diag = diagnose(&pair(10f64.powf(m)), &Options::default(), None).unwrap();
+    let report = keyhole::identify::diagnose::report::text_report(&diag);
+    assert_eq!(diag.verdict, Kind::RateDependence, "{report}");
+    let ext = diag.extended();
+    let (fitted, se) = (ext.param("rate_exponent").unwrap(), ext.fit.as_ref().unwrap().error("rate_exponent").unwrap());
+    println!("m = {fitted:.5} ± {se:.5}");
+    assert!((fitted - m).abs() <= 3.0 * se.max(1e-4) && se < 0.01, "m = {fitted} ± {se}: {report}");
+    let e = ext.param("E_MPa").unwrap();
+    assert!((e / E - 1.0).abs() < 0.01, "E = {e}: {report}");
+    let plain = diagnose(&pair(1.0), &Options::default(), None).unwrap();
+    assert_eq!(plain.verdict, Kind::None, "{}", keyhole::identify::diagnose::report::text_report(&plain));
+}
+
 #[test]
 fn a_misread_contact_point_on_a_bulk_curve_is_named() {
     let (t, d_true) = protocol();

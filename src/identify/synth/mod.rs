@@ -10,6 +10,7 @@
 //! no inverse crime), and this module writes no files: the caller does.
 
 pub mod evaluate;
+pub mod membrane_fe;
 pub mod protocol;
 
 pub use evaluate::{evaluate, run_case, run_generated, Evaluation, Outcome};
@@ -18,9 +19,8 @@ pub use protocol::Protocol;
 use crate::identify::diagnose::hypotheses::{plate_stiffness, Kind};
 use crate::io::recording::Recording;
 use crate::mechanics::material::FungDemiray;
-use crate::mechanics::membrane::{
-    Geometry, IndentationSolver, Prestretched, SlackIndentation, SolveError, SolverOptions,
-};
+use crate::mechanics::membrane::slack::lambda0_for_onset;
+use crate::mechanics::membrane::{Geometry, IndentationSolver, Prestretched, SolveError, SolverOptions};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
@@ -57,6 +57,8 @@ pub enum SynthError {
     Solve(#[from] SolveError),
     #[error(transparent)]
     Material(#[from] crate::mechanics::material::MaterialError),
+    #[error(transparent)]
+    Elements(#[from] membrane_fe::FeError),
     #[error("at least 60 samples are needed, got {0}")]
     TooFewSamples(usize),
     #[error("at most {max} samples can be generated, got {got}")]
@@ -69,6 +71,10 @@ pub enum SynthError {
 
 /// Most samples of one case.
 pub const MAX_SAMPLES: usize = 200_000;
+
+/// Frusta of the generator's slack-membrane elements (and twice as many
+/// for the Richardson step).
+const SLACK_ELEMENTS: usize = 100;
 
 /// Reference tolerance of the generator (the analysis uses 1e-9 on a grid).
 const GENERATOR_RTOL: f64 = 1e-11;
@@ -95,16 +101,11 @@ const SMALL_DEPTH: f64 = 0.25;
 fn unit_forces(gamma: f64, clamp: Clamp, depths: &[f64]) -> Result<Vec<f64>, SynthError> {
     let law = FungDemiray::new(1.0, gamma)?;
     if let Clamp::Slack { onset } = clamp {
-        // No small-depth shortcut: a slack membrane carries nothing below its onset.
-        let positive: Vec<f64> = depths.iter().map(|d| d.max(0.0)).collect();
-        let rounded: Vec<f64> = positive.iter().map(|d| (d / RETRY_DEPTH_STEP).round() * RETRY_DEPTH_STEP).collect();
-        let solve = |at: &[f64], rtol: f64| -> Result<Vec<f64>, SynthError> {
-            let solver = SlackIndentation::with_onset(&law, onset, Geometry::SEED_RIG, SolverOptions::with_rtol(rtol))?;
-            Ok(solver.solve_curve(at)?.iter().map(|s| s.force).collect())
-        };
-        return solve(&positive, GENERATOR_RTOL)
-            .or_else(|_| solve(&rounded, GENERATOR_RTOL))
-            .or_else(|_| solve(&rounded, 10.0 * GENERATOR_RTOL));
+        // The generator's own method: finite elements on the relaxed energy
+        // (the analysis shoots), Richardson-extrapolated from 100 and 200
+        // frusta (within 1e-6 of the shooting in `membrane_fe`'s test).
+        let lambda0 = lambda0_for_onset(onset, Geometry::SEED_RIG)?;
+        return Ok(membrane_fe::slack_forces(&law, lambda0, Geometry::SEED_RIG, SLACK_ELEMENTS, depths)?);
     }
     let Clamp::Stretched { lambda0 } = clamp else { unreachable!("slack handled above") };
     let solve_at: Vec<f64> = depths.iter().map(|&d| if d > 0.0 && d < SMALL_DEPTH { SMALL_DEPTH } else { d }).collect();
@@ -231,8 +232,9 @@ pub struct Overrides {
 /// law g 0.2–0.4, t0 0.5–5 s, α 0.2–0.8; preconditioning s 0.12–0.30, c0
 /// 0.7–2 over 3–4 cycles; damage s 0.15–0.35 on rising cycles; bending with
 /// plate stiffness 0.01–0.03 N/mm; pre-strain 2–6 %; a slack membrane taut
-/// from a probe depth of 1–5 mm (λ0 0.97–0.999; solved by the tension-field
-/// solver at every sample depth); contact-point offset
+/// from a probe depth of 1–5 mm (λ0 0.97–0.999), solved at every sample depth
+/// by the generator's own finite elements on the relaxed energy
+/// ([`membrane_fe`]; the analysis shoots on a node grid); contact-point offset
 /// 0.6–1.5 mm either way; rig compliance 0.15–0.5 mm/N; load-cell drift of
 /// 0.02–0.05 N over the recording, either sign; rate dependence with
 /// exponent 0.05–0.2 on two recordings 10× apart in rate, the modulus of

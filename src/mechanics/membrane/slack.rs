@@ -234,7 +234,8 @@ impl<L: MembraneLaw + ?Sized> MembraneLaw for Slack<'_, L> {
     }
 
     /// The relaxed tensions per unit clamped length. A state slack in a
-    /// direction keeps [`SLACK_STIFFNESS`] there (see its doc).
+    /// direction keeps a stiffness of 1e-9 of the modulus there, so that
+    /// the shooting equations stay finite on a trial shot through it.
     fn tensions(&self, l1: f64, l2: f64) -> Result<StretchResponse, MaterialError> {
         let (state, r) = self.state(l1, l2)?;
         let k = SLACK_STIFFNESS * self.law.modulus();

@@ -49,6 +49,17 @@ pub struct SlackFe<'a, L: MembraneLaw + ?Sized> {
     radii: Vec<f64>,
 }
 
+/// The assembled system at one set of positions: total energy, gradient
+/// per node, the Hessian's diagonal and upper blocks per node, and the
+/// probe force `∂E/∂z_0`.
+struct Assembled {
+    energy: f64,
+    grad: Vec<[f64; 2]>,
+    diag: Vec<B2>,
+    upper: Vec<B2>,
+    probe: f64,
+}
+
 /// One element's energy, gradient (local dofs `r_i, z_i, r_{i+1}, z_{i+1}`)
 /// and Hessian.
 struct Element {
@@ -102,7 +113,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
 
     /// Total energy, gradient and block-tridiagonal Hessian over the inner
     /// nodes, and the probe force `∂E/∂z_0`.
-    fn assemble(&self, x: &[[f64; 2]]) -> Result<(f64, Vec<[f64; 2]>, Vec<B2>, Vec<B2>, f64), MaterialError> {
+    fn assemble(&self, x: &[[f64; 2]]) -> Result<Assembled, MaterialError> {
         let n = self.radii.len() - 1;
         let (mut energy, mut probe) = (0.0, 0.0);
         let mut grad = vec![[0.0; 2]; n + 1];
@@ -124,7 +135,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
                 }
             }
         }
-        Ok((energy, grad, diag, off, probe))
+        Ok(Assembled { energy, grad, diag, upper: off, probe })
     }
 
     /// The equilibrium at probe depth `depth` from the node positions `x`
@@ -147,7 +158,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
         x[n] = [big_a, 0.0];
         let scale = big_a;
         for _ in 0..200 {
-            let (energy, grad, diag, off, _) = self.assemble(x).map_err(material)?;
+            let Assembled { energy, grad, diag, upper: off, .. } = self.assemble(x).map_err(material)?;
             let Some(step) = block_thomas(&diag[1..n], &off[1..n - 1], &grad[1..n]) else {
                 return Err(FeError::NoConvergence { depth });
             };
@@ -157,8 +168,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
                 for i in 1..n {
                     x[i] = [x[i][0] - step[i - 1][0], x[i][1] - step[i - 1][1]];
                 }
-                let (_, _, _, _, probe) = self.assemble(x).map_err(material)?;
-                return Ok(probe.abs());
+                return Ok(self.assemble(x).map_err(material)?.probe.abs());
             }
             // Backtracking on the energy along the Newton direction.
             let slope: f64 = step.iter().zip(&grad[1..n]).map(|(s, g)| -(s[0] * g[0] + s[1] * g[1])).sum();
@@ -169,7 +179,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
                     .chain((1..n).map(|i| [x[i][0] - alpha * step[i - 1][0], x[i][1] - alpha * step[i - 1][1]]))
                     .chain(std::iter::once(x[n]))
                     .collect();
-                if let Ok((e_trial, ..)) = self.assemble(&trial) {
+                if let Ok(Assembled { energy: e_trial, .. }) = self.assemble(&trial) {
                     if e_trial <= energy + 1e-4 * alpha * slope.min(0.0) + 1e-15 * energy.abs() {
                         *x = trial;
                         accepted = true;
@@ -182,8 +192,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
                 return Err(FeError::NoConvergence { depth });
             }
             if alpha * size <= 1e-13 * scale {
-                let (_, _, _, _, probe) = self.assemble(x).map_err(material)?;
-                return Ok(probe.abs());
+                return Ok(self.assemble(x).map_err(material)?.probe.abs());
             }
         }
         Err(FeError::NoConvergence { depth })

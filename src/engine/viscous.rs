@@ -81,17 +81,36 @@ struct History {
     spare: Vec<V3>,
     h: Vec<Vec<V3>>,
     constant: Vec<V3>,
+    /// The step the factors are for (it may change between steps:
+    /// [`Viscous::set_dt`]).
+    step: StepFactors,
+}
+
+/// What depends on the step length `dt`: `(e_i, φ_i)` and `c = g∞ + Σ g_i φ_i`.
+/// The history vectors do not: the recursion is exact for a
+/// piecewise-linear elastic force whatever the steps' lengths.
+#[derive(Debug, Clone)]
+struct StepFactors {
+    dt: f64,
+    factors: Vec<(f64, f64)>,
+    scale: f64,
+}
+
+impl StepFactors {
+    fn new(prony: &Prony, dt: f64) -> Result<Self, EngineError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(EngineError::Invalid(format!("viscoelastic time step {dt} s must be positive")));
+        }
+        let factors: Vec<(f64, f64)> = prony.tau.iter().map(|&tau| decay(dt, tau)).collect();
+        let scale = prony.g_inf() + prony.g.iter().zip(&factors).map(|(g, (_, phi))| g * phi).sum::<f64>();
+        Ok(Self { dt, factors, scale })
+    }
 }
 
 /// An elastic field made quasi-linearly viscoelastic (module doc).
 pub struct Viscous<F: ForceField> {
     pub inner: F,
     prony: Prony,
-    dt: f64,
-    /// `(e_i, φ_i)` for the step `dt`.
-    factors: Vec<(f64, f64)>,
-    /// `c = g∞ + Σ g_i φ_i`.
-    scale: f64,
     history: Mutex<History>,
     /// The inner field's gradient of the evaluation in progress, kept
     /// between evaluations so that a warm step allocates nothing
@@ -103,25 +122,19 @@ impl<F: ForceField> Viscous<F> {
     /// Wraps `inner` for steps of `dt` (s), starting from a body that has
     /// rested at `x0` for all time (history equal to the elastic force there).
     pub fn new(inner: F, prony: Prony, dt: f64, x0: &[V3]) -> Result<Self, EngineError> {
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(EngineError::Invalid(format!("viscoelastic time step {dt} s must be positive")));
-        }
-        let factors: Vec<(f64, f64)> = prony.tau.iter().map(|&tau| decay(dt, tau)).collect();
-        let scale = prony.g_inf() + prony.g.iter().zip(&factors).map(|(g, (_, phi))| g * phi).sum::<f64>();
+        let step = StepFactors::new(&prony, dt)?;
         let mut previous = vec![[0.0; 3]; x0.len()];
         inner.accumulate(x0, &mut previous, None)?;
         let h = vec![previous.clone(); prony.g.len()];
         let field = Self {
             inner,
             prony,
-            dt,
-            factors,
-            scale,
             history: Mutex::new(History {
                 previous,
                 spare: vec![[0.0; 3]; x0.len()],
                 h,
                 constant: vec![[0.0; 3]; x0.len()],
+                step,
             }),
             scratch: Mutex::new(vec![[0.0; 3]; x0.len()]),
         };
@@ -134,12 +147,22 @@ impl<F: ForceField> Viscous<F> {
     }
 
     pub fn dt(&self) -> f64 {
-        self.dt
+        self.lock().step.dt
+    }
+
+    /// Makes the next steps `dt` long (s): the decay factors and `c` are
+    /// recomputed, the history is kept (it does not depend on the step).
+    pub fn set_dt(&self, dt: f64) -> Result<(), EngineError> {
+        let step = StepFactors::new(&self.prony, dt)?;
+        let mut guard = self.lock();
+        guard.step = step;
+        self.update_constant(&mut guard);
+        Ok(())
     }
 
     /// The factor `c` on the elastic force within a step.
     pub fn instantaneous_scale(&self) -> f64 {
-        self.scale
+        self.lock().step.scale
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, History> {
@@ -148,9 +171,9 @@ impl<F: ForceField> Viscous<F> {
 
     /// `b = Σ g_i (e_i h_i − φ_i f_e^{prev})`.
     fn update_constant(&self, s: &mut History) {
-        let History { previous, h, constant, .. } = s;
+        let History { previous, h, constant, step, .. } = s;
         constant.iter_mut().for_each(|b| *b = [0.0; 3]);
-        for ((g, (e, phi)), hi) in self.prony.g.iter().zip(&self.factors).zip(h.iter()) {
+        for ((g, (e, phi)), hi) in self.prony.g.iter().zip(&step.factors).zip(h.iter()) {
             for ((b, hn), pn) in constant.iter_mut().zip(hi).zip(previous.iter()) {
                 for i in 0..3 {
                     b[i] += g * (e * hn[i] - phi * pn[i]);
@@ -175,7 +198,7 @@ impl<F: ForceField> Viscous<F> {
         fe.clear();
         fe.resize(x.len(), [0.0; 3]);
         self.inner.accumulate(x, &mut fe, None)?;
-        for ((e, phi), hi) in self.factors.iter().zip(s.h.iter_mut()) {
+        for ((e, phi), hi) in s.step.factors.iter().zip(s.h.iter_mut()) {
             for ((hn, f), p) in hi.iter_mut().zip(&fe).zip(&s.previous) {
                 for i in 0..3 {
                     hn[i] = e * hn[i] + phi * (f[i] - p[i]);
@@ -199,24 +222,26 @@ impl<F: ForceField> ForceField for Viscous<F> {
 
     fn energy(&self, x: &[V3]) -> Result<f64, EngineError> {
         let e = self.inner.energy(x)?;
-        Ok(self.scale * e + dot_all(&self.lock().constant, x))
+        let s = self.lock();
+        Ok(s.step.scale * e + dot_all(&s.constant, x))
     }
 
     fn accumulate(&self, x: &[V3], grad: &mut [V3], hess: Option<&mut HessianSink>) -> Result<f64, EngineError> {
         let mut own = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         own.clear();
         own.resize(x.len(), [0.0; 3]);
+        let scale = self.instantaneous_scale();
         let e = match hess {
-            Some(sink) => self.inner.accumulate(x, &mut own, Some(&mut sink.scaled(self.scale)))?,
+            Some(sink) => self.inner.accumulate(x, &mut own, Some(&mut sink.scaled(scale)))?,
             None => self.inner.accumulate(x, &mut own, None)?,
         };
         let s = self.lock();
         for ((g, o), b) in grad.iter_mut().zip(own.iter()).zip(&s.constant) {
             for i in 0..3 {
-                g[i] += self.scale * o[i] + b[i];
+                g[i] += scale * o[i] + b[i];
             }
         }
-        Ok(self.scale * e + dot_all(&s.constant, x))
+        Ok(scale * e + dot_all(&s.constant, x))
     }
 }
 
@@ -352,6 +377,42 @@ mod tests {
             let got = probe(&grad) / probe(&fe);
             assert!((got - want).abs() < 1e-4, "t = {t}: {got} vs {want}");
         }
+    }
+
+    /// A held deformation relaxes the same when the step length changes
+    /// during the hold (2× and 4× longer steps, then back): the history
+    /// does not depend on the steps, only the factors do.
+    #[test]
+    fn the_step_may_change_during_a_hold() {
+        let law = NeoHookean::new(0.2).unwrap();
+        let (mesh, _) = annulus(1.0, 4.0, 8);
+        let x0 = mesh.vertices.clone();
+        let prony = Prony::new(vec![0.3, 0.2], vec![0.3, 2.0]).unwrap();
+        let field = Viscous::new(Capsule::new(&law, &mesh).unwrap(), prony.clone(), 0.01, &x0).unwrap();
+        let x = deformed(&x0, 1.0);
+        let fe = field.elastic_gradient(&x).unwrap();
+        let probe = |g: &[V3]| g.iter().map(|v| v[2]).sum::<f64>() + 0.3 * g[5][0];
+        let mut t = 0.0;
+        let mut checked = 0;
+        for (steps, dt) in [(20, 0.01), (10, 0.02), (25, 0.04), (30, 0.01)] {
+            field.set_dt(dt).unwrap();
+            assert_eq!(field.dt(), dt);
+            for _ in 0..steps {
+                let mut grad = vec![[0.0; 3]; x.len()];
+                field.accumulate(&x, &mut grad, None).unwrap();
+                field.commit_step(&x).unwrap();
+                t += dt;
+                // After the first (ramp) step of 0.01 s the force is G(t − 0.005) exactly
+                // for a held deformation, whatever the later steps' lengths.
+                let want = prony.relaxation(t - 0.005);
+                let got = probe(&grad) / probe(&fe);
+                assert!((got - want).abs() < 2e-4, "t = {t}: {got} vs {want}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 85);
+        assert!(field.set_dt(0.0).is_err() && field.set_dt(f64::NAN).is_err());
+        assert_eq!(field.dt(), 0.01, "a refused step length changes nothing");
     }
 
     #[test]

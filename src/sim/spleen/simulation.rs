@@ -10,8 +10,10 @@ use super::*;
 /// accepted step (the viscoelastic capsule).
 pub trait CommitStep: Send + Sync {
     fn commit(&self, x: &[V3]) -> Result<(), EngineError>;
-    /// The time step the history was made for (s).
+    /// The time step the history's factors are for (s).
     fn step_length(&self) -> f64;
+    /// Makes the next steps `dt` long (the history itself is kept).
+    fn set_step_length(&self, dt: f64) -> Result<(), EngineError>;
 }
 
 impl<F: crate::engine::solver::ForceField + Send + Sync> CommitStep for std::sync::Arc<Viscous<F>> {
@@ -20,6 +22,9 @@ impl<F: crate::engine::solver::ForceField + Send + Sync> CommitStep for std::syn
     }
     fn step_length(&self) -> f64 {
         self.dt()
+    }
+    fn set_step_length(&self, dt: f64) -> Result<(), EngineError> {
+        self.set_dt(dt)
     }
 }
 
@@ -272,6 +277,21 @@ impl<'l> Simulation<'l> {
     /// since the last step, the step is split into sub-steps along the
     /// motion, so every tissue node it reaches is caught on the near side and
     /// pushed ahead of it, whatever the step size.
+    /// Makes the next steps `dt` long (s), with the viscoelastic capsule's
+    /// factors along (its history is kept). Backward Euler is stable at
+    /// any step; the engine refactorises for the new step by itself (its
+    /// reused factor and warm start are keyed by the step length).
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), SceneError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(EngineError::Invalid(format!("time step {dt} s must be positive")).into());
+        }
+        if let Some(h) = &self.history {
+            h.set_step_length(dt)?;
+        }
+        self.dt = dt;
+        Ok(())
+    }
+
     pub fn step(&mut self) -> Result<StepReport, SceneError> {
         let mut report = StepReport::default();
         self.step_into(&mut report)?;

@@ -87,18 +87,40 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64() * 1e3
     );
 
-    // The thread in real time, probe pressing in and out.
-    let rt = Runtime::start(SceneConfig { pacing: Pacing::RealTime, poses: Some(start), ..config })?;
-    rt.send(Command::Script(Script::probe_press(start, 5.0, 1.0, 3)))?;
-    for _ in 0..3 {
-        std::thread::sleep(Duration::from_secs(1));
-        let s = rt.snapshot();
-        println!(
-            "thread: t = {:.2} s, {} steps, real-time factor {:.2}, behind real time: {}, last step {:.2} ms",
-            s.time, s.step, s.real_time_factor, s.behind_real_time, s.step_ms
-        );
+    // The thread in real time, probe pressing in and out: first at the
+    // fixed 2 ms step, then with the step ladder (the simulator's default),
+    // which lengthens the step while the machine cannot keep real time.
+    let seconds: u64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(6);
+    let mut last_exercise = None;
+    for (label, max_dt) in [("fixed 2 ms step", config.dt), ("step ladder", SceneConfig::default().max_dt)] {
+        let rt =
+            Runtime::start(SceneConfig { pacing: Pacing::RealTime, poses: Some(start), max_dt, ..config.clone() })?;
+        rt.send(Command::Script(Script::probe_press(start, 5.0, 1.0, 3)))?;
+        let (mut t_prev, mut wall_prev) = (0.0, Instant::now());
+        let t0 = Instant::now();
+        let mut late = vec![];
+        for _ in 0..seconds {
+            std::thread::sleep(Duration::from_secs(1));
+            let s = rt.snapshot();
+            let (now, wall) = (s.time, wall_prev.elapsed().as_secs_f64());
+            let rtf = (now - t_prev) / wall;
+            (t_prev, wall_prev) = (now, Instant::now());
+            if t0.elapsed().as_secs_f64() > 2.5 {
+                late.push(rtf);
+            }
+            println!(
+                "thread ({label}): t = {:.2} s, {} steps, real-time factor over the last second {rtf:.2}, step {:.1} ms, last step {:.2} ms",
+                s.time,
+                s.step,
+                s.dt * 1e3,
+                s.step_ms
+            );
+        }
+        let mean = late.iter().sum::<f64>() / late.len().max(1) as f64;
+        println!("thread ({label}): real-time factor after the first 2.5 s: mean {mean:.2}");
+        last_exercise = Some(rt.shutdown()?);
     }
-    let ex = rt.shutdown()?;
+    let ex = last_exercise.expect("ran");
     let r = ex.report();
     println!(
         "exercise: {:.2} s, probe path {:.1} mm (economy {:.2}), max force {:.3} N, {} over-stress events",

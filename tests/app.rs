@@ -151,6 +151,10 @@ fn scripted_window_run_exits_cleanly_with_metrics() {
         "the frames did not wait for the physics: {m}"
     );
     assert!(m["grasper_held_max"].as_u64().unwrap() > 0, "the scripted grasper never took hold: {m}");
+    // A scripted run plays at the configured step however slow the machine
+    // (its frames wait for the physics; the step ladder is for live runs).
+    let steps = m["physics_steps_ms"].as_array().unwrap();
+    assert!(steps.iter().all(|s| s[0].as_f64() == Some(2.0)), "a scripted run lengthened its step: {m}");
     let grasper = &m["metrics"]["instruments"][1];
     assert!(grasper["max_force_n"].as_f64().unwrap() > 0.5, "the scripted grasper lifted nothing: {m}");
     // A second run refuses to overwrite the metrics without --force.

@@ -15,8 +15,8 @@ use keyhole::sim::spleen::{encloses, ContactSampling, OrganBody, SceneSetup, Sim
 /// (its dt, damping, Newton options, cavity), and returns, for every
 /// millimetre reached, whether the point 1 mm behind the tip along the
 /// shaft was inside the deformed capsule (after the press pauses there
-/// for 10 steps), with the force along the shaft.
-fn press(config: &SceneConfig, tilt_deg: f64, depth_mm: usize) -> Vec<(usize, bool, f64)> {
+/// for `hold` steps), with the force along the shaft.
+fn press(config: &SceneConfig, tilt_deg: f64, depth_mm: usize, hold: usize) -> Vec<(usize, bool, f64)> {
     let organ: OrganBody = config.build_organ().unwrap();
     let law = config.preset.law().unwrap();
     let interior = config.preset.interior().unwrap();
@@ -46,7 +46,7 @@ fn press(config: &SceneConfig, tilt_deg: f64, depth_mm: usize) -> Vec<(usize, bo
             sim.step().unwrap();
         }
         let mut force = 0.0;
-        for _ in 0..10 {
+        for _ in 0..hold {
             force = -sim.step().unwrap().reactions[0].force.dot(direction);
         }
         // 1 mm behind the tip: penalty contact lets the tip itself sink a
@@ -58,7 +58,7 @@ fn press(config: &SceneConfig, tilt_deg: f64, depth_mm: usize) -> Vec<(usize, bo
 }
 
 fn assert_held(config: &SceneConfig, tilt_deg: f64) {
-    let run = press(config, tilt_deg, 16);
+    let run = press(config, tilt_deg, 16, 10);
     let mut last = 0.0;
     for &(mm, inside, force) in &run {
         eprintln!("tilt {tilt_deg}°: {mm} mm, force {force:.3} N, inside {inside}");
@@ -91,6 +91,25 @@ fn a_ball_pressed_16_mm_30_degrees_off_vertical_stays_outside_the_graded_capsule
     assert_held(&SceneConfig::default(), 30.0);
 }
 
+/// At the step ladder's top rung (the longest step the runtime takes to
+/// keep real time on a slow machine, 8 ms) the ball still stays out at
+/// every millimetre, and after a 0.08 s pause at each millimetre the force
+/// is the configured step's: the quasi-static response does not depend on
+/// the step (backward Euler only damps the motion more).
+#[test]
+fn at_the_longest_step_the_press_is_the_same() {
+    let base = SceneConfig::default();
+    let long = SceneConfig { dt: base.max_dt, ..SceneConfig::default() };
+    assert!(long.dt >= 4.0 * base.dt);
+    let hold = |c: &SceneConfig| (0.08 / c.dt).round() as usize;
+    let (short_run, long_run) = (press(&base, 0.0, 16, hold(&base)), press(&long, 0.0, 16, hold(&long)));
+    for (a, b) in short_run.iter().zip(&long_run) {
+        eprintln!("{} mm: {:.4} N at {} ms, {:.4} N at {} ms", a.0, a.2, base.dt * 1e3, b.2, long.dt * 1e3);
+        assert!(!b.1, "at {} mm the probe is inside the organ at the {} ms step", b.0, long.dt * 1e3);
+        assert!((a.2 - b.2).abs() <= 0.03 * a.2.max(0.05), "{} mm: {} N vs {} N", a.0, a.2, b.2);
+    }
+}
+
 /// What the edge points are for: with contact on the capsule nodes alone,
 /// run with `cargo test --test graded_contact -- --ignored` to see the ball
 /// go through (kept as a demonstration, not a requirement).
@@ -98,7 +117,7 @@ fn a_ball_pressed_16_mm_30_degrees_off_vertical_stays_outside_the_graded_capsule
 #[ignore]
 fn with_node_contact_alone_the_ball_goes_through() {
     let config = SceneConfig { contact_sampling: ContactSampling::Nodes, ..SceneConfig::default() };
-    let run = press(&config, 0.0, 16);
+    let run = press(&config, 0.0, 16, 10);
     for (mm, inside, force) in &run {
         eprintln!("nodes only: {mm} mm, force {force:.3} N, inside {inside}");
     }

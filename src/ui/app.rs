@@ -46,6 +46,10 @@ pub struct AppOptions {
     /// Lower the render scale and frame rate while the physics is behind
     /// real time ([`super::budget`]); off: full resolution at up to 60 Hz.
     pub frame_budget: bool,
+    /// Let the physics lengthen its time step while it cannot keep real
+    /// time ([`crate::sim::runtime::StepLadder`]); off: the configured
+    /// step only, however far behind.
+    pub step_ladder: bool,
     /// Where to write the exercise metrics (JSON) at the end.
     pub metrics_out: Option<PathBuf>,
     /// Overwrite an existing metrics file.
@@ -75,6 +79,7 @@ impl Default for AppOptions {
             seconds: None,
             live_input: false,
             frame_budget: true,
+            step_ladder: true,
             metrics_out: None,
             force: false,
             preset: None,
@@ -107,6 +112,9 @@ pub enum AppError {
     Options(String),
 }
 
+/// Wall time (s) over which [`RunSummary::real_time_factor_settled`] is taken.
+pub const SETTLED_WINDOW_S: f64 = 10.0;
+
 /// Figures of a finished run.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct RunSummary {
@@ -123,8 +131,16 @@ pub struct RunSummary {
     pub sim_time_s: f64,
     /// Simulated time over wall time while rendering.
     pub real_time_factor: f64,
+    /// The same over the last [`SETTLED_WINDOW_S`] of the run (after the
+    /// frame budget and the step ladder have settled); `None` for a run
+    /// shorter than half of that.
+    pub real_time_factor_settled: Option<f64>,
     /// Frames during which the physics was behind real time.
     pub behind_frames: u64,
+    /// Frames drawn at each physics time step (ms, frames), shortest
+    /// first: the step ladder lengthens the step while the machine cannot
+    /// keep real time at the configured one (`sim::runtime::StepLadder`).
+    pub physics_steps_ms: Vec<(f64, u64)>,
     /// Frames drawn at each render scale and frame-rate cap the frame
     /// budget chose (see `ui::budget`).
     pub budget: Vec<BudgetShare>,
@@ -260,8 +276,16 @@ struct Running {
     last_frame: Instant,
     intervals: Vec<f64>,
     behind_frames: u64,
+    /// Frames seen at each physics step (µs → frames).
+    step_frames: std::collections::BTreeMap<u64, u64>,
+    /// What the physics was last told about lengthening its step (the
+    /// frame budget gives way first: `FrameBudget::exhausted`).
+    longer_steps_allowed: Option<bool>,
     /// Simulated time and wall clock when the first step was seen.
     first_step: Option<(f64, Instant)>,
+    /// `(wall instant, simulated time)` of the frames of the last
+    /// [`SETTLED_WINDOW_S`] (the summary's settled real-time factor).
+    recent: std::collections::VecDeque<(Instant, f64)>,
     /// When the first frame started (a run of `seconds` counts from it).
     first_frame: Option<Instant>,
     /// The scripted exercise's pacer, if this is a scripted run.
@@ -452,6 +476,9 @@ impl Running {
             organ: opts.organ.clone(),
             ..SceneConfig::default()
         };
+        if !opts.step_ladder {
+            config_scene.max_dt = config_scene.dt;
+        }
         if let Some(r) = opts.attach_radius {
             config_scene.attachment.radius = r;
         }
@@ -473,6 +500,13 @@ impl Running {
         let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, format, Default::default());
         let runtime = Runtime::start_with_organ(config_scene.clone(), organ)
             .map_err(|e: RuntimeError| AppError::Physics(e.to_string()))?;
+        // The view gives way first: no longer physics steps until the frame
+        // budget is spent; and never in a scripted run, whose frames wait for
+        // its steps (`exercise::Pacer`) so that it plays the same anywhere.
+        let budget = if opts.frame_budget { FrameBudget::new() } else { FrameBudget::fixed() };
+        let scripted = opts.frames.is_some() && !opts.live_input;
+        let budget_exhausted = budget.exhausted() && !scripted;
+        runtime.send(Command::AllowLongerSteps(budget_exhausted)).map_err(|e| AppError::Physics(e.to_string()))?;
         let mesh = runtime.surface();
         let now = Instant::now();
         Ok(Running {
@@ -499,7 +533,10 @@ impl Running {
             last_frame: now,
             intervals: vec![],
             behind_frames: 0,
+            step_frames: Default::default(),
+            longer_steps_allowed: Some(budget_exhausted),
             first_step: None,
+            recent: Default::default(),
             scripted: opts.frames.filter(|_| !opts.live_input).map(exercise::Pacer::new),
             bounded,
             grasper_held_max: 0,
@@ -507,7 +544,7 @@ impl Running {
             cursor: None,
             probe_radius,
             support_radius,
-            budget: if opts.frame_budget { FrameBudget::new() } else { FrameBudget::fixed() },
+            budget,
             scene: config_scene,
         })
     }
@@ -527,6 +564,9 @@ impl Running {
             &scene::cavity(&organ),
         );
         let runtime = Runtime::start_with_organ(scene.clone(), organ).map_err(|e| e.to_string())?;
+        let allow = self.budget.exhausted() && self.scripted.is_none();
+        runtime.send(Command::AllowLongerSteps(allow)).map_err(|e| e.to_string())?;
+        self.longer_steps_allowed = Some(allow);
         self.runtime = runtime;
         self.mesh = self.runtime.surface();
         self.looks = scene::looks(&scene);
@@ -624,8 +664,15 @@ impl Running {
         if snap.behind_real_time {
             self.behind_frames += 1;
         }
+        *self.step_frames.entry((snap.dt * 1e6).round() as u64).or_default() += 1;
         let running = !snap.paused && snap.error.is_none() && snap.step > 0;
+        self.budget.set_physics_stretched(snap.dt > snap.configured_dt * (1.0 + 1e-9));
         self.budget.frame(self.started.elapsed().as_secs_f64(), snap.real_time_factor, running);
+        // The physics lengthens its step only once the view cannot be coarsened further.
+        let allow = self.budget.exhausted() && self.scripted.is_none();
+        if self.longer_steps_allowed != Some(allow) && self.runtime.send(Command::AllowLongerSteps(allow)).is_ok() {
+            self.longer_steps_allowed = Some(allow);
+        }
         let held = snap.instruments[InstrumentRole::Grasper].held;
         self.grasper_held_max = self.grasper_held_max.max(held);
         if self.reports_to_a_driver() && self.frames > 0 {
@@ -638,6 +685,13 @@ impl Running {
                 "live input: frame {}, physics at {:.3} s, step {}, insertion {probe:.2} {grasper:.2} mm, grasper holds {held}",
                 self.frames, snap.time, snap.step
             );
+        }
+        if snap.step > 0 {
+            let now = Instant::now();
+            self.recent.push_back((now, snap.time));
+            while self.recent.len() > 2 && now.duration_since(self.recent[1].0).as_secs_f64() > SETTLED_WINDOW_S {
+                self.recent.pop_front();
+            }
         }
         if self.first_step.is_none() && snap.step > 0 {
             self.first_step = Some((snap.time, Instant::now()));
@@ -766,7 +820,14 @@ impl Running {
             Some((t0, w0)) if w0.elapsed().as_secs_f64() > 0.0 => (snap.time - t0) / w0.elapsed().as_secs_f64(),
             _ => 0.0,
         };
+        let settled = match (self.recent.front(), self.recent.back()) {
+            (Some(a), Some(b)) if b.0.duration_since(a.0).as_secs_f64() >= 0.5 * SETTLED_WINDOW_S => {
+                Some((b.1 - a.1) / b.0.duration_since(a.0).as_secs_f64())
+            }
+            _ => None,
+        };
         RunSummary {
+            real_time_factor_settled: settled,
             frames: self.frames,
             width: self.config.width,
             height: self.config.height,
@@ -778,6 +839,7 @@ impl Running {
             sim_time_s: snap.time,
             real_time_factor: rtf,
             behind_frames: self.behind_frames,
+            physics_steps_ms: self.step_frames.iter().map(|(us, n)| (*us as f64 / 1e3, *n)).collect(),
             budget: self
                 .budget
                 .histogram()

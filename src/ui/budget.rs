@@ -60,6 +60,10 @@ pub struct FrameBudget {
     frames_at: Vec<u64>,
     /// Never leaves full resolution at 60 Hz (`keyhole --no-frame-budget`).
     fixed: bool,
+    /// The physics is on a lengthened time step
+    /// ([`crate::sim::runtime::StepLadder`]): it has no room to spare, so
+    /// the budget does not give a step back.
+    physics_stretched: bool,
 }
 
 impl Default for FrameBudget {
@@ -81,7 +85,22 @@ impl FrameBudget {
             fell_behind_at: None,
             frames_at: vec![0; Self::LEVELS],
             fixed: false,
+            physics_stretched: false,
         }
+    }
+
+    /// Whether the budget has nothing left to give: at its lowest rung, or
+    /// fixed. Only then may the physics lengthen its time step (the view
+    /// is coarsened first; the physics keeps its accuracy while that
+    /// suffices).
+    pub fn exhausted(&self) -> bool {
+        self.fixed || self.level + 1 == Self::LEVELS
+    }
+
+    /// Says whether the physics is on a lengthened time step (see
+    /// [`Self::exhausted`]): while it is, no step is given back.
+    pub fn set_physics_stretched(&mut self, stretched: bool) {
+        self.physics_stretched = stretched;
     }
 
     /// A budget that always draws at full resolution and up to 60 Hz.
@@ -126,7 +145,7 @@ impl FrameBudget {
             }
             return;
         }
-        if real_time_factor < COMFORTABLE || self.level == 0 {
+        if real_time_factor < COMFORTABLE || self.level == 0 || self.physics_stretched {
             self.comfortable_since = None;
             return;
         }
@@ -164,6 +183,23 @@ mod tests {
             t += 1.0 / 60.0;
         }
         t
+    }
+
+    /// While the physics is on a lengthened step, nothing is given back,
+    /// however comfortable its real-time factor; and only the lowest rung
+    /// (or a fixed budget) lets the physics lengthen its step.
+    #[test]
+    fn a_stretched_physics_gets_no_resolution_back() {
+        let mut b = FrameBudget::new();
+        assert!(!b.exhausted() && FrameBudget::fixed().exhausted());
+        let t = run(&mut b, 0.0, 20.0, |_| 0.5);
+        assert!(b.exhausted(), "{}", b.level);
+        b.set_physics_stretched(true);
+        let t = run(&mut b, t, 30.0, |_| 1.0);
+        assert!(b.exhausted(), "gave back while the physics was stretched: {}", b.level);
+        b.set_physics_stretched(false);
+        run(&mut b, t, 10.0, |_| 1.0);
+        assert!(!b.exhausted(), "room to spare at the configured step gives back");
     }
 
     #[test]

@@ -22,4 +22,4 @@ mod organ_form;
 mod overlay;
 mod panels;
 
-pub use app::{run, AppError, AppOptions, BudgetShare, ControlsState, PoseState, RunSummary};
+pub use app::{run, AppError, AppOptions, BudgetShare, ControlsState, PoseState, RunSummary, SETTLED_WINDOW_S};

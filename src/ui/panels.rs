@@ -181,7 +181,12 @@ impl Panels {
     fn trainee(&mut self, ui: &mut egui::Ui, s: &Snapshot) {
         let t = s.metrics.thresholds;
         ui.heading("Physics");
-        ui.label(format!("physics {:.2}× real time, step {:.1} ms", s.real_time_factor, s.step_ms));
+        ui.label(format!(
+            "physics {:.2}× real time, time step {:.0} ms, last step took {:.1} ms",
+            s.real_time_factor,
+            s.dt * 1e3,
+            s.step_ms
+        ));
         ui.separator();
         ui.label("Tip force against time (N)");
         let probe: Vec<[f64; 2]> = self.history.iter().map(|h| [h[0], h[1]]).collect();

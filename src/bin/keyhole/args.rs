@@ -44,6 +44,11 @@ pub struct SimulatorArgs {
     /// lowers both while the physics is below 0.95 of real time).
     #[arg(long)]
     pub no_frame_budget: bool,
+    /// Keep the physics at its 2 ms time step however far behind real time
+    /// it falls (for comparison; by default it lengthens the step, up to
+    /// 8 ms, while the machine cannot keep real time at 2 ms).
+    #[arg(long)]
+    pub fixed_physics_step: bool,
     /// Write the exercise metrics (JSON) here on exit.
     #[arg(long)]
     pub metrics_out: Option<PathBuf>,

@@ -24,6 +24,10 @@ pub struct SceneConfig {
     pub cavity: bool,
     /// Physics time step (s).
     pub dt: f64,
+    /// Longest step the real-time thread may take to keep real time on a
+    /// slow machine ([`StepLadder`](super::StepLadder); `dt` or less: the
+    /// step is fixed). Manual pacing always steps `dt`.
+    pub max_dt: f64,
     /// Mass-proportional damping (1/s).
     pub damping: f64,
     /// Accuracy and effort limit of each step's Newton solve.
@@ -94,6 +98,7 @@ impl Default for SceneConfig {
             attachment: Attachment::default(),
             cavity: true,
             dt: 0.002,
+            max_dt: 0.008,
             damping: 50.0,
             newton: NewtonOptions { force_tol: 1e-6, max_iterations: 30 },
             probe: TipShape::BallProbe { radius: 10.0 },

@@ -47,6 +47,11 @@ pub struct Snapshot {
     pub behind_real_time: bool,
     /// Wall-clock time of the last step (ms).
     pub step_ms: f64,
+    /// The time step in force (s): the configured one, or longer while the
+    /// machine cannot keep real time at it ([`super::StepLadder`]).
+    pub dt: f64,
+    /// The configured time step (s).
+    pub configured_dt: f64,
     pub paused: bool,
     /// A script is driving the instruments.
     pub scripted: bool,
@@ -106,6 +111,11 @@ pub enum Command {
     },
     /// A copy of the exercise so far (metrics and probe trace).
     Exercise(mpsc::Sender<Exercise>),
+    /// Whether the real-time thread may lengthen its time step to keep
+    /// real time ([`super::StepLadder`]; allowed unless said otherwise). A
+    /// window that can still coarsen its view says no, so that the view
+    /// gives way before the physics' accuracy does.
+    AllowLongerSteps(bool),
     Shutdown,
 }
 

@@ -5,8 +5,9 @@
 //! it (two instruments — a probe and a grasper — driven to target poses,
 //! grasping on jaw closure, live tissue edits, scripted motion, the capsule's
 //! tension field, exercise metrics); [`Runtime`] runs a `Physics` on its own
-//! `std::thread`, stepping at the fixed time step against the wall clock
-//! (with a catch-up limit) whatever the frame rate, taking [`Command`]s over
+//! `std::thread`, stepping against the wall clock (with a catch-up limit)
+//! whatever the frame rate, at the configured time step or, when the
+//! machine cannot keep real time at it, a longer one ([`StepLadder`]), taking [`Command`]s over
 //! a channel and handing out the latest [`Snapshot`] without ever waiting
 //! for the UI: the physics publishes with `try_lock` into an
 //! `Arc<Mutex<Arc<Snapshot>>>` slot and simply retries next step if the UI
@@ -34,6 +35,7 @@ mod live_law;
 mod messages;
 mod physics;
 mod script;
+mod step_ladder;
 mod surface;
 mod thread;
 
@@ -46,5 +48,6 @@ pub use live_law::LiveLaw;
 pub use messages::{Command, InstrumentState, SceneInfo, Snapshot};
 pub use physics::{default_poses, top_of, Physics, DEFAULT_STANDOFF, REBUILD_INTERVAL};
 pub use script::{follow, Script, MAX_TIP_SPEED};
+pub use step_ladder::StepLadder;
 pub use surface::{SurfaceMesh, TensionField};
 pub use thread::Runtime;

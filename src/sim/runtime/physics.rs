@@ -238,6 +238,17 @@ impl<'l> Physics<'l> {
         self.time_offset + self.sim.time()
     }
 
+    /// The time step in force (s).
+    pub fn dt(&self) -> f64 {
+        self.sim.dt
+    }
+
+    /// Makes the next steps `dt` long (s): the [`super::StepLadder`]'s
+    /// choice, kept across rebuilds of the force fields.
+    pub fn set_dt(&mut self, dt: f64) -> Result<(), RuntimeError> {
+        Ok(self.sim.set_dt(dt)?)
+    }
+
     pub fn steps(&self) -> u64 {
         self.steps
     }
@@ -260,8 +271,8 @@ impl<'l> Physics<'l> {
     }
 
     /// Applies one command: `Step(n)` steps here, `Exercise` replies with a
-    /// copy; `Pause` and `Shutdown` are the [`Runtime`](super::Runtime) loop's and do
-    /// nothing here. Bad commands leave the state as it was and are
+    /// copy; `Pause`, `Shutdown` and `AllowLongerSteps` are the
+    /// [`Runtime`](super::Runtime) loop's and do nothing here. Bad commands leave the state as it was and are
     /// reported.
     pub fn apply(&mut self, command: Command) -> Result<(), RuntimeError> {
         match command {
@@ -321,7 +332,8 @@ impl<'l> Physics<'l> {
             Command::Exercise(reply) => {
                 let _ = reply.send(self.exercise.clone());
             }
-            Command::Pause(_) | Command::Shutdown => {}
+            // The runtime loop's (its pacing and step ladder).
+            Command::Pause(_) | Command::Shutdown | Command::AllowLongerSteps(_) => {}
         }
         Ok(())
     }
@@ -391,6 +403,8 @@ impl<'l> Physics<'l> {
         let mut fresh =
             Self::simulation(self.law, copy_organ(&self.template), interior, &self.config, &self.preset, poses)?;
         fresh.gravity = self.sim.gravity;
+        // The step in force stays (the runtime's ladder chose it).
+        fresh.set_dt(self.sim.dt)?;
         if !rest {
             fresh.x.clone_from(&self.sim.x);
             fresh.v.clone_from(&self.sim.v);
@@ -561,6 +575,8 @@ impl<'l> Physics<'l> {
             real_time_factor,
             behind_real_time,
             step_ms: self.step_ms,
+            dt: self.sim.dt,
+            configured_dt: self.config.dt,
             paused,
             scripted: self.script.is_some(),
             error: self.error.clone(),

@@ -1,7 +1,7 @@
 //! [`Runtime`]: a [`Physics`] stepped on its own thread against the wall
 //! clock, taking commands and publishing snapshots without waiting.
 
-use super::{Command, Pacing, Physics, RuntimeError, SceneConfig, SceneInfo, Snapshot, SurfaceMesh};
+use super::{Command, Pacing, Physics, RuntimeError, SceneConfig, SceneInfo, Snapshot, StepLadder, SurfaceMesh};
 use crate::sim::metrics::{Exercise, Thresholds};
 use crate::sim::spleen::OrganBody;
 use std::sync::mpsc;
@@ -80,7 +80,7 @@ impl Runtime {
                         return Exercise::new(&[], Thresholds::default()).expect("default thresholds are valid");
                     }
                 };
-                let pacing = (config.pacing, config.max_catch_up.max(1));
+                let pacing = (config.pacing, config.max_catch_up.max(1), config.max_dt);
                 let built = match organ {
                     Some(o) => Physics::with_organ(&law, config, o),
                     None => Physics::new(&law, config),
@@ -184,9 +184,10 @@ fn run_loop(
     mut physics: Physics,
     rx: mpsc::Receiver<Command>,
     slot: Slot,
-    (pacing, catch_up): (Pacing, usize),
+    (pacing, catch_up, max_dt): (Pacing, usize, f64),
 ) -> Exercise {
-    let dt = physics.sim.dt;
+    let mut dt = physics.dt();
+    let mut ladder = StepLadder::new(dt, if pacing == Pacing::RealTime { max_dt } else { dt });
     let mut paused = false;
     let mut owed = 0.0f64;
     let mut last = Instant::now();
@@ -219,12 +220,14 @@ fn run_loop(
             changed = true;
             match cmd {
                 Command::Shutdown => return physics.exercise.clone(),
+                Command::AllowLongerSteps(allowed) => ladder.allow_rising(allowed),
                 Command::Pause(p) => {
                     paused = p;
                     if !p {
                         physics.error = None;
                     }
                     meter.clear();
+                    ladder.restart_window();
                     owed = 0.0;
                     last = Instant::now();
                 }
@@ -239,20 +242,35 @@ fn run_loop(
         }
         let now = Instant::now();
         if !idle {
-            owed += now.duration_since(last).as_secs_f64() / dt;
+            let wall = now.duration_since(last).as_secs_f64();
+            owed += wall / dt;
             if owed > catch_up as f64 {
                 owed = catch_up as f64;
                 dropped_at = Some(now);
             }
+            let (mut busy, mut simulated) = (0.0, 0.0);
             while owed >= 1.0 {
                 owed -= 1.0;
+                let started = Instant::now();
                 if physics.step().is_err() {
                     paused = true;
                     owed = 0.0;
                     break;
                 }
+                busy += started.elapsed().as_secs_f64();
+                simulated += dt;
                 meter.push(Instant::now(), physics.time());
                 changed = true;
+            }
+            // Too slow (or fast again) at this step: the ladder's next rung.
+            if let Some(next) = ladder.account(wall, busy, simulated) {
+                match physics.set_dt(next) {
+                    Ok(()) => {
+                        owed *= dt / next;
+                        dt = next;
+                    }
+                    Err(e) => physics.error = Some(format!("time step {next} s refused: {e}")),
+                }
             }
         }
         last = now;

@@ -126,6 +126,7 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
         seconds: a.seconds,
         live_input: a.live_input,
         frame_budget: !a.no_frame_budget,
+        step_ladder: !a.fixed_physics_step,
         metrics_out: a.metrics_out,
         force: a.force,
         preset,
@@ -145,7 +146,7 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
     if bounded {
         eprintln!(
             "{} frames ({} input) at {}x{} on {}: frame time mean {:.1} ms (p95 {:.1} ms); physics {} steps, {:.2} s simulated, \
-             real-time factor {:.2} while rendering{}",
+             real-time factor {:.2} while rendering{}{}",
             s.frames,
             s.input,
             s.width,
@@ -160,7 +161,10 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
                 format!(" (behind real time in {} frames)", s.behind_frames)
             } else {
                 String::new()
-            }
+            },
+            s.real_time_factor_settled
+                .map(|r| format!(", {r:.2} over the last {:.0} s", keyhole::ui::SETTLED_WINDOW_S))
+                .unwrap_or_default()
         );
         let shares: Vec<String> = s
             .budget
@@ -168,6 +172,8 @@ pub fn run(a: SimulatorArgs) -> Result<()> {
             .map(|b| format!("{} at {:.0} % and ≤ {:.0} Hz", b.frames, 100.0 * b.render_scale, b.frame_rate_cap_hz))
             .collect();
         eprintln!("frame budget: frames {}", shares.join(", "));
+        let steps: Vec<String> = s.physics_steps_ms.iter().map(|(ms, n)| format!("{n} at {ms:.0} ms")).collect();
+        eprintln!("physics step: frames {}", steps.join(", "));
     }
     Ok(())
 }

@@ -67,17 +67,29 @@ impl<L: MembraneLaw + ?Sized> MembraneLaw for Prestretched<'_, L> {
     }
 
     fn invariants(&self, i1: f64, i2: f64) -> Result<InvariantDerivatives, MaterialError> {
-        let l2 = self.lambda0 * self.lambda0;
-        let d = self.law.invariants(l2 * i1, l2 * l2 * i2)?;
-        Ok(InvariantDerivatives {
-            w: d.w / l2,
-            w1: d.w1,
-            w2: l2 * d.w2,
-            w11: l2 * d.w11,
-            w12: l2 * l2 * d.w12,
-            w22: l2 * l2 * l2 * d.w22,
-        })
+        seen_from(self.law, self.lambda0, i1, i2)
     }
+}
+
+/// `W̃(I1, I2) = W(λ0²I1, λ0⁴I2)/λ0²` and its derivatives (the chain rule of
+/// [`Prestretched`]'s doc): `law` seen from a flat state stretched by `λ0`
+/// from its free state (`λ0 < 1`: a slack one, [`super::slack::Slack`]).
+pub(super) fn seen_from<L: MembraneLaw + ?Sized>(
+    law: &L,
+    lambda0: f64,
+    i1: f64,
+    i2: f64,
+) -> Result<InvariantDerivatives, MaterialError> {
+    let l2 = lambda0 * lambda0;
+    let d = law.invariants(l2 * i1, l2 * l2 * i2)?;
+    Ok(InvariantDerivatives {
+        w: d.w / l2,
+        w1: d.w1,
+        w2: l2 * d.w2,
+        w11: l2 * d.w11,
+        w12: l2 * l2 * d.w12,
+        w22: l2 * l2 * l2 * d.w22,
+    })
 }
 
 #[cfg(test)]

@@ -209,16 +209,7 @@ impl<L: MembraneLaw + ?Sized> MembraneLaw for Slack<'_, L> {
     /// is [`MembraneLaw::tensions`] and [`MembraneLaw::energy`], which is
     /// all the indentation solver uses.
     fn invariants(&self, i1: f64, i2: f64) -> Result<InvariantDerivatives, MaterialError> {
-        let l2 = self.lambda0 * self.lambda0;
-        let d = self.law.invariants(l2 * i1, l2 * l2 * i2)?;
-        Ok(InvariantDerivatives {
-            w: d.w / l2,
-            w1: d.w1,
-            w2: l2 * d.w2,
-            w11: l2 * d.w11,
-            w12: l2 * l2 * d.w12,
-            w22: l2 * l2 * l2 * d.w22,
-        })
+        super::prestretched::seen_from(self.law, self.lambda0, i1, i2)
     }
 
     /// The relaxed energy per unit clamped area.

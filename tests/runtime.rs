@@ -231,6 +231,38 @@ fn grasper_takes_hold_on_closing_and_lets_go_on_opening() {
     assert_eq!(s.instruments[1].held, 0);
 }
 
+/// A probe driven far through the organ (its target 80 mm below the top)
+/// stops where the tissue pushes back with `MAX_PUSH_FORCE`: the force
+/// stays near the limit, every step converges, the tip stays well short of
+/// the target, and the probe still withdraws when told to.
+#[test]
+fn an_instrument_stops_pushing_at_the_force_limit() {
+    use keyhole::sim::runtime::MAX_PUSH_FORCE;
+    let top = organ_top();
+    let law = Physics::law_for(&SceneConfig::default()).unwrap();
+    let mut p = Physics::new(&law, manual(top)).unwrap();
+    let deep = poses(top, 80.0);
+    p.apply(Command::SetPoses(deep)).unwrap();
+    let mut peak: f64 = 0.0;
+    for _ in 0..1500 {
+        p.step().unwrap();
+        peak = peak.max(p.snapshot(1.0, false, false).instruments[0].force.length());
+    }
+    let s = p.snapshot(1.0, false, false);
+    let tip = s.instruments[0].pose.tip();
+    eprintln!("peak {peak:.1} N, tip {:.1} mm below the top (target 80), last step {:.2} ms", top.z - tip.z, s.step_ms);
+    assert!(peak > MAX_PUSH_FORCE, "the probe never reached the limit: {peak} N");
+    // One step's advance past the limit at most (the tip moves ≤ 0.5 mm a step).
+    assert!(peak < 1.5 * MAX_PUSH_FORCE, "{peak} N");
+    assert!(top.z - tip.z < 40.0, "the probe went on: {} mm", top.z - tip.z);
+    p.apply(Command::SetPoses(poses(top, -5.0))).unwrap();
+    for _ in 0..400 {
+        p.step().unwrap();
+    }
+    let s = p.snapshot(1.0, false, false);
+    assert!(s.instruments[0].force.length() < 1e-6, "did not withdraw: {} N", s.instruments[0].force);
+}
+
 #[test]
 fn reset_returns_to_rest_and_a_new_exercise() {
     let top = organ_top();

@@ -46,7 +46,7 @@ pub use config::{Pacing, SceneConfig};
 pub use error::RuntimeError;
 pub use live_law::LiveLaw;
 pub use messages::{Command, InstrumentState, SceneInfo, Snapshot};
-pub use physics::{default_poses, top_of, Physics, DEFAULT_STANDOFF, REBUILD_INTERVAL};
+pub use physics::{default_poses, top_of, Physics, DEFAULT_STANDOFF, MAX_PUSH_FORCE, REBUILD_INTERVAL};
 pub use script::{follow, Script, MAX_TIP_SPEED};
 pub use step_ladder::StepLadder;
 pub use surface::{SurfaceMesh, TensionField};

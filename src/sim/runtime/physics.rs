@@ -25,6 +25,16 @@ pub const REBUILD_INTERVAL: Duration = Duration::from_millis(250);
 /// How far short of the organ's top the default instrument tips start (mm).
 pub const DEFAULT_STANDOFF: f64 = 15.0;
 
+/// The largest force (N) an instrument may push the tissue with: beyond
+/// it the instrument stops advancing against the tissue (moving away, or
+/// along it, is still followed). The overlay's danger band starts at 2 N,
+/// and a real capsule tears long before this; the stop is there for the
+/// engine's sake. Driven through the organ (118 mm in, 250–270 N) the
+/// engine split its steps until it ran at 0.01 of real time, and it did not
+/// recover while the probe stayed there. The pressed graded spleen is at
+/// 44 N at 16 mm (`tests/graded_contact.rs`).
+pub const MAX_PUSH_FORCE: f64 = 50.0;
+
 /// The scene and everything the simulator adds to it, stepped by whoever
 /// owns it (the [`Runtime`](super::Runtime) thread, or a test calling [`Physics::step`]).
 pub struct Physics<'l> {
@@ -459,6 +469,21 @@ impl<'l> Physics<'l> {
         self.jaw_open = !closed;
     }
 
+    /// `next` for instrument `index`, unless the tissue already pushes back
+    /// with more than [`MAX_PUSH_FORCE`] and `next` would move the tip
+    /// against that force: then the pose stays (the jaw still follows).
+    fn stop_pushing(&self, index: usize, next: TrocarPose) -> TrocarPose {
+        let Some(force) = self.last_report.as_ref().and_then(|r| r.reactions.get(index)).map(|r| r.force) else {
+            return next;
+        };
+        let moved = next.tip() - self.driven[index].tip();
+        if force.length() > MAX_PUSH_FORCE && moved.dot(force) < 0.0 {
+            TrocarPose { jaw: next.jaw, ..self.driven[index] }
+        } else {
+            next
+        }
+    }
+
     /// Advances one time step. On an engine error the step is undone (the
     /// state is as before it) and the error is kept for the snapshot.
     pub fn step(&mut self) -> Result<&StepReport, RuntimeError> {
@@ -475,7 +500,8 @@ impl<'l> Physics<'l> {
             }
         }
         for i in 0..2 {
-            self.driven[i] = follow(&self.driven[i], &self.targets[i], MAX_TIP_SPEED * self.sim.dt);
+            let next = follow(&self.driven[i], &self.targets[i], MAX_TIP_SPEED * self.sim.dt);
+            self.driven[i] = self.stop_pushing(i, next);
             self.sim.set_instrument_pose(i, self.driven[i]);
         }
         self.drive_grasp();

@@ -666,7 +666,7 @@ impl Running {
         }
         *self.step_frames.entry((snap.dt * 1e6).round() as u64).or_default() += 1;
         let running = !snap.paused && snap.error.is_none() && snap.step > 0;
-        self.budget.set_physics_stretched(snap.dt > snap.configured_dt * (1.0 + 1e-9));
+        self.budget.set_physics_stretched(snap.step_lengthened());
         self.budget.frame(self.started.elapsed().as_secs_f64(), snap.real_time_factor, running);
         // The physics lengthens its step only once the view cannot be coarsened further.
         let allow = self.budget.exhausted() && self.scripted.is_none();

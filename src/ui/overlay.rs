@@ -92,7 +92,7 @@ pub fn warnings(s: &Snapshot) -> Vec<String> {
     if s.behind_real_time && s.error.is_none() && !s.paused {
         out.push(format!("physics behind real time: {:.2}×", s.real_time_factor));
     }
-    if s.dt > s.configured_dt * (1.0 + 1e-9) && s.error.is_none() && !s.paused {
+    if s.step_lengthened() && s.error.is_none() && !s.paused {
         out.push(format!(
             "physics step lengthened to {:.0} ms to keep real time (configured {:.0} ms)",
             s.dt * 1e3,

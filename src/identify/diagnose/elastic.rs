@@ -274,27 +274,40 @@ impl ElasticCore {
         if !(gamma >= 0.0 && gamma.is_finite() && lambda0 >= 1.0 && lambda0.is_finite()) {
             return Err(FitError::NoConvergence(format!("γ = {gamma}, λ0 = {lambda0} outside the law's range")));
         }
+        let m = if lambda0 == 1.0 { (0, [1.0, 0.0, 0.0, 0.0]) } else { stencil(lambda0 - 1.0, PRESTRAIN_STEP) };
+        let y = self.blend(gamma, m, 1)?;
+        Ok(self.remember(key, Spline::natural(self.grid.clone(), y)))
+    }
+
+    /// The node curves around `γ` and the second parameter's stencil
+    /// `(first, weights)`, combined: node `(k, sign·m)` (`sign` −1 for the
+    /// slack nodes, 1 for pre-strain).
+    fn blend(&self, gamma: f64, (m0, wm): (i64, [f64; 4]), sign: i64) -> Result<Vec<f64>, FitError> {
         let (k0, wk) = stencil(gamma, GAMMA_STEP);
-        let (m0, wm) = if lambda0 == 1.0 { (0, [1.0, 0.0, 0.0, 0.0]) } else { stencil(lambda0 - 1.0, PRESTRAIN_STEP) };
         let mut y = vec![0.0; CORE_NODES];
         for (a, &wa) in wk.iter().enumerate() {
             for (b, &wb) in wm.iter().enumerate() {
                 if wb == 0.0 {
                     continue;
                 }
-                let node = self.node(k0 + a as i64, m0 + b as i64)?;
+                let node = self.node(k0 + a as i64, sign * (m0 + b as i64))?;
                 for (yi, ni) in y.iter_mut().zip(node.iter()) {
                     *yi += wa * wb * ni;
                 }
             }
         }
-        let spline = Rc::new(Spline::natural(self.grid.clone(), y));
+        Ok(y)
+    }
+
+    /// Keeps `spline` under `key` (the cache is bounded) and hands it out.
+    fn remember(&self, key: (u64, u64), spline: Spline) -> Rc<Spline> {
+        let spline = Rc::new(spline);
         let mut cache = self.cache.borrow_mut();
         if cache.len() > 64 {
             cache.clear();
         }
         cache.insert(key, spline.clone());
-        Ok(spline)
+        spline
     }
 
     /// The unit curve of a slack membrane that becomes taut at probe depth
@@ -319,25 +332,9 @@ impl ElasticCore {
                 "γ = {gamma}, slack onset {onset} mm outside the law's range"
             )));
         }
-        let (k0, wk) = stencil(gamma, GAMMA_STEP);
-        let (m0, wm) = stencil(onset, SLACK_STEP);
-        let mut y = vec![0.0; CORE_NODES];
-        for (a, &wa) in wk.iter().enumerate() {
-            for (b, &wb) in wm.iter().enumerate() {
-                let node = self.node(k0 + a as i64, -(m0 + b as i64))?;
-                for (yi, ni) in y.iter_mut().zip(node.iter()) {
-                    *yi += wa * wb * ni;
-                }
-            }
-        }
+        let y = self.blend(gamma, stencil(onset, SLACK_STEP), -1)?;
         let x = self.grid.iter().map(|g| g + onset).collect();
-        let spline = Rc::new(Spline::natural(x, y));
-        let mut cache = self.cache.borrow_mut();
-        if cache.len() > 64 {
-            cache.clear();
-        }
-        cache.insert(key, spline.clone());
-        Ok(spline)
+        Ok(self.remember(key, Spline::natural(x, y)))
     }
 }
 

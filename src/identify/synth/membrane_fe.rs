@@ -27,6 +27,7 @@
 //! this shape, solved thousands of times per case.
 
 use crate::mechanics::material::{MaterialError, MembraneLaw};
+use crate::mechanics::membrane::slack::onset_for_lambda0;
 use crate::mechanics::membrane::{Geometry, Slack};
 use std::f64::consts::PI;
 
@@ -201,8 +202,7 @@ impl<'a, L: MembraneLaw + ?Sized> SlackFe<'a, L> {
     /// The force at each depth (ascending order is fastest), zero where the
     /// straight meridian is not longer than the free one.
     pub fn forces(&self, depths: &[f64]) -> Result<Vec<f64>, FeError> {
-        let span = self.geometry.clamp_radius - self.geometry.probe_radius;
-        let onset = span * (1.0 / (self.law.lambda0() * self.law.lambda0()) - 1.0).max(0.0).sqrt();
+        let onset = onset_for_lambda0(self.law.lambda0(), self.geometry);
         let mut order: Vec<usize> = (0..depths.len()).collect();
         order.sort_by(|&i, &j| depths[i].total_cmp(&depths[j]));
         let mut out = vec![0.0; depths.len()];

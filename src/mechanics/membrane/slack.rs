@@ -130,25 +130,29 @@ impl<'a, L: MembraneLaw + ?Sized> Slack<'a, L> {
             return Ok((Tautness::Taut, r));
         }
         if r.t2 < 0.0 && e1 > 1.0 {
-            let w = self.natural_width(e1)?;
-            let u = self.law.tensions(e1, w)?;
-            if u.t1 > 0.0 {
-                let stiffness = u.dt1_dl1 - u.dt1_dl2 * u.dt1_dl2 / u.dt2_dl2;
-                let s = StretchResponse { t1: u.t1, t2: 0.0, dt1_dl1: stiffness, dt1_dl2: 0.0, dt2_dl2: 0.0 };
+            let (t, stiffness) = self.strip(e1)?;
+            if t > 0.0 {
+                let s = StretchResponse { t1: t, t2: 0.0, dt1_dl1: stiffness, dt1_dl2: 0.0, dt2_dl2: 0.0 };
                 return Ok((Tautness::WrinkledAcross2, s));
             }
         }
         if r.t1 < 0.0 && e2 > 1.0 {
-            let w = self.natural_width(e2)?;
-            // The law is isotropic: t1(w, e2) is t2(e2, w) with the roles swapped.
-            let u = self.law.tensions(e2, w)?;
-            if u.t1 > 0.0 {
-                let stiffness = u.dt1_dl1 - u.dt1_dl2 * u.dt1_dl2 / u.dt2_dl2;
-                let s = StretchResponse { t1: 0.0, t2: u.t1, dt1_dl1: 0.0, dt1_dl2: 0.0, dt2_dl2: stiffness };
+            // The law is isotropic: the strip along direction 2 is the strip along 1.
+            let (t, stiffness) = self.strip(e2)?;
+            if t > 0.0 {
+                let s = StretchResponse { t1: 0.0, t2: t, dt1_dl1: 0.0, dt1_dl2: 0.0, dt2_dl2: stiffness };
                 return Ok((Tautness::WrinkledAcross1, s));
             }
         }
         Ok((Tautness::Slack, StretchResponse { t1: 0.0, t2: 0.0, dt1_dl1: 0.0, dt1_dl2: 0.0, dt2_dl2: 0.0 }))
+    }
+
+    /// A strip held at free-state stretch `e` along it, at its natural
+    /// width: the tension per unit free length `t1(e, ω(e))` and its slope
+    /// `∂t1/∂λ1 − (∂t1/∂λ2)²/(∂t2/∂λ2)` (module doc).
+    fn strip(&self, e: f64) -> Result<(f64, f64), MaterialError> {
+        let u = self.law.tensions(e, self.natural_width(e)?)?;
+        Ok((u.t1, u.dt1_dl1 - u.dt1_dl2 * u.dt1_dl2 / u.dt2_dl2))
     }
 
     /// The relaxed tension along a string at clamped-disc stretch `l1`
@@ -158,9 +162,8 @@ impl<'a, L: MembraneLaw + ?Sized> Slack<'a, L> {
         if e1 <= 1.0 {
             return Ok((0.0, 0.0));
         }
-        let w = self.natural_width(e1)?;
-        let u = self.law.tensions(e1, w)?;
-        Ok((u.t1 / self.lambda0, u.dt1_dl1 - u.dt1_dl2 * u.dt1_dl2 / u.dt2_dl2))
+        let (t, stiffness) = self.strip(e1)?;
+        Ok((t / self.lambda0, stiffness))
     }
 
     /// The clamped-disc stretch of a string carrying tension `t` (per unit
@@ -299,11 +302,10 @@ impl<'a, L: MembraneLaw + ?Sized> SlackIndentation<'a, L> {
         self.slack.lambda0
     }
 
-    /// The depth `d_t = (A − a)√(1/λ0² − 1)` below which the membrane
-    /// carries no force.
+    /// The depth below which the membrane carries no force
+    /// ([`onset_for_lambda0`]).
     pub fn onset_depth(&self) -> f64 {
-        let span = self.geometry.clamp_radius - self.geometry.probe_radius;
-        span * (1.0 / (self.slack.lambda0 * self.slack.lambda0) - 1.0).max(0.0).sqrt()
+        onset_for_lambda0(self.slack.lambda0, self.geometry)
     }
 
     /// The all-wrinkled cone at `depth`, `None` at or above the onset depth
@@ -422,6 +424,14 @@ impl<'a, L: MembraneLaw + ?Sized> SlackIndentation<'a, L> {
     pub fn solve(&self, depth: f64) -> Result<Solution, SolveError> {
         Ok(self.solve_curve(&[depth])?.remove(0))
     }
+}
+
+/// The probe depth `d_t = (A − a)√(1/λ0² − 1)` (mm) at which a straight
+/// meridian from the probe edge to the clamp is as long as the free
+/// membrane's: below it a slack membrane carries no force.
+pub fn onset_for_lambda0(lambda0: f64, geometry: Geometry) -> f64 {
+    let span = geometry.clamp_radius - geometry.probe_radius;
+    span * (1.0 / (lambda0 * lambda0) - 1.0).max(0.0).sqrt()
 }
 
 /// `λ0` of the slack membrane that becomes taut at probe depth `onset` (mm).

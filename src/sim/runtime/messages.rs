@@ -61,6 +61,14 @@ pub struct Snapshot {
     pub metrics: Report,
 }
 
+impl Snapshot {
+    /// Whether the step in force is longer than the configured one (the
+    /// [`super::StepLadder`] has lengthened it).
+    pub fn step_lengthened(&self) -> bool {
+        self.dt > self.configured_dt * (1.0 + 1e-9)
+    }
+}
+
 /// What the UI can ask of the physics.
 #[derive(Debug, Clone)]
 pub enum Command {
